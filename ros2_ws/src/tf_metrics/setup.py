@@ -1,0 +1,26 @@
+from setuptools import setup
+
+package_name = 'tf_metrics'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='TrafficFluid developers',
+    maintainer_email='dev@trafficfluid.invalid',
+    keywords=['ROS'],
+    description='TrafficFluid metrics node: density, flow and speed from WorldState.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        # Nodes will be added here as 'name = tf_metrics.module:main'; colcon installs
+        # them in install/tf_metrics/lib/tf_metrics/, where 'ros2 run tf_metrics name' looks.
+        'console_scripts': [],
+    },
+)

@@ -1,0 +1,1 @@
+"""TrafficFluid metrics node: density, flow and speed from WorldState."""

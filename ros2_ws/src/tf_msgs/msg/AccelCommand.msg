@@ -1,0 +1,12 @@
+# One vehicle's acceleration command, answering one BeaconFrame.
+
+# stamp: simulation time of the BeaconFrame step answered; frame_id: "ring".
+std_msgs/Header header
+# The BeaconFrame step this command answers (step index).
+uint64 step
+# Commanding vehicle's identifier (unitless).
+uint32 vehicle_id
+# Longitudinal acceleration (m/s^2).
+float64 ax
+# Lateral acceleration (m/s^2), positive towards the left edge.
+float64 ay

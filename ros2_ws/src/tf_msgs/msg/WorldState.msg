@@ -1,0 +1,61 @@
+# The world's state after one simulation step, for metrics and recording. The
+# per-vehicle arrays have the same length (one entry per vehicle, removed ones
+# included with status STATUS_REMOVED) and are sorted by vehicle_id.
+
+# Values of status[].
+# Vehicle is live and its own command was applied this step.
+uint8 STATUS_LIVE=0
+# Vehicle is live but ran on the fallback command this step (none, late or rejected).
+uint8 STATUS_FALLBACK=1
+# Vehicle has been removed (crash or road exit).
+uint8 STATUS_REMOVED=2
+
+# stamp: simulation time of the step; frame_id: "ring".
+std_msgs/Header header
+# Simulation step index (count of steps since step 0).
+uint64 step
+# Duration of one simulation step (s).
+float64 time_step
+# Ring road length (m); x wraps around at this value.
+float64 road_length
+# Road width (m); y runs from 0 (right edge) to road_width (left edge).
+float64 road_width
+# Scenario name (text, unitless).
+string scenario
+# Random seed of the run (unitless).
+uint64 seed
+
+# Vehicle identifier (unitless), unique per vehicle, ascending.
+uint32[] vehicle_id
+# Longitudinal position of the vehicle centre along the ring (m), in [0, road_length).
+float64[] x
+# Lateral position of the vehicle centre (m), 0 = right edge of the road.
+float64[] y
+# Longitudinal speed (m/s).
+float64[] vx
+# Lateral speed (m/s), positive towards the left edge.
+float64[] vy
+# Vehicle length (m).
+float64[] length
+# Vehicle width (m).
+float64[] width
+# Desired (free-flow) speed of the vehicle (m/s).
+float64[] desired_speed
+# Longitudinal acceleration applied in the step that led here (m/s^2).
+float64[] ax
+# Lateral acceleration applied in the step that led here (m/s^2).
+float64[] ay
+# Per-vehicle status this step (unitless): one of the STATUS_* constants above.
+uint8[] status
+
+# Counters, cumulative since step 0 (counts, unitless).
+# Collisions between vehicles.
+uint64 crashes
+# Vehicles that left the road laterally (y outside [0, road_width]).
+uint64 road_exits
+# Commands replaced by the fallback command.
+uint64 fallback_commands
+# Commands received but rejected (e.g. unknown vehicle, non-finite values).
+uint64 rejected_commands
+# Commands that arrived after their step had been computed.
+uint64 late_commands

@@ -1,0 +1,1 @@
+"""TrafficFluid vehicle nodes: BeaconFrame in, AccelCommand out."""

@@ -1,0 +1,26 @@
+from setuptools import setup
+
+package_name = 'tf_world'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='TrafficFluid developers',
+    maintainer_email='dev@trafficfluid.invalid',
+    keywords=['ROS'],
+    description='TrafficFluid world node: steps the ring road, publishes BeaconFrame, WorldState.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        # Nodes will be added here as 'name = tf_world.module:main'; colcon installs
+        # them in install/tf_world/lib/tf_world/, where 'ros2 run tf_world name' looks.
+        'console_scripts': [],
+    },
+)

@@ -1,0 +1,1 @@
+"""TrafficFluid world node: steps the ring road, publishes BeaconFrame, WorldState."""
