@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'tf_core'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={package_name: ['presets/*.yaml']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml'],
+    zip_safe=True,
+    maintainer='TrafficFluid developers',
+    maintainer_email='dev@trafficfluid.invalid',
+    description='TrafficFluid model core (pure numpy): strategy, bounds, kinematics, engine.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'fd_sweep = tf_core.experiment:main',
+        ],
+    },
+)

@@ -1,0 +1,71 @@
+"""The flow detector and the fundamental-diagram point of Section 4.G.
+
+Both engines (batch and ROS 2 metrics node) measure from consecutive states with these
+functions, so they count the same crossings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def crossings(x_old: np.ndarray, x_new: np.ndarray, detector_x: float,
+              road_length: float) -> int:
+    """Vehicles passing the detector between two steps: x_old < x_det <= x_new on the ring.
+
+    The displacement is (x_new - x_old) mod L (vehicles never reverse and move < L a step).
+    """
+    moved = np.mod(x_new - x_old, road_length)
+    ahead = np.mod(detector_x - x_old, road_length)
+    return int(np.count_nonzero((ahead > 0.0) & (ahead <= moved)))
+
+
+@dataclass
+class FlowWindow:
+    """Accumulates the measurement over the last ``window`` steps of a K-step run.
+
+    Steps are numbered 1..K (the state after the k-th integration); step k belongs to the
+    window when k > K - window.
+    """
+
+    steps: int
+    window: int
+    time_step: float
+    road_length: float
+    detector_x: float
+    n: int
+    crossings: int = 0
+    speed_sum: float = 0.0
+    samples: int = 0
+
+    def observe(self, step: int, x_old: np.ndarray, x_new: np.ndarray,
+                vx_new: np.ndarray) -> None:
+        """Take the transition into ``step`` (1-based) into the window if it belongs."""
+        if step <= self.steps - self.window:
+            return
+        self.crossings += crossings(x_old, x_new, self.detector_x, self.road_length)
+        self.speed_sum += float(np.mean(vx_new))
+        self.samples += 1
+
+    @property
+    def density_veh_km(self) -> float:
+        return self.n / (self.road_length / 1000.0)
+
+    @property
+    def flow_veh_h(self) -> float:
+        """Detector crossings per hour over the window."""
+        if self.samples == 0:
+            return float('nan')
+        return self.crossings * 3600.0 / (self.samples * self.time_step)
+
+    @property
+    def mean_speed_m_s(self) -> float:
+        """Mean over the window of the space-mean longitudinal speed."""
+        return self.speed_sum / self.samples if self.samples else float('nan')
+
+    @property
+    def space_mean_flow_veh_h(self) -> float:
+        """Density times mean speed, the cross-check of the detector flow."""
+        return self.density_veh_km * self.mean_speed_m_s * 3.6

@@ -1,0 +1,146 @@
+"""The forces of Sections 4.B, 4.C and 4.E: target speed, repulsion, nudging.
+
+Each function returns the forces on a set of E ego vehicles (positions ``ego`` in the state
+arrays). Results for one ego vehicle never depend on which other ego vehicles are computed
+alongside it: the sums run over the chosen neighbours in a fixed order (strongest first),
+so a vehicle node that computes only itself gets bit-for-bit the batch engine's numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import erf
+
+from .neighbours import RingOrder, Window, strongest, window
+from .params import Strategy
+from .potential import aura, aura_reach
+from .state import VehicleState
+
+
+def target_speed_force(vx: np.ndarray, vy: np.ndarray,
+                       vd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(f_x^ts, f_y^ts) = (-erf(v_x - v_d), -erf(v_y)), eqs. (3)-(4); unit-less in [-1, 1]."""
+    return -erf(vx - vd), -erf(vy)
+
+
+@dataclass(frozen=True)
+class Interaction:
+    """The chosen neighbours of E ego vehicles and their forces; arrays (E, k).
+
+    Attributes:
+        index: positions of the chosen neighbours in the state arrays.
+        magnitude: Pi of eq. (9), 0 where not chosen.
+        fx, fy: the individual forces on the ego vehicle (magnitude times unit vector).
+        distance: ring distance between the centres, m.
+        chosen: mask of real choices.
+    """
+
+    index: np.ndarray
+    magnitude: np.ndarray
+    fx: np.ndarray
+    fy: np.ndarray
+    distance: np.ndarray
+    chosen: np.ndarray
+
+    def total(self) -> tuple[np.ndarray, np.ndarray]:
+        """Sum over the chosen neighbours, strongest first (4.E); shapes (E,)."""
+        sx = np.zeros(self.fx.shape[0])
+        sy = np.zeros(self.fx.shape[0])
+        for c in range(self.fx.shape[1]):
+            sx = sx + self.fx[:, c]
+            sy = sy + self.fy[:, c]
+        return sx, sy
+
+
+def _choose(win: Window, mag: np.ndarray, dy: np.ndarray, ids: np.ndarray, k: int,
+            sign_x: float) -> Interaction:
+    """Keep the k strongest candidates and build their force vectors.
+
+    ``sign_x`` is -1 for repulsion (the force on the upstream ego points back, along the
+    line of centres from the neighbour to the ego) and +1 for nudging (points forward).
+    """
+    cols, chosen = strongest(mag, ids[win.index], win.valid, k)
+    pick = (lambda a: np.take_along_axis(a, cols, axis=1))
+    dist = pick(win.distance)
+    lat = pick(dy)
+    m = np.where(chosen, pick(mag), 0.0)
+    norm = np.hypot(dist, lat)
+    safe_norm = np.where(chosen, norm, 1.0)
+    fx = np.where(chosen, m * (sign_x * dist) / safe_norm, 0.0)
+    fy = np.where(chosen, m * lat / safe_norm, 0.0)
+    return Interaction(index=pick(win.index), magnitude=m, fx=fx, fy=fy, distance=dist,
+                       chosen=chosen)
+
+
+def repulsion(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: Strategy,
+              road_length: float) -> Interaction:
+    """The repulsion on each ego vehicle i from its n^rp strongest downstream j (4.C, 4.E).
+
+    |f_j^rp| = Pi of eq. (9) at i's position in j's aura (seen from i); the force points
+    from j's centre to i's centre.
+    """
+    s = strategy
+    e = ego
+    reach = aura_reach(state.vx[e], state.vx.min(), state.length[e], state.length.max(),
+                       s.time_gap_x, s.omega, s.c_x_ca)
+    win = window(ring, state.x, road_length, e, reach, s.interaction_range, forward=True)
+    j = win.index
+    ei = e[:, None]
+    dy = state.y[ei] - state.y[j]                    # y_i - y_j
+    mag = aura(-win.distance, dy, state.vx[ei], state.vx[j], state.vy[ei], state.vy[j],
+               state.length[ei], state.length[j], state.width[ei], state.width[j],
+               s.time_gap_x, s.time_gap_y, s.omega, s.c_x_ca)
+    return _choose(win, mag, dy, state.vehicle_id, s.n_rp, sign_x=-1.0)
+
+
+def nudging(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: Strategy,
+            road_length: float) -> Interaction:
+    """The nudging on each ego vehicle j from its n^ng strongest upstream i (4.C, 4.E).
+
+    The magnitude equals the repulsion j exerts on i (i's perspective, eq. 9); the force
+    points from i's centre to j's centre.
+    """
+    s = strategy
+    e = ego
+    reach = aura_reach(state.vx.max(), state.vx[e], state.length.max(), state.length[e],
+                       s.time_gap_x, s.omega, s.c_x_ca)
+    win = window(ring, state.x, road_length, e, reach, s.interaction_range, forward=False)
+    i = win.index
+    ej = e[:, None]
+    dy = state.y[ej] - state.y[i]                    # y_j - y_i (on the nudged ego j)
+    mag = aura(-win.distance, -dy, state.vx[i], state.vx[ej], state.vy[i], state.vy[ej],
+               state.length[i], state.length[ej], state.width[i], state.width[ej],
+               s.time_gap_x, s.time_gap_y, s.omega, s.c_x_ca)
+    return _choose(win, mag, dy, state.vehicle_id, s.n_ng, sign_x=+1.0)
+
+
+def leader_bound(state: VehicleState, ego: np.ndarray, rep: Interaction, strategy: Strategy,
+                 time_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Car-following bound zeta_j* of eqs. (11)-(12) and the leader j*, over S^rp.
+
+    lambda = |f_{j;x}^rp|^eta (SPEC slip 5); v_hat = min(dx / T^x, v_{j;x}) with dx the
+    bumper-to-bumper gap to j (the paper's "longitudinal distance"); the leader is the j
+    with the tightest (smallest) bound.
+
+    Returns:
+        bound: (E,) zeta_j*, m/s^2, +inf where S^rp is empty.
+        leader: (E,) state position of j*, -1 where S^rp is empty.
+    """
+    e = ego[:, None]
+    t = time_step
+    j = rep.index
+    lam = np.abs(rep.fx) ** strategy.eta
+    gap = rep.distance - 0.5 * (state.length[e] + state.length[j])
+    v_hat = np.minimum(gap / strategy.time_gap_x, state.vx[j])             # eq. (12)
+    vx = state.vx[e]
+    zeta = (1.0 - lam) * (state.desired_speed[e] - vx) / t + lam * (v_hat - vx) / t  # (11)
+    zeta = np.where(rep.chosen, zeta, np.inf)
+    if zeta.shape[1] == 0:
+        return np.full(ego.size, np.inf), np.full(ego.size, -1)
+    col = np.argmin(zeta, axis=1)
+    bound = np.take_along_axis(zeta, col[:, None], axis=1)[:, 0]
+    leader = np.where(np.isfinite(bound), np.take_along_axis(j, col[:, None], axis=1)[:, 0],
+                      -1)
+    return bound, leader

@@ -1,0 +1,109 @@
+"""Neighbour windows on the ring: who is ahead of (behind) each ego vehicle, and how far.
+
+Vehicles are sorted along the ring once; each ego vehicle's candidates are the next (the
+previous) vehicles in that order up to a reach in metres, across the wrap at x = L. The
+window only bounds the search: every candidate's true ring distance is computed and masked
+(0 < d <= Delta), so a wider window never changes a result. This keeps the per-step cost
+O(n m), m = vehicles within reach, instead of O(n^2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Extra metres added to every reach so that rounding at the window's edge can never drop a
+# vehicle that interacts (its potential is exactly 0 beyond the reach anyway).
+REACH_MARGIN = 1.0
+
+
+@dataclass(frozen=True)
+class Window:
+    """Candidates of E ego vehicles; arrays have shape (E, m).
+
+    Attributes:
+        index: positions of the candidates in the full state arrays (valid where ``valid``).
+        distance: ring distance from the ego vehicle to the candidate, m, > 0 where valid.
+        valid: candidate is within (0, max_distance] in the window's direction.
+    """
+
+    index: np.ndarray
+    distance: np.ndarray
+    valid: np.ndarray
+
+
+@dataclass(frozen=True)
+class RingOrder:
+    """The vehicles sorted along the ring (computed once per step, shared by all windows)."""
+
+    order: np.ndarray     # (n,) positions sorted by x
+    rank: np.ndarray      # (n,) rank[order] = arange(n)
+    sorted_x: np.ndarray  # (n,) x[order]
+
+    @classmethod
+    def of(cls, x: np.ndarray) -> 'RingOrder':
+        order = np.argsort(x, kind='stable')
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
+        return cls(order=order, rank=rank, sorted_x=x[order])
+
+
+def window(ring: RingOrder, x: np.ndarray, road_length: float, ego: np.ndarray,
+           reach: np.ndarray, max_distance: float, forward: bool) -> Window:
+    """Candidates within ``min(reach, max_distance)`` ahead of (forward) or behind each ego.
+
+    Args:
+        ring: the ring order of ``x``.
+        x: (n,) positions, m, in [0, L).
+        road_length: L, m.
+        ego: (E,) positions of the ego vehicles in the state arrays.
+        reach: (E,) search distance, m (a bound on where interactions can be non-zero).
+        max_distance: Delta, m; candidates farther away are masked out.
+        forward: True for downstream (ahead, +x) candidates, False for upstream ones.
+    """
+    n = x.size
+    x_ego = x[ego]
+    span = np.minimum(reach, max_distance) + REACH_MARGIN
+    p = ring.rank[ego]
+    if forward:
+        ext = np.concatenate([ring.sorted_x, ring.sorted_x + road_length])
+        count = np.searchsorted(ext, x_ego + span, side='right') - (p + 1)
+    else:
+        ext = np.concatenate([ring.sorted_x - road_length, ring.sorted_x])
+        count = (p + n) - np.searchsorted(ext, x_ego - span, side='left')
+    count = np.clip(count, 0, n - 1)
+    m = int(count.max()) if count.size else 0
+    cols = np.arange(m)
+    step = 1 + cols if forward else -1 - cols
+    index = ring.order[(p[:, None] + step[None, :]) % n]
+    if forward:
+        distance = np.mod(x[index] - x_ego[:, None], road_length)
+    else:
+        distance = np.mod(x_ego[:, None] - x[index], road_length)
+    valid = (cols[None, :] < count[:, None]) & (distance > 0.0) & (distance <= max_distance)
+    return Window(index=index, distance=distance, valid=valid)
+
+
+def strongest(strength: np.ndarray, ids: np.ndarray, valid: np.ndarray,
+              k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Columns of the (at most) k strongest candidates per row, strongest first.
+
+    Only candidates with strength > 0 are chosen. Ties are broken by the smaller vehicle id,
+    so the choice depends on the candidates alone, never on the window's layout (SPEC:
+    tie-breaking of "the strongest influence").
+
+    Args:
+        strength: (E, m) potential magnitudes in [0, 1].
+        ids: (E, m) vehicle ids of the candidates.
+        valid: (E, m) mask.
+        k: how many to choose.
+
+    Returns:
+        cols: (E, k') column indices, k' = min(k, m); chosen: (E, k') mask of real choices.
+    """
+    key = np.where(valid & (strength > 0.0), -strength, 1.0)
+    kk = min(k, key.shape[1])
+    cols = np.lexsort((ids, key), axis=1)[:, :kk]
+    chosen = np.take_along_axis(key, cols, axis=1) < 0.0
+    return cols, chosen

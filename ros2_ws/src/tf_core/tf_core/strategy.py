@@ -1,0 +1,58 @@
+"""The vehicle movement strategy of Section 4: accelerations from a snapshot of all vehicles.
+
+This is the one function both engines call: the batch engine for every vehicle at once,
+a CAV node for itself only (``ego``), from the V2V beacons it received. Same inputs give
+bit-for-bit the same accelerations either way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import bounds, forces, safety_layer
+from .neighbours import RingOrder
+from .params import Road, Strategy
+from .state import VehicleState
+
+
+def accelerations(state: VehicleState, strategy: Strategy, road: Road, time_step: float,
+                  ego: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Bounded accelerations (f_x, f_y) in m/s^2 of the ego vehicles, eqs. (1)-(2) + 4.F.
+
+    Args:
+        state: all vehicles the ego vehicles know of (n,).
+        strategy: the strategy parameters.
+        road: the ring road.
+        time_step: T, s.
+        ego: (E,) positions in ``state`` of the vehicles to compute; None for all.
+
+    Returns:
+        (fx, fy), each of shape (E,).
+    """
+    s = strategy
+    e = np.arange(state.n) if ego is None else np.asarray(ego, dtype=np.int64)
+    ring = RingOrder.of(state.x)
+    vx, vy, vd = state.vx[e], state.vy[e], state.desired_speed[e]
+
+    fts_x, fts_y = forces.target_speed_force(vx, vy, vd)                  # eqs. (3)-(4)
+    rep = forces.repulsion(state, ring, e, s, road.length)                # 4.C-4.E
+    frp_x, frp_y = rep.total()
+    if s.n_ng > 0:
+        fng_x, fng_y = forces.nudging(state, ring, e, s, road.length).total()
+    else:
+        fng_x = fng_y = np.zeros(e.size)
+    fx = fts_x + s.c_x_ca * (frp_x + s.gamma_x * fng_x)                   # eq. (1)
+    fy = fts_y + s.c_y_ca * (frp_y + s.gamma_y * fng_y)                   # eq. (2)
+
+    leader, _ = forces.leader_bound(state, e, rep, s, time_step)          # eqs. (11)-(12)
+    side_lower = side_upper = None
+    if s.safety_layer:
+        leader = np.minimum(leader, safety_layer.gap_bound(state, ring, e, s, road,
+                                                           time_step))
+        side_lower, side_upper = safety_layer.lateral_bounds(state, ring, e, s, road,
+                                                             time_step)
+    fx = bounds.bound_longitudinal(fx, vx, vd, leader, s.ux_min, s.ux_max, s.alpha,
+                                   time_step)
+    fy = bounds.bound_lateral(fy, state.y[e], vy, vx, state.width[e], road.width, s.uy_max,
+                              s.beta, time_step, side_lower, side_upper)
+    return fx, fy
