@@ -1,0 +1,292 @@
+"""The experiment of Section 4.G: four fundamental diagrams, in one command.
+
+For every scenario of a preset family it runs the n grid (50..450 step 50), extends it by
+50 while flow has not returned to ~0 (<= ``--jam-fraction`` of the capacity) and the
+vehicles still fit, adds one point 25 vehicles below the first jammed n to sharpen the
+maximum density, and repeats each point for every seed. Points run in parallel
+(``--jobs``, default: all cores). It writes ``fd.csv``, ``fd_summary.csv`` and ``fd.png``
+into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+
+from .engine import run
+from .params import ParameterError, load_scenario, scenario_names
+from .scenario import zone_layout
+
+FD_COLUMNS = ('scenario', 'family', 'safety_layer', 'engine', 'n', 'seed', 'steps',
+              'density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
+              'detector_crossings', 'crashes', 'road_exits', 'wall_time_s')
+SUMMARY_COLUMNS = ('scenario', 'capacity_veh_h', 'critical_density_veh_km',
+                   'max_density_veh_km', 'max_density_observed', 'points', 'seeds',
+                   'crashes', 'road_exits')
+
+
+@dataclass(frozen=True)
+class Point:
+    """One simulation of the sweep."""
+
+    scenario: str
+    family: str
+    safety_layer: bool
+    n: int
+    seed: int
+    steps: int
+    window: int
+    engine: str = 'batch'
+
+
+def run_point(p: Point) -> dict:
+    """Simulate one point with the chosen engine; returns its CSV row."""
+    if p.engine == 'ros2':
+        from .ros2_engine import run_point_ros2
+        return run_point_ros2(p)
+    scenario = load_scenario(p.scenario, p.family,
+                             strategy={'safety_layer': p.safety_layer},
+                             measurement={'steps': p.steps, 'window': p.window})
+    r = run(scenario, p.n, p.seed)
+    return {'scenario': p.scenario, 'family': p.family, 'safety_layer': p.safety_layer,
+            'engine': 'batch', 'n': p.n, 'seed': p.seed, 'steps': p.steps,
+            'density_veh_km': r.density_veh_km, 'flow_veh_h': r.flow_veh_h,
+            'space_mean_flow_veh_h': r.space_mean_flow_veh_h,
+            'mean_speed_m_s': r.mean_speed_m_s, 'detector_crossings': r.detector_crossings,
+            'crashes': r.crashes, 'road_exits': r.road_exits,
+            'wall_time_s': round(r.wall_time_s, 3)}
+
+
+def fits(scenario: str, family: str, n: int) -> bool:
+    """Whether n vehicles can be placed on the scenario's road at t = 0."""
+    try:
+        zone_layout(load_scenario(scenario, family), n)
+    except ParameterError:
+        return False
+    return True
+
+
+def mean_flow(rows: list[dict], scenario: str, n: int) -> float:
+    vals = [r['flow_veh_h'] for r in rows if r['scenario'] == scenario and r['n'] == n]
+    return sum(vals) / len(vals)
+
+
+class Sweep:
+    """The adaptive grid of one family, run on a process pool with progress lines."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.rows: list[dict] = []
+        self.done: set[tuple[str, int]] = set()
+        self.pending: dict[Future, Point] = {}
+        self.count: dict[tuple[str, int], int] = {}
+        self.submitted = 0
+        self.start = time.perf_counter()
+
+    def submit(self, pool: ProcessPoolExecutor, scenario: str, n: int) -> None:
+        a = self.args
+        if (scenario, n) in self.count or not fits(scenario, a.family, n):
+            return
+        self.count[(scenario, n)] = len(a.seeds)
+        for seed in a.seeds:
+            p = Point(scenario, a.family, not a.raw_strategy, n, seed, a.steps, a.window,
+                      a.engine)
+            self.pending[pool.submit(run_point, p)] = p
+            self.submitted += 1
+
+    def run(self) -> list[dict]:
+        a = self.args
+        with ProcessPoolExecutor(max_workers=a.jobs) as pool:
+            for scenario in a.scenarios:
+                for n in a.grid:
+                    self.submit(pool, scenario, n)
+            while self.pending:
+                finished, _ = wait(self.pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    p = self.pending.pop(fut)
+                    row = fut.result()
+                    self.rows.append(row)
+                    self._progress(row)
+                    key = (p.scenario, p.n)
+                    self.count[key] -= 1
+                    if self.count[key] == 0:
+                        self.done.add(key)
+                        self._extend(pool, p.scenario)
+        return sorted(self.rows, key=lambda r: (a.scenarios.index(r['scenario']), r['n'],
+                                                r['seed']))
+
+    def _extend(self, pool: ProcessPoolExecutor, scenario: str) -> None:
+        """Grow the grid past its end while flow is not back to ~0; refine the jam point."""
+        a = self.args
+        ns = sorted(n for (s, n) in self.count if s == scenario)
+        if any((scenario, n) not in self.done for n in ns):
+            return
+        flows = {n: mean_flow(self.rows, scenario, n) for n in ns}
+        capacity = max(flows.values())
+        peak = max(flows, key=flows.get)
+        jam = [n for n in ns if n > peak and flows[n] <= a.jam_fraction * capacity]
+        if not jam and a.extend:
+            last = ns[-1]
+            for extra in (last + a.grid_step, last + 2 * a.grid_step):
+                self.submit(pool, scenario, extra)
+        elif a.refine:
+            below = jam[0] - a.grid_step // 2
+            if below > peak:
+                self.submit(pool, scenario, below)
+
+    def _progress(self, row: dict) -> None:
+        done = len(self.rows)
+        elapsed = time.perf_counter() - self.start
+        rate = elapsed / done
+        left = self.submitted - done
+        flag = '' if row['crashes'] == 0 and row['road_exits'] == 0 else '  UNSAFE'
+        print(f'[{done:3d}/{self.submitted:3d}] {row["scenario"]:<17} n={row["n"]:4d} '
+              f'seed={row["seed"]} flow={row["flow_veh_h"]:7.0f} veh/h '
+              f'v={row["mean_speed_m_s"]:5.2f} m/s crashes={row["crashes"]} '
+              f'exits={row["road_exits"]} ({row["wall_time_s"]:.1f} s; '
+              f'elapsed {elapsed:.0f} s, ~{rate * left:.0f} s left){flag}', flush=True)
+
+
+def summarise(rows: list[dict], scenarios: list[str], jam_fraction: float) -> list[dict]:
+    """Capacity, critical density and maximum density of each scenario's FD.
+
+    The maximum density is the first density past the critical one at which the mean flow
+    over seeds is <= jam_fraction x capacity; where the grid never got there, the last
+    density simulated, with ``max_density_observed`` False.
+    """
+    out = []
+    for s in scenarios:
+        mine = [r for r in rows if r['scenario'] == s]
+        if not mine:
+            continue
+        ns = sorted({r['n'] for r in mine})
+        flows = {n: mean_flow(rows, s, n) for n in ns}
+        dens = {n: next(r['density_veh_km'] for r in mine if r['n'] == n) for n in ns}
+        peak = max(flows, key=flows.get)
+        capacity = flows[peak]
+        jam = [n for n in ns if n > peak and flows[n] <= jam_fraction * capacity]
+        out.append({'scenario': s, 'capacity_veh_h': round(capacity, 1),
+                    'critical_density_veh_km': dens[peak],
+                    'max_density_veh_km': dens[jam[0]] if jam else dens[ns[-1]],
+                    'max_density_observed': bool(jam), 'points': len(ns),
+                    'seeds': len({r['seed'] for r in mine}),
+                    'crashes': sum(r['crashes'] for r in mine),
+                    'road_exits': sum(r['road_exits'] for r in mine)})
+    return out
+
+
+def write_csv(path: str, columns: tuple[str, ...], rows: list[dict]) -> None:
+    """Write rows atomically (a temporary file renamed into place: never half a CSV)."""
+    tmp = f'{path}.tmp{os.getpid()}'
+    with open(tmp, 'w', newline='') as fh:
+        w = csv.DictWriter(fh, fieldnames=columns, extrasaction='ignore')
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(
+        prog='fd_sweep',
+        description='Run the paper\'s experiment (Section 4.G): the fundamental diagrams of '
+                    'the four scenarios, with crash and road-exit counts on every point.')
+    ap.add_argument('--family', default='paper', choices=('paper', 'common_cx'),
+                    help='preset family: "paper" (SPEC, the authors\' per-scenario c_x^ca) '
+                         'or "common_cx" (one c_x^ca = 5.0 for all) [%(default)s]')
+    ap.add_argument('--scenarios', nargs='+', default=None,
+                    help='scenario names (default: all four of the family)')
+    ap.add_argument('--raw-strategy', action='store_true',
+                    help='the strategy exactly as the paper writes it, without the safety '
+                         'layer')
+    ap.add_argument('--seeds', nargs='+', type=int, default=[1],
+                    help='seeds per point [%(default)s]')
+    ap.add_argument('--steps', type=int, default=6000, help='K, steps per run [%(default)s]')
+    ap.add_argument('--window', type=int, default=1500,
+                    help='flow averaged over the last WINDOW steps [%(default)s]')
+    ap.add_argument('--grid', nargs='+', type=int, default=None,
+                    help='numbers of vehicles (default: 50 100 ... 450)')
+    ap.add_argument('--grid-step', type=int, default=50,
+                    help='step of the grid extension past its end [%(default)s]')
+    ap.add_argument('--no-extend', dest='extend', action='store_false',
+                    help='do not extend the grid until flow is back to ~0')
+    ap.add_argument('--no-refine', dest='refine', action='store_false',
+                    help='do not add the point half a grid step below the jam')
+    ap.add_argument('--jam-fraction', type=float, default=0.02,
+                    help='flow <= this fraction of capacity counts as "back to ~0" '
+                         '[%(default)s]')
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+                    help='parallel worker processes [%(default)s]')
+    ap.add_argument('--engine', default='batch', choices=('batch', 'ros2'),
+                    help='batch: in-process engine; ros2: every point through the ROS 2 '
+                         'runtime (scripts/launch_ring.sh) [%(default)s]')
+    ap.add_argument('--out', default='results', help='output folder [%(default)s]')
+    ap.add_argument('--title', default=None, help='plot title')
+    ap.add_argument('--quick', action='store_true',
+                    help='smoke run: n = 50 150 250 350 450, K = 600, window 300, one '
+                         'seed, no extension')
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.grid = args.grid or [50, 150, 250, 350, 450]
+        args.steps, args.window, args.seeds = 600, 300, args.seeds[:1]
+        args.extend = args.refine = False
+    args.grid = sorted(set(args.grid or range(50, 451, 50)))
+    names = scenario_names(args.family)
+    args.scenarios = args.scenarios or names
+    for s in args.scenarios:
+        if s not in names:
+            ap.error(f'unknown scenario {s!r}: accepted are ' + ', '.join(names))
+    if args.steps <= 0:
+        ap.error(f'--steps={args.steps} is invalid: accepted range is an integer > 0')
+    if not 0 < args.window <= args.steps:
+        ap.error(f'--window={args.window} is invalid: accepted range is [1, {args.steps}]')
+    if args.jobs < 1:
+        ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    if any(n < 1 for n in args.grid) or args.grid_step < 2:
+        ap.error('--grid values must be >= 1 and --grid-step >= 2')
+    if not 0 <= args.jam_fraction < 1:
+        ap.error(f'--jam-fraction={args.jam_fraction} is invalid: accepted range is [0, 1)')
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
+    variant = 'paper strategy, no safety layer' if args.raw_strategy else 'with safety layer'
+    print(f'fd_sweep: family={args.family} ({variant}), scenarios={" ".join(args.scenarios)}'
+          f', grid={args.grid}, seeds={args.seeds}, K={args.steps}, window={args.window}, '
+          f'jobs={args.jobs}, engine={args.engine}', flush=True)
+    start = time.perf_counter()
+    rows = Sweep(args).run()
+    wall = time.perf_counter() - start
+    summary = summarise(rows, args.scenarios, args.jam_fraction)
+    fd_csv = os.path.join(args.out, 'fd.csv')
+    summary_csv = os.path.join(args.out, 'fd_summary.csv')
+    png = os.path.join(args.out, 'fd.png')
+    write_csv(fd_csv, FD_COLUMNS, rows)
+    write_csv(summary_csv, SUMMARY_COLUMNS, summary)
+    from .fd_plot import plot_fds
+    title = args.title or (f'TrafficFluid FDs ({args.family} presets, {variant}, '
+                           f'K={args.steps}, {len(args.seeds)} seed(s))')
+    plot_fds(rows, args.scenarios, png, title)
+    print(f'\n{"scenario":<18} {"capacity":>10} {"crit. dens.":>12} {"max dens.":>10} '
+          f'{"crashes":>8} {"exits":>6}')
+    for s in summary:
+        mark = '' if s['max_density_observed'] else '>='
+        print(f'{s["scenario"]:<18} {s["capacity_veh_h"]:>10.0f} '
+              f'{s["critical_density_veh_km"]:>12.0f} {mark:>2}{s["max_density_veh_km"]:>8.0f} '
+              f'{s["crashes"]:>8} {s["road_exits"]:>6}')
+    print(f'\nwrote {fd_csv}, {summary_csv}, {png} ({len(rows)} runs, wall {wall:.1f} s)')
+    unsafe = sum(r['crashes'] + r['road_exits'] for r in rows)
+    if unsafe and not args.raw_strategy:
+        print(f'WARNING: {unsafe} crash/road-exit events with the safety layer on',
+              file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
