@@ -157,6 +157,8 @@ log "colcon build in ros2_ws${*:+ (args: $*)}"
 if [ "$MODE" = ros-wheels ]; then
   log "(a colcon warning that .venv has no 'local_setup.*' files is expected)"
 fi
-(cd "$ROOT/ros2_ws" && "${COLCON[@]}" build "$@")
+# --symlink-install: edits to the Python packages take effect without a rebuild (a new
+# executable or package still needs one).
+(cd "$ROOT/ros2_ws" && "${COLCON[@]}" build --symlink-install "$@")
 log "workspace built ($(since "$t")); total $(since "$T0")"
 log "next: source scripts/env.sh"
