@@ -22,6 +22,11 @@ from __future__ import annotations
 
 import numpy as np
 
+# The road bounds keep each vehicle this far (m) inside the edge, so that the rounding of
+# the kinematics (about 1e-15 m) can never carry a vehicle that drives along the edge over
+# it. Without it, exits of 1e-16 m were counted in 6000-step runs.
+EDGE_MARGIN = 1e-6
+
 
 def boundary_accel_limit(distance: np.ndarray, speed: np.ndarray, u: float,
                          time_step: float) -> np.ndarray:
@@ -83,8 +88,10 @@ def bound_lateral(fy: np.ndarray, y: np.ndarray, vy: np.ndarray, vx: np.ndarray,
     f = np.clip(fy, -(beta * vx + vy) / t, (beta * vx - vy) / t)      # eq. (14), fixed sign
     f = np.clip(f, -uy_max, uy_max)                                   # technical
     half = 0.5 * width
-    upper = boundary_accel_limit(road_width - (y + half), vy, uy_max, t)   # left, eq. (10)
-    lower = -boundary_accel_limit(y - half, -vy, uy_max, t)               # right, eq. (10)
+    d_left = road_width - (y + half) - EDGE_MARGIN
+    d_right = y - half - EDGE_MARGIN
+    upper = boundary_accel_limit(d_left, vy, uy_max, t)                  # left, eq. (10)
+    lower = -boundary_accel_limit(d_right, -vy, uy_max, t)               # right, eq. (10)
     side_lower = np.full_like(f, -np.inf) if side_lower is None else side_lower
     side_upper = np.full_like(f, np.inf) if side_upper is None else side_upper
     # The road wins over the side bounds: clip them into the road's interval first.

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bounds import boundary_accel_limit
+from .bounds import EDGE_MARGIN, boundary_accel_limit
 from .neighbours import RingOrder, window
 from .params import Road, Strategy
 from .state import VehicleState
@@ -81,7 +81,8 @@ def gap_bound(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: S
     lateral_room = (0.5 * (state.width[ei] + state.width[j])
                     + (np.abs(state.vy[ei]) + np.abs(state.vy[j])) * h + s.uy_max * h * h)
     relevant = win.valid & (np.abs(state.y[ei] - state.y[j]) < lateral_room)
-    gap = win.distance - 0.5 * (state.length[ei] + state.length[j])
+    # EDGE_MARGIN: rounding of the kinematics must not turn a zero gap into an overlap
+    gap = win.distance - 0.5 * (state.length[ei] + state.length[j]) - EDGE_MARGIN
     limit = stopping_accel_limit(gap, state.vx[ei], state.vx[j], b, t)
     limit = np.where(relevant, limit, np.inf)
     return limit.min(axis=1) if limit.shape[1] else np.full(e.size, np.inf)
@@ -113,6 +114,7 @@ def lateral_bounds(state: VehicleState, ring: RingOrder, ego: np.ndarray, strate
         dy = state.y[j] - state.y[ei]
         gap = np.abs(dy) - 0.5 * (state.width[ei] + state.width[j])
         side = win.valid & (win.distance < long_room) & (gap >= 0.0)
+        gap = np.maximum(gap - 2.0 * EDGE_MARGIN, 0.0)
         toward = np.sign(dy)                       # +1: j is on the ego's left
         v_ego = state.vy[ei] * toward              # closing speeds, towards each other
         v_other = -state.vy[j] * toward
