@@ -186,12 +186,13 @@ def test_impossible_stopping_bound_gives_the_braking_limit():
     -v/T = -2.5 where that is enough to stop (v = 0.5)."""
     lim = stopping_accel_limit(np.array([0.0, 0.0]), np.array([30.0, 0.5]),
                                np.array([0.0, 0.0]), B, T)
-    assert np.isneginf(lim[0])
+    # v = 0.5: g0 = -0.1 - 0.0225, root argument 0.2025 + 0.45 - 9 * 0.1225 < 0 as well
+    assert np.isneginf(lim[0]) and np.isneginf(lim[1])
     f = bound_longitudinal(np.array([1.0, 1.0]), np.array([30.0, 0.5]),
                            np.array([30.0, 30.0]), lim, -4.5, 2.0, 0.2, T)
     assert np.all(np.isfinite(f))
     assert f[0] == -4.5
-    assert f[1] == pytest.approx(max(-4.5, -2.5) if np.isneginf(lim[1]) else min(1.0, lim[1]))
+    assert f[1] == pytest.approx(-2.5)
 
 
 # ---------------------------------------------------------------- safety layer, stopping
