@@ -247,9 +247,6 @@ def test_lateral_bounds_guard_side_by_side_pair():
     assert np.isposinf(upper[1])
 
 
-@pytest.mark.xfail(strict=True, reason='tf_core bug: neighbours.window masks candidates at '
-                   'ring distance 0 (neighbours.py:84, distance > 0.0), so a side-by-side '
-                   'neighbour at exactly the same x is never guarded')
 def test_lateral_bounds_guard_pair_at_the_same_x():
     state = _side_by_side(0.0)
     lower, upper = safety_layer.lateral_bounds(state, RingOrder.of(state.x),

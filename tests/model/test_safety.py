@@ -42,9 +42,6 @@ def test_side_by_side_touching_is_not_an_overlap():
     assert overlapping_pairs(state, ROAD_LENGTH) == {(0, 1)}
 
 
-@pytest.mark.xfail(strict=True, reason='tf_core bug: safety.overlapping_pairs misses two '
-                   'vehicles at exactly the same x: neighbours.window (neighbours.py:84) '
-                   'masks ring distance 0, so a full overlap is not counted as a crash')
 def test_overlap_at_the_same_x_is_counted():
     state = make_state([100.0, 100.0], [5.0, 5.5])
     assert overlapping_pairs(state, ROAD_LENGTH) == {(0, 1)}

@@ -108,10 +108,6 @@ def test_zones_increase_when_n_is_large_on_the_widened_road():
     assert not off_road(state, 11.9).any()
 
 
-@pytest.mark.xfail(strict=True, reason='tf_core bug: scenario.zone_layout (scenario.py:31) '
-                   'uses round(11.9 / 3.4) = round(3.5) = 4 (banker\'s rounding), so the '
-                   'widened road starts with 4 zones at every n; params.Placement says 3 '
-                   'on 10.2 m and on 11.9 m, and the paper divides into three zones')
 def test_widened_road_starts_with_three_zones():
     assert zone_layout(load_scenario('nominal_widened'), 50)[0] == 3
 

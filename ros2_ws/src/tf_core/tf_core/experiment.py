@@ -205,9 +205,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          'layer')
     ap.add_argument('--seeds', nargs='+', type=int, default=[1],
                     help='seeds per point [%(default)s]')
-    ap.add_argument('--steps', type=int, default=6000, help='K, steps per run [%(default)s]')
-    ap.add_argument('--window', type=int, default=1500,
-                    help='flow averaged over the last WINDOW steps [%(default)s]')
+    ap.add_argument('--steps', type=int, default=None,
+                    help='K, steps per run [6000; 600 with --quick]')
+    ap.add_argument('--window', type=int, default=None,
+                    help='flow averaged over the last WINDOW steps [1500; 300 with --quick]')
     ap.add_argument('--grid', nargs='+', type=int, default=None,
                     help='numbers of vehicles (default: 50 100 ... 450)')
     ap.add_argument('--grid-step', type=int, default=50,
@@ -227,13 +228,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--out', default='results', help='output folder [%(default)s]')
     ap.add_argument('--title', default=None, help='plot title')
     ap.add_argument('--quick', action='store_true',
-                    help='smoke run: n = 50 150 250 350 450, K = 600, window 300, one '
-                         'seed, no extension')
+                    help='smoke run: n = 50 150 250 350 450, K = 600, window 300 (unless '
+                         'given), one seed, no extension')
     args = ap.parse_args(argv)
     if args.quick:
         args.grid = args.grid or [50, 150, 250, 350, 450]
-        args.steps, args.window, args.seeds = 600, 300, args.seeds[:1]
+        args.steps = 600 if args.steps is None else args.steps
+        args.window = 300 if args.window is None else args.window
+        args.seeds = args.seeds[:1]
         args.extend = args.refine = False
+    args.steps = 6000 if args.steps is None else args.steps
+    args.window = 1500 if args.window is None else args.window
     args.grid = sorted(set(args.grid or range(50, 451, 50)))
     names = scenario_names(args.family)
     args.scenarios = args.scenarios or names

@@ -67,7 +67,8 @@ def _choose(win: Window, mag: np.ndarray, dy: np.ndarray, ids: np.ndarray, k: in
     lat = pick(dy)
     m = np.where(chosen, pick(mag), 0.0)
     norm = np.hypot(dist, lat)
-    safe_norm = np.where(chosen, norm, 1.0)
+    # identical centres (a crash already) have no line of centres: no force, never NaN
+    safe_norm = np.where(chosen & (norm > 0.0), norm, np.inf)
     fx = np.where(chosen, m * (sign_x * dist) / safe_norm, 0.0)
     fy = np.where(chosen, m * lat / safe_norm, 0.0)
     return Interaction(index=pick(win.index), magnitude=m, fx=fx, fy=fy, distance=dist,

@@ -25,7 +25,8 @@ class Window:
     Attributes:
         index: positions of the candidates in the full state arrays (valid where ``valid``).
         distance: ring distance from the ego vehicle to the candidate, m, > 0 where valid.
-        valid: candidate is within (0, max_distance] in the window's direction.
+        valid: candidate is within [0, max_distance] in the window's direction (0 only
+            for vehicles at exactly the same x, see :func:`window`).
     """
 
     index: np.ndarray
@@ -76,12 +77,18 @@ def window(ring: RingOrder, x: np.ndarray, road_length: float, ego: np.ndarray,
     m = int(count.max()) if count.size else 0
     cols = np.arange(m)
     step = 1 + cols if forward else -1 - cols
-    index = ring.order[(p[:, None] + step[None, :]) % n]
+    pos = p[:, None] + step[None, :]
+    index = ring.order[pos % n]
     if forward:
         distance = np.mod(x[index] - x_ego[:, None], road_length)
     else:
         distance = np.mod(x_ego[:, None] - x[index], road_length)
-    valid = (cols[None, :] < count[:, None]) & (distance > 0.0) & (distance <= max_distance)
+    # Vehicles at exactly the same x are ordered by their place in the sort (stable: by
+    # array position): the later one is ahead at distance 0. A candidate reached across the
+    # wrap at distance 0 is that same pair seen a lap away, and is dropped.
+    wrapped = (pos >= n) if forward else (pos < 0)
+    valid = ((cols[None, :] < count[:, None]) & (distance <= max_distance)
+             & ((distance > 0.0) | ~wrapped))
     return Window(index=index, distance=distance, valid=valid)
 
 

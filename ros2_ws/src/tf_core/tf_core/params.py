@@ -144,7 +144,7 @@ class Placement:
 
     Attributes:
         zone_width: lateral width of one initial zone ("lane"), m. The number of zones is
-            ``max(1, round(W / zone_width))`` (3 on 10.2 m and on 11.9 m), raised while the
+            ``max(1, floor(W / zone_width))`` (3 on 10.2 m and on 11.9 m), raised while the
             vehicles of one zone cannot fit longitudinally (see :mod:`tf_core.scenario`).
         jitter: half-width of the uniform lateral jitter phi, m. Paper: 0.5 m. It is shrunk
             when zones are so narrow that neighbouring zones could overlap laterally.

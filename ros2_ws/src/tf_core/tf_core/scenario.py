@@ -5,7 +5,7 @@ order, so a (scenario, n, seed) triple always yields the same vehicles.
 
 Zones (SPEC slip 4 and the open points): z zones of equal width W / z, centred at
 W (l - 1/2) / z, l = 1..z (1.7, 5.1, 8.5 m on the 10.2 m road). z starts at
-round(W / zone_width) and grows while one zone's vehicles (longest class plus the minimum
+floor(W / zone_width), the whole "lanes" the road holds (3 on 10.2 m and on 11.9 m), and grows while one zone's vehicles (longest class plus the minimum
 gap each) cannot fit in the ring length. The lateral jitter is shrunk to
 (W / z - w_max) / 2 when zones get so narrow that neighbours could overlap, so vehicles of
 different zones never overlap and every vehicle is fully on the road. If even the largest
@@ -28,7 +28,7 @@ def zone_layout(scenario: Scenario, n: int) -> tuple[int, float]:
     longest = max(length for length, _ in place.classes)
     widest = max(width for _, width in place.classes)
     z_max = max(1, math.floor(road.width / widest))
-    z = min(max(1, round(road.width / place.zone_width)), z_max)
+    z = min(max(1, math.floor(road.width / place.zone_width + 1e-9)), z_max)
     while z < z_max and math.ceil(n / z) * (longest + place.min_gap) > road.length:
         z += 1
     if math.ceil(n / z) * (longest + place.min_gap) > road.length:

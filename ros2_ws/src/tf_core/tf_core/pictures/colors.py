@@ -17,6 +17,7 @@ SPEED_STOPS: tuple[tuple[float, tuple[float, float, float]], ...] = (
     (40.0, (0.90, 0.25, 0.10)),    # red-orange
     (75.0, (0.98, 0.60, 0.10)),    # orange
     (95.0, (0.98, 0.88, 0.25)),    # yellow: a bit slower than desired
+    (97.5, (0.62, 0.86, 0.45)),    # yellow-green: the short way from yellow to blue
     (100.0, (0.45, 0.72, 0.95)),   # light blue: at the desired speed
     (120.0, (0.08, 0.20, 0.62)),   # dark blue: nudged above it (cap 1 + alpha = 120 %)
 )
