@@ -21,6 +21,11 @@ setup(
     entry_points={
         # Nodes will be added here as 'name = tf_metrics.module:main'; colcon installs
         # them in install/tf_metrics/lib/tf_metrics/, where 'ros2 run tf_metrics name' looks.
-        'console_scripts': [],
+        'console_scripts': [
+            'recorder = tf_metrics.recorder_node:main',
+            'markers_node = tf_metrics.markers_node:main',
+            'tf_replay = tf_metrics.replay:main',
+            'tf_export = tf_metrics.export:main',
+        ],
     },
 )

@@ -1,0 +1,264 @@
+"""``recorder``: write every topic of a TrafficFluid run into a rosbag2 bag (via rosbags).
+
+The stand-in for ``ros2 bag record`` where rosbag2 is not installed (ROS 2 from PyPI). Raw
+CDR bytes are written as received (no deserialisation), with each topic's message
+definition and type hash, so the bag reads in ``ros2 bag info``/``ros2 bag play``.
+
+Stopping: SIGINT (Ctrl-C) and SIGTERM only set a flag (no exception can tear a write in
+two); the main loop then takes what is already queued, closes the bag (MCAP summary or
+sqlite3 commit, metadata.yaml) and exits 0. Every ``flush_period_s`` what was written is
+flushed to disk, so even a SIGKILL loses at most that much (the bag then needs
+``ros2 bag reindex``, or ``mcap recover`` for MCAP). ``stop_at_step`` >= 0 makes the
+recorder finish by itself once it has recorded that WorldState step.
+
+Parameters (``--ros-args -p name:=value``):
+    topics (string[]): topics to record; default: the run's six topics (bag_io.RUN_TOPICS).
+    bag_path (string): the bag directory to create; default results/bags/run_<time>.
+    storage (string): mcap (default) or sqlite3.
+    qos_reliability (string): auto (default: reliable, or best effort when a publisher
+        offers only that, like ros2 bag record), reliable or best_effort.
+    qos_depth (int): history depth; 0 (default) = KEEP_ALL.
+    flush_period_s (double): flush interval, s (default 1.0; 0 = only at close).
+    stop_at_step (int): finish stop_grace_s after recording this WorldState step (default
+        -1: never), so that the Metrics and markers of the last step get in too.
+    stop_grace_s (double): see stop_at_step (default 1.0).
+    custom_data (string[]): "key=value" pairs stored in metadata.yaml custom_data.
+    status_period_s (double): progress log interval, s (default 10; 0 = off).
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import struct
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from . import bag_io
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def world_step(raw: bytes) -> int:
+    """The ``step`` of a serialized WorldState, read from the CDR bytes without decoding.
+
+    Layout (after the 4-byte encapsulation header): stamp.sec int32, stamp.nanosec uint32,
+    frame_id (uint32 length incl. NUL + bytes), padding to 8, step uint64.
+    """
+    little = raw[1] == 1
+    (flen,) = struct.unpack_from('<I' if little else '>I', raw, 4 + 8)
+    off = 8 + 4 + flen
+    off += (-off) % 8
+    (step,) = struct.unpack_from('<Q' if little else '>Q', raw, 4 + off)
+    return int(step)
+
+
+def _msg_class(msgtype: str) -> Any:
+    """The rclpy message class of 'pkg/msg/Type'."""
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def _qos_dict(q: QoSProfile) -> dict[str, Any]:
+    return {'history': 'keep_all' if q.history == HistoryPolicy.KEEP_ALL else 'keep_last',
+            'depth': int(q.depth),
+            'reliability': ('best_effort' if q.reliability == ReliabilityPolicy.BEST_EFFORT
+                            else 'reliable'),
+            'durability': ('transient_local' if q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                           else 'volatile')}
+
+
+class Recorder(Node):
+    """Subscribes to the configured topics (raw) and writes them into one bag."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('recorder', **kwargs)
+        p = self.declare_parameter
+        self.topics = list(p('topics', list(bag_io.RUN_TOPICS)).value)
+        bag_path = str(p('bag_path', '').value)
+        storage = str(p('storage', 'mcap').value)
+        self.reliability = str(p('qos_reliability', 'auto').value)
+        self.depth = int(p('qos_depth', 0).value)
+        self.flush_period = float(p('flush_period_s', 1.0).value)
+        self.stop_at_step = int(p('stop_at_step', -1).value)
+        self.stop_grace = float(p('stop_grace_s', 1.0).value)
+        custom = [str(s) for s in p('custom_data', ['']).value if str(s)]
+        self.status_period = float(p('status_period_s', 10.0).value)
+        if self.reliability not in ('auto', 'reliable', 'best_effort'):
+            raise ValueError(f'qos_reliability={self.reliability!r} is invalid: accepted '
+                             'are auto, reliable, best_effort')
+        if not bag_path:
+            bag_path = str(Path('results', 'bags', time.strftime('run_%Y%m%d_%H%M%S')))
+        Path(bag_path).parent.mkdir(parents=True, exist_ok=True)
+        data = dict(kv.split('=', 1) for kv in custom if '=' in kv)
+        data.setdefault('trafficfluid.recorder', 'tf_metrics recorder')
+        self.bag = bag_io.BagWriter(bag_path, storage=storage, custom_data=data)
+        self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.subs: dict[str, Any] = {}
+        self.sub_qos: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}
+        self.types: dict[str, str] = {t: bag_io.TOPIC_TYPES[t] for t in self.topics
+                                      if t in bag_io.TOPIC_TYPES}
+        self.last_step = -1
+        self.world_count = 0
+        self.done = False
+        self.finish_at: float | None = None
+        self._last_flush = time.monotonic()
+        self._last_status = time.monotonic()
+        self._t0 = time.monotonic()
+        for topic in self.topics:
+            self._ensure_subscription(topic)
+        self.timer = self.create_timer(0.2, self._tick)
+        self.get_logger().info(f'recording {len(self.topics)} topics into {bag_path} '
+                               f'({storage})')
+
+    # --- subscriptions ----------------------------------------------------------------------
+    def _wanted_qos(self, topic: str) -> tuple[ReliabilityPolicy, DurabilityPolicy]:
+        if self.reliability == 'reliable':
+            return ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+        if self.reliability == 'best_effort':
+            return ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE
+        infos = self.get_publishers_info_by_topic(topic)
+        if not infos:
+            return ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+        rel = (ReliabilityPolicy.RELIABLE
+               if all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+               else ReliabilityPolicy.BEST_EFFORT)
+        dur = (DurabilityPolicy.TRANSIENT_LOCAL
+               if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                      for i in infos)
+               else DurabilityPolicy.VOLATILE)
+        return rel, dur
+
+    def _ensure_subscription(self, topic: str) -> None:
+        if topic not in self.types:
+            found = dict(self.get_topic_names_and_types()).get(topic)
+            if not found:
+                return
+            self.types[topic] = found[0]
+        wanted = self._wanted_qos(topic)
+        if self.sub_qos.get(topic) == wanted:
+            return
+        if topic in self.subs:
+            self.destroy_subscription(self.subs.pop(topic))
+        rel, dur = wanted
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL if self.depth <= 0
+                         else HistoryPolicy.KEEP_LAST,
+                         depth=max(self.depth, 1), reliability=rel, durability=dur)
+        self.subs[topic] = self.create_subscription(
+            _msg_class(self.types[topic]), topic, self._callback(topic), qos, raw=True)
+        self.sub_qos[topic] = wanted
+
+    def _callback(self, topic: str):
+        is_world = topic == bag_io.WORLD_STATE
+
+        def cb(raw: bytes) -> None:
+            if self.done:
+                return
+            if not self.bag.has_topic(topic):
+                offered = [_qos_dict(i.qos_profile)
+                           for i in self.get_publishers_info_by_topic(topic)]
+                self.bag.add_topic(topic, self.types[topic], qos=offered)
+            t_ns = (self.get_clock().now().nanoseconds if self.use_sim_time
+                    else time.time_ns())
+            self.bag.write_raw(topic, t_ns, raw)
+            if is_world:
+                self.world_count += 1
+                self.last_step = world_step(raw)
+                if 0 <= self.stop_at_step <= self.last_step and self.finish_at is None:
+                    self.finish_at = time.monotonic() + self.stop_grace
+        return cb
+
+    def finished(self) -> bool:
+        """True once stop_at_step was recorded and the grace time has passed."""
+        return self.finish_at is not None and time.monotonic() >= self.finish_at
+
+    # --- housekeeping -----------------------------------------------------------------------
+    def _tick(self) -> None:
+        if self.done:
+            return
+        for topic in self.topics:
+            self._ensure_subscription(topic)
+        now = time.monotonic()
+        if self.flush_period > 0 and now - self._last_flush >= self.flush_period:
+            self.bag.flush()
+            self._last_flush = now
+        if self.status_period > 0 and now - self._last_status >= self.status_period:
+            self._last_status = now
+            self.get_logger().info(self.status())
+
+    def status(self) -> str:
+        total = sum(self.bag.counts.values())
+        dt = max(time.monotonic() - self._t0, 1e-9)
+        return (f'{total} messages ({total / dt:.0f}/s), {self.world_count} WorldStates, '
+                f'last step {self.last_step}')
+
+    def close(self) -> None:
+        """Close the bag (idempotent); subscriptions are dropped first."""
+        self.done = True
+        for topic in list(self.subs):
+            self.destroy_subscription(self.subs.pop(topic))
+        self.bag.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    stop = {'signal': None}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop['signal'] = signum
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, on_signal) for s in _STOP_SIGNALS}
+    try:
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    except ImportError:  # older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor()
+    node = None
+    rc = 0
+    try:
+        node = Recorder()
+        executor.add_node(node)
+        while stop['signal'] is None and not node.finished() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        # Take what is already queued (a short, bounded drain), then close.
+        if not node.finished():
+            deadline = time.monotonic() + 0.3
+            while time.monotonic() < deadline and rclpy.ok():
+                executor.spin_once(timeout_sec=0.02)
+        why = ('signal ' + signal.Signals(stop['signal']).name if stop['signal']
+               else f'step {node.last_step} reached' if node.finished() else 'shutdown')
+        for s in _STOP_SIGNALS:  # a second Ctrl-C must not interrupt the close
+            signal.signal(s, signal.SIG_IGN)
+        node.close()
+        node.get_logger().info(f'stopped ({why}); bag closed: {node.status()}')
+        print(f'recorder: closed {node.bag.path}: {node.status()}', flush=True)
+    except Exception as err:  # still try to leave a readable bag behind
+        rc = 1
+        print(f'recorder: error: {err!r}', file=sys.stderr, flush=True)
+        if node is not None:
+            try:
+                node.close()
+            except Exception as err2:  # noqa: BLE001
+                print(f'recorder: close failed: {err2!r}', file=sys.stderr)
+    finally:
+        if node is not None:
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        if rclpy.ok():
+            rclpy.shutdown()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    return rc
+
+
+if __name__ == '__main__':
+    sys.exit(main())
