@@ -1,0 +1,119 @@
+"""The recorder node as a real subprocess: complete runs, and SIGINT/SIGTERM mid-run."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import threading
+import time
+
+import pytest
+import yaml
+
+from tf_core import engine
+from tf_core.params import load_scenario
+from tf_metrics import bag_io, replay
+
+from .conftest import publisher_cmd, recorder_cmd
+
+pytestmark = pytest.mark.nodes
+
+
+class Lines:
+    """Collects a subprocess' stdout lines in a thread; wait_for(pred) polls them."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.lines: list[str] = []
+        self._t = threading.Thread(target=self._read, args=(proc,), daemon=True)
+        self._t.start()
+
+    def _read(self, proc: subprocess.Popen) -> None:
+        for line in proc.stdout:
+            self.lines.append(line.rstrip('\n'))
+
+    def wait_for(self, pred, timeout: float) -> str | None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for line in list(self.lines):
+                if pred(line):
+                    return line
+            time.sleep(0.02)
+        return None
+
+    def text(self) -> str:
+        return '\n'.join(self.lines)
+
+
+def _start(cmd, env) -> tuple[subprocess.Popen, Lines]:
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True)
+    return p, Lines(p)
+
+
+def _stop(p: subprocess.Popen) -> None:
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def test_complete_run_is_recorded_and_replays_exactly(tmp_path, ros_env):
+    bag = tmp_path / 'run'
+    k, w, n, seed = 150, 50, 80, 3
+    rec, rec_out = _start(recorder_cmd(bag, f'stop_at_step:={k}', 'stop_grace_s:=0.5'),
+                          ros_env)
+    pub, pub_out = _start(publisher_cmd('--n', str(n), '--seed', str(seed), '--steps', str(k),
+                                        '--window', str(w), '--metrics', '--rate', '300'),
+                          ros_env)
+    try:
+        assert rec.wait(timeout=60) == 0, rec_out.text()   # stops by itself after step k
+    finally:
+        _stop(pub)
+        _stop(rec)
+    assert pub_out.wait_for(lambda s: s.startswith('done'), 1), pub_out.text()
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    assert counts[bag_io.WORLD_STATE] == k + 1 and counts[bag_io.CLOCK] == k + 1
+    assert counts[bag_io.METRICS] == 1
+    assert meta['storage_identifier'] == 'mcap'
+    r = replay.replay(bag)
+    live = engine.run(load_scenario('nominal_nudging', measurement={'steps': k, 'window': w}),
+                      n, seed)
+    for f in ('density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
+              'detector_crossings', 'crashes', 'road_exits'):
+        assert getattr(r, f) == getattr(live, f), f
+    assert r.complete and r.metrics_equal and len(r.metrics_checks) == 1
+
+
+@pytest.mark.parametrize('sig, storage', [(signal.SIGINT, 'mcap'), (signal.SIGTERM, 'mcap'),
+                                          (signal.SIGTERM, 'sqlite3')])
+def test_signal_mid_run_leaves_a_readable_bag_with_every_step(tmp_path, ros_env, sig,
+                                                              storage):
+    bag = tmp_path / 'sig'
+    rec, rec_out = _start(recorder_cmd(bag, f'storage:={storage}'), ros_env)
+    pub, pub_out = _start(publisher_cmd('--n', '40', '--steps', '60', '--forever',
+                                        '--rate', '150'), ros_env)
+    try:
+        assert pub_out.wait_for(lambda s: s == 'published 150', 40), pub_out.text()
+        time.sleep(0.5)                  # every step published so far has been delivered
+        delivered = max(int(s.split()[1]) for s in pub_out.lines if s.startswith('published'))
+        rec.send_signal(sig)             # mid-run: the publisher goes on publishing
+        assert rec.wait(timeout=20) == 0, rec_out.text()
+    finally:
+        _stop(pub)
+        _stop(rec)
+    assert 'closed' in rec_out.text()
+    assert (bag / 'metadata.yaml').is_file()
+    with bag_io.BagReader(bag) as r:
+        steps = [fr.step for fr in r.world_frames()]
+        info = r.info()
+    assert steps == list(range(len(steps)))          # every step from 0, no gap
+    assert steps[-1] >= delivered
+    assert info.topics[bag_io.WORLD_STATE][1] == len(steps)
+    assert info.storage == storage
+    res = replay.replay(bag, window=10)
+    assert res.complete and res.last_step == steps[-1]
