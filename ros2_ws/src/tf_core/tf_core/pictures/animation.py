@@ -48,11 +48,19 @@ def animate(run: RunData, out: str, x0: float = 0.0, span: float = 200.0,
 
     rows = frame_rows(run, start, stop, every)
     W = run.road_width
-    height = width_in * 0.9 * (W + 1.2) / span + 1.2
-    fig, ax = plt.subplots(figsize=(width_in, height))
+    # Axes placed by hand (inches) so that the equal aspect fills them exactly.
+    left, right, top, bottom = 0.7, 0.25, 0.35, 0.9
+    ax_w = width_in - left - right
+    ax_h = ax_w * (W + 1.2) / span
+    height = top + bottom + ax_h
+    fig = plt.figure(figsize=(width_in, height))
+    ax = fig.add_axes((left / width_in, bottom / height, ax_w / width_in, ax_h / height))
+    cax = fig.add_axes((0.3, 0.3 / height, 0.4, 0.1 / height))
     cmap, norm = speed_cmap(), speed_norm()
-    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, orientation='horizontal',
-                 fraction=0.12, pad=0.35, aspect=60, label='speed vx / v_d (%)')
+    cb = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax,
+                      orientation='horizontal')
+    cb.set_label('speed vx / v_d (%)', fontsize=7, labelpad=1)
+    cb.ax.tick_params(labelsize=6)
     t0 = run.steps[rows[0]] * run.time_step
 
     def draw(i: int):
@@ -69,13 +77,13 @@ def animate(run: RunData, out: str, x0: float = 0.0, span: float = 200.0,
         ax.add_collection(coll)
         if labels:
             for j in range(pl.x.size):
-                ax.text(pl.x[j], pl.y[j], f'{pl.pct[j]:.0f}%', fontsize=6, ha='center',
+                ax.text(pl.x[j], pl.y[j], f'{pl.pct[j]:.0f}%', fontsize=5, ha='center',
                         va='center', zorder=3, clip_on=True)
         ax.set_title(f'{run.scenario}: n = {run.n}, step {int(run.steps[r])} '
-                     f'(t = {t:.1f} s)', fontsize=9)
-        ax.set_xlabel('x along the ring (m)', fontsize=8)
-        ax.set_ylabel('y (m)', fontsize=8)
-        ax.tick_params(labelsize=7)
+                     f'(t = {t:.1f} s)', fontsize=8, pad=3)
+        ax.set_xlabel('x along the ring (m)', fontsize=7, labelpad=1)
+        ax.set_ylabel('y (m)', fontsize=7)
+        ax.tick_params(labelsize=6)
         return (coll,)
 
     anim = FuncAnimation(fig, draw, frames=len(rows), blit=False)

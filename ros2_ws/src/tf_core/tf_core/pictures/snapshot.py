@@ -161,6 +161,6 @@ def vehicle_patches(fig) -> list:
 
 
 def save_snapshot(run: RunData, out: str, dpi: int = 110, **kwargs) -> str:
-    """Draw and save (PNG: palette-quantised, see output.save_figure); returns the path."""
+    """Draw and save (PNG in full colour: snapshots are small); returns the path."""
     from .output import save_figure
-    return save_figure(draw_snapshot(run, **kwargs), out, dpi=dpi)
+    return save_figure(draw_snapshot(run, **kwargs), out, dpi=dpi, palette=False)
