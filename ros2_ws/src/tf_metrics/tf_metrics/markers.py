@@ -1,0 +1,164 @@
+"""WorldState -> RViz2/Foxglove markers (pure function; ROS types only in to_marker_array).
+
+Fixed frame ``ring`` (FRAME_ID): metres, z up. Two layouts:
+
+* ``straight`` (default): the ring cut open at x = 0 and laid along the frame's x axis:
+  a marker's (x, y) is the vehicle's model position (x along the road in [0, L), y = 0 the
+  right road edge, y = W the left one). Vehicles are axis-aligned, as in the model's
+  overlap test.
+* ``circle``: the ring as a circle of circumference L centred at the origin, driven
+  counter-clockwise (angle 2 pi x / L); the right road edge (y = 0) is the outer circle.
+  Vehicles are turned tangent to the ring.
+
+Markers: namespace ``vehicles`` (one CUBE per live vehicle, id = vehicle_id, scale =
+length x width x height, coloured by 100 vx / v_d like the pictures; removed vehicles get a
+DELETE), ``road`` (LINE_STRIP right edge id 0, left edge id 1), ``detector`` (LINE_STRIP
+across the road at the detector, id 0), and optionally ``labels`` (TEXT_VIEW_FACING with the
+speed %, id = vehicle_id).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from tf_core.pictures.colors import DETECTOR_RGB, ROAD_EDGE_RGB, speed_pct, speed_rgb
+
+FRAME_ID = 'ring'
+LAYOUTS = ('straight', 'circle')
+STATUS_REMOVED = 2
+
+# visualization_msgs/Marker constants (numbers as in Marker.msg).
+TYPES = {'CUBE': 1, 'LINE_STRIP': 4, 'TEXT_VIEW_FACING': 9}
+ACTIONS = {'ADD': 0, 'DELETE': 2, 'DELETEALL': 3}
+
+
+def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
+    """(n, 4) quaternions (x, y, z, w) of rotations by yaw about z."""
+    yaw = np.asarray(yaw, dtype=float)
+    z = np.zeros_like(yaw)
+    return np.stack([z, z, np.sin(0.5 * yaw), np.cos(0.5 * yaw)], axis=-1)
+
+
+def place(x: np.ndarray, y: np.ndarray, road_length: float, road_width: float,
+          layout: str = 'straight') -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Frame coordinates (px, py) and yaw of model positions (x along the ring, y lateral)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if layout == 'straight':
+        return np.mod(x, road_length), y.copy(), np.zeros_like(x)
+    if layout == 'circle':
+        radius = road_length / (2.0 * math.pi)
+        theta = 2.0 * math.pi * np.mod(x, road_length) / road_length
+        r = radius + 0.5 * road_width - y
+        return r * np.cos(theta), r * np.sin(theta), theta + 0.5 * math.pi
+    raise ValueError(f'layout={layout!r} is invalid: accepted are ' + ', '.join(LAYOUTS))
+
+
+def _line(ns: str, mid: int, pts: np.ndarray, rgb: tuple, width: float) -> dict[str, Any]:
+    return {'ns': ns, 'id': mid, 'type': 'LINE_STRIP', 'action': 'ADD',
+            'position': (0.0, 0.0, 0.0), 'orientation': (0.0, 0.0, 0.0, 1.0),
+            'scale': (width, 0.0, 0.0), 'color': (*rgb, 1.0),
+            'points': [tuple(map(float, p)) for p in pts], 'text': ''}
+
+
+def road_markers(road_length: float, road_width: float, detector_x: float | None = None,
+                 layout: str = 'straight', line_width: float = 0.3) -> list[dict[str, Any]]:
+    """The two road edges (ns 'road', ids 0 right, 1 left) and the detector line."""
+    out = []
+    m = 721 if layout == 'circle' else 2
+    xs = np.linspace(0.0, road_length, m)
+    for mid, y_edge in ((0, 0.0), (1, road_width)):
+        px, py, _ = place(xs, np.full(m, y_edge), road_length, road_width, layout)
+        if layout == 'straight':
+            px[-1] = road_length
+        out.append(_line('road', mid, np.stack([px, py, np.zeros(m)], axis=-1),
+                         ROAD_EDGE_RGB, line_width))
+    if detector_x is not None:
+        px, py, _ = place(np.full(2, detector_x), np.array([0.0, road_width]),
+                          road_length, road_width, layout)
+        out.append(_line('detector', 0, np.stack([px, py, np.full(2, 0.05)], axis=-1),
+                         DETECTOR_RGB, line_width))
+    return out
+
+
+def vehicle_markers(state: Any, layout: str = 'straight', height: float = 1.5,
+                    labels: bool = False, alpha: float = 1.0) -> list[dict[str, Any]]:
+    """One CUBE per live vehicle (DELETE for removed ones), plus optional speed labels.
+
+    ``state``: anything with arrays vehicle_id, x, y, vx, length, width, desired_speed
+    (optionally status) and floats road_length, road_width (a WorldState message, a
+    bag_io.WorldFrame, ...).
+    """
+    L, W = float(state.road_length), float(state.road_width)
+    ids = np.asarray(state.vehicle_id, dtype=np.int64)
+    status = np.asarray(getattr(state, 'status', np.zeros(ids.size)), dtype=np.int64)
+    if status.size != ids.size:
+        status = np.zeros(ids.size, dtype=np.int64)
+    pct = speed_pct(state.vx, state.desired_speed)
+    rgb = speed_rgb(pct)
+    px, py, yaw = place(state.x, state.y, L, W, layout)
+    quat = _yaw_quat(yaw)
+    length = np.asarray(state.length, dtype=float)
+    width = np.asarray(state.width, dtype=float)
+    out: list[dict[str, Any]] = []
+    for i in range(ids.size):
+        vid = int(ids[i])
+        if status[i] == STATUS_REMOVED:
+            out.append({'ns': 'vehicles', 'id': vid, 'type': 'CUBE', 'action': 'DELETE'})
+            if labels:
+                out.append({'ns': 'labels', 'id': vid, 'type': 'TEXT_VIEW_FACING',
+                            'action': 'DELETE'})
+            continue
+        out.append({'ns': 'vehicles', 'id': vid, 'type': 'CUBE', 'action': 'ADD',
+                    'position': (float(px[i]), float(py[i]), 0.5 * height),
+                    'orientation': tuple(float(q) for q in quat[i]),
+                    'scale': (float(length[i]), float(width[i]), float(height)),
+                    'color': (*(float(c) for c in rgb[i]), float(alpha)), 'points': [],
+                    'text': ''})
+        if labels:
+            out.append({'ns': 'labels', 'id': vid, 'type': 'TEXT_VIEW_FACING',
+                        'action': 'ADD',
+                        'position': (float(px[i]), float(py[i]), height + 0.8),
+                        'orientation': (0.0, 0.0, 0.0, 1.0), 'scale': (0.0, 0.0, 1.0),
+                        'color': (1.0, 1.0, 1.0, 1.0), 'points': [],
+                        'text': f'{pct[i]:.0f}%'})
+    return out
+
+
+def world_markers(state: Any, detector_x: float | None = None, layout: str = 'straight',
+                  height: float = 1.5, labels: bool = False) -> list[dict[str, Any]]:
+    """Road, detector and vehicle markers of one state (see the module doc)."""
+    return (road_markers(float(state.road_length), float(state.road_width), detector_x,
+                         layout)
+            + vehicle_markers(state, layout=layout, height=height, labels=labels))
+
+
+def to_marker_array(markers: list[dict[str, Any]], stamp: Any = None,
+                    frame_id: str = FRAME_ID) -> Any:
+    """A visualization_msgs/MarkerArray (rclpy message) of marker dicts."""
+    from geometry_msgs.msg import Point
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker, MarkerArray
+    arr = MarkerArray()
+    for d in markers:
+        m = Marker()
+        m.header.frame_id = frame_id
+        if stamp is not None:
+            m.header.stamp = stamp
+        m.ns, m.id = d['ns'], int(d['id'])
+        m.type, m.action = TYPES[d['type']], ACTIONS[d['action']]
+        if d['action'] == 'ADD':
+            p, q, s, c = d['position'], d['orientation'], d['scale'], d['color']
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = p
+            (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
+             m.pose.orientation.w) = q
+            m.scale.x, m.scale.y, m.scale.z = s
+            m.color = ColorRGBA(r=c[0], g=c[1], b=c[2], a=c[3])
+            if d.get('points'):
+                m.points = [Point(x=a, y=b, z=z) for a, b, z in d['points']]
+            m.text = d.get('text', '')
+        arr.markers.append(m)
+    return arr
