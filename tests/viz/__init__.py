@@ -1,0 +1,2 @@
+"""Pictures and marker tests. A package, so module names never clash with the other test
+directories."""

@@ -1,0 +1,133 @@
+"""Markers: one CUBE per live vehicle to scale, road edges, detector; the node throttles."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from tf_core.pictures import colors
+from tf_metrics import bag_io, markers
+
+
+@pytest.fixture(scope='module')
+def frame(tmp_path_factory):
+    """A recorded WorldFrame of 50 vehicles at step 40, two of them marked removed."""
+    path = tmp_path_factory.mktemp('mk') / 'b'
+    bag_io.write_batch_bag(path, 'moderate_nudging', 50, 3, clock=False,
+                           overrides={'measurement': {'steps': 40, 'window': 10}})
+    with bag_io.BagReader(path) as r:
+        fr = [f for f in r.world_frames()][-1]
+    fr.status = fr.status.copy()
+    fr.status[[4, 17]] = bag_io.STATUS_REMOVED
+    return fr
+
+
+def _by(ms, ns, action='ADD'):
+    return [m for m in ms if m['ns'] == ns and m['action'] == action]
+
+
+def test_cubes_to_scale_coloured_like_the_pictures(frame):
+    ms = markers.world_markers(frame, detector_x=500.0)
+    cubes = _by(ms, 'vehicles')
+    assert len(cubes) == frame.n - 2 and all(m['type'] == 'CUBE' for m in cubes)
+    assert sorted(m['id'] for m in _by(ms, 'vehicles', 'DELETE')) == [4, 17]
+    pct = colors.speed_pct(frame.vx, frame.desired_speed)
+    for m in cubes:
+        i = m['id']
+        assert m['position'][:2] == (float(frame.x[i]), float(frame.y[i]))
+        assert m['scale'][:2] == (float(frame.length[i]), float(frame.width[i]))
+        assert np.allclose(m['color'][:3], colors.speed_rgb(pct[i]))
+        assert m['orientation'] == (0.0, 0.0, 0.0, 1.0)
+    road = _by(ms, 'road')
+    assert [m['type'] for m in road] == ['LINE_STRIP'] * 2
+    assert road[0]['points'] == [(0.0, 0.0, 0.0), (1000.0, 0.0, 0.0)]
+    assert road[1]['points'][1] == (1000.0, frame.road_width, 0.0)
+    (det,) = _by(ms, 'detector')
+    assert [p[:2] for p in det['points']] == [(500.0, 0.0), (500.0, frame.road_width)]
+
+
+def test_circle_layout_and_labels(frame):
+    ms = markers.world_markers(frame, layout='circle', labels=True)
+    radius = frame.road_length / (2 * math.pi)
+    for m in _by(ms, 'vehicles'):
+        i = m['id']
+        r = math.hypot(*m['position'][:2])
+        assert r == pytest.approx(radius + 0.5 * frame.road_width - frame.y[i])
+        theta = 2 * math.pi * frame.x[i] / frame.road_length
+        yaw = 2 * math.atan2(m['orientation'][2], m['orientation'][3])
+        assert math.cos(yaw - theta - math.pi / 2) == pytest.approx(1.0)
+    assert len(_by(ms, 'labels')) == frame.n - 2
+    assert len(_by(ms, 'road')[0]['points']) == 721
+    with pytest.raises(ValueError, match='accepted are straight, circle'):
+        markers.world_markers(frame, layout='spiral')
+
+
+@pytest.mark.nodes
+def test_marker_array_message(frame):
+    from visualization_msgs.msg import Marker
+    arr = markers.to_marker_array(markers.world_markers(frame, detector_x=500.0))
+    cubes = [m for m in arr.markers if m.type == Marker.CUBE and m.action == Marker.ADD]
+    assert len(cubes) == frame.n - 2
+    assert {m.header.frame_id for m in arr.markers} == {'ring'}
+    assert sum(m.action == Marker.DELETE for m in arr.markers) == 2
+    strips = [m for m in arr.markers if m.type == Marker.LINE_STRIP]
+    assert len(strips) == 3 and all(len(m.points) == 2 for m in strips)
+
+
+@pytest.mark.nodes
+def test_markers_node_publishes_throttled(frame, monkeypatch):
+    """In process: 40 WorldStates in 1 s at rate_hz 5 give about 5 MarkerArrays, the last
+    one with every live vehicle."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from tf_msgs.msg import WorldState
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from tf_metrics.markers_node import MarkersNode
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=81)          # this area's range: 60-99
+    try:
+        node = MarkersNode(context=ctx, parameter_overrides=[
+            Parameter('rate_hz', value=5.0)])
+        peer = rclpy.create_node('peer', context=ctx)
+        got: list = []
+        peer.create_subscription(MarkerArray, '/trafficfluid/markers', got.append,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        pub = peer.create_publisher(WorldState, '/trafficfluid/world/state', 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(peer)
+        th = threading.Thread(target=ex.spin, daemon=True)
+        th.start()
+        end = time.monotonic() + 10
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(0.3)
+        msg = WorldState()
+        msg.road_length, msg.road_width = frame.road_length, frame.road_width
+        msg.scenario = frame.scenario
+        msg.vehicle_id = frame.vehicle_id.astype(np.uint32).tolist()
+        for name in ('x', 'y', 'vx', 'vy', 'length', 'width', 'desired_speed'):
+            setattr(msg, name, getattr(frame, name).tolist())
+        msg.status = frame.status.astype(np.uint8).tolist()
+        for k in range(40):
+            msg.step = k
+            pub.publish(msg)
+            time.sleep(0.025)
+        time.sleep(0.6)
+        ex.shutdown()
+        th.join(timeout=5)
+    finally:
+        rclpy.shutdown(context=ctx)
+    assert 2 <= len(got) <= 9, len(got)
+    cubes = [m for m in got[-1].markers if m.ns == 'vehicles' and m.action == Marker.ADD]
+    assert len(cubes) == frame.n - 2
+    (det,) = [m for m in got[-1].markers if m.ns == 'detector']
+    assert det.points[0].x == 500.0                  # the moderate_nudging preset: L/2
