@@ -52,7 +52,7 @@ def plot_fds(rows: list[dict], scenarios: list[str], path: str, title: str) -> N
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(loc='upper right', fontsize=9)
+    ax.legend(loc='lower left', fontsize=9, framealpha=0.9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
