@@ -26,8 +26,11 @@ FD_COLUMNS = ('scenario', 'family', 'safety_layer', 'engine', 'n', 'seed', 'step
               'density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
               'detector_crossings', 'crashes', 'road_exits', 'wall_time_s')
 SUMMARY_COLUMNS = ('scenario', 'capacity_veh_h', 'critical_density_veh_km',
-                   'max_density_veh_km', 'max_density_observed', 'points', 'seeds',
-                   'crashes', 'road_exits')
+                   'max_density_veh_km', 'max_density_observed', 'plateau_min_veh_km',
+                   'plateau_max_veh_km', 'points', 'seeds', 'crashes', 'road_exits')
+# Densities whose mean flow is within this fraction of the capacity form the FD's plateau
+# (the critical density alone is noisy on a flat top).
+PLATEAU_FRACTION = 0.95
 
 
 @dataclass(frozen=True)
@@ -157,7 +160,8 @@ def summarise(rows: list[dict], scenarios: list[str], jam_fraction: float) -> li
 
     The maximum density is the first density past the critical one at which the mean flow
     over seeds is <= jam_fraction x capacity; where the grid never got there, the last
-    density simulated, with ``max_density_observed`` False.
+    density simulated, with ``max_density_observed`` False. The plateau is the range of
+    densities with mean flow >= PLATEAU_FRACTION x capacity.
     """
     out = []
     for s in scenarios:
@@ -170,7 +174,9 @@ def summarise(rows: list[dict], scenarios: list[str], jam_fraction: float) -> li
         peak = max(flows, key=flows.get)
         capacity = flows[peak]
         jam = [n for n in ns if n > peak and flows[n] <= jam_fraction * capacity]
+        plateau = [dens[n] for n in ns if flows[n] >= PLATEAU_FRACTION * capacity]
         out.append({'scenario': s, 'capacity_veh_h': round(capacity, 1),
+                    'plateau_min_veh_km': min(plateau), 'plateau_max_veh_km': max(plateau),
                     'critical_density_veh_km': dens[peak],
                     'max_density_veh_km': dens[jam[0]] if jam else dens[ns[-1]],
                     'max_density_observed': bool(jam), 'points': len(ns),
