@@ -10,3 +10,6 @@ uint32 vehicle_id
 float64 ax
 # Lateral acceleration (m/s^2), positive towards the left edge.
 float64 ay
+# The commanding node, "<fully qualified node name>@<host>:<pid>" (text, unitless); the
+# world detects two nodes commanding one vehicle_id by it.
+string sender

@@ -41,9 +41,9 @@ float64[] length
 float64[] width
 # Desired (free-flow) speed of the vehicle (m/s).
 float64[] desired_speed
-# Longitudinal acceleration applied in the step that led here (m/s^2).
+# Longitudinal acceleration applied in the step that led here (m/s^2); NaN at step 0.
 float64[] ax
-# Lateral acceleration applied in the step that led here (m/s^2).
+# Lateral acceleration applied in the step that led here (m/s^2); NaN at step 0.
 float64[] ay
 # Per-vehicle status this step (unitless): one of the STATUS_* constants above.
 uint8[] status
@@ -59,3 +59,27 @@ uint64 fallback_commands
 uint64 rejected_commands
 # Commands that arrived after their step had been computed.
 uint64 late_commands
+
+# Commands rejected, by reason (counts, cumulative; each also counts in rejected_commands).
+# For a step ahead of the one being computed.
+uint64 rejected_wrong_step
+# A second command for the same vehicle and step.
+uint64 rejected_duplicate
+# NaN or infinite ax or ay.
+uint64 rejected_non_finite
+# A vehicle_id the world does not simulate.
+uint64 rejected_unknown_vehicle
+# BeaconFrames re-sent after a step timeout (count, cumulative; startup repeats excluded).
+uint64 frame_resends
+
+# The run's settings, so that a metrics node measures exactly as the batch engine.
+# Preset family of the scenario (text, unitless).
+string family
+# True when the strategy runs with the safety layer (unitless).
+bool safety_layer
+# K: the step at which the run ends (steps).
+uint64 steps
+# Flow window: the last `window` steps of the run are measured (steps).
+uint64 window
+# Position of the virtual detector along the ring (m).
+float64 detector_x
