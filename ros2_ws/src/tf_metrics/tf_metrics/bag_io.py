@@ -39,6 +39,7 @@ TOPIC_TYPES: dict[str, str] = {
 RUN_TOPICS: tuple[str, ...] = tuple(TOPIC_TYPES)
 TF_MSGS = ('AccelCommand', 'BeaconFrame', 'Metrics', 'WorldState')
 STORAGES = ('mcap', 'sqlite3')
+COMPRESSIONS = ('none', 'zstd')
 
 # WorldState.status values.
 STATUS_LIVE, STATUS_FALLBACK, STATUS_REMOVED = 0, 1, 2
@@ -125,17 +126,23 @@ class BagWriter:
     """
 
     def __init__(self, path: str | os.PathLike, storage: str = 'mcap',
-                 custom_data: dict[str, str] | None = None) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
+                 custom_data: dict[str, str] | None = None,
+                 compression: str = 'none') -> None:
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
         if storage not in STORAGES:
             raise BagError(f'storage={storage!r} is invalid: accepted are '
                            + ', '.join(STORAGES))
+        if compression not in COMPRESSIONS or (compression == 'zstd' and storage != 'mcap'):
+            raise BagError(f'compression={compression!r} is invalid: accepted are none, '
+                           'and zstd with mcap storage')
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f'{self.path} exists already; a bag is never overwritten')
         self.storage = storage
         plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
         self._writer = Writer(self.path, version=9, storage_plugin=plugin)
+        if compression == 'zstd':  # MCAP chunk compression, read natively by rosbag2's mcap
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         for key, value in (custom_data or {}).items():
             self._writer.set_custom_data(str(key), str(value))
         self._writer.open()
@@ -212,28 +219,61 @@ def sim_ns(step: int, time_step: float) -> int:
     return int(round(step * time_step * 1e9))
 
 
+_NUMPY = {'bool': np.bool_, 'byte': np.uint8, 'char': np.uint8, 'int8': np.int8,
+          'uint8': np.uint8, 'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32,
+          'uint32': np.uint32, 'int64': np.int64, 'uint64': np.uint64,
+          'float32': np.float32, 'float64': np.float64}
+
+
+def _default(spec: tuple) -> Any:
+    """The zero value of a rosbags field spec (nodetype, details)."""
+    from rosbags.interfaces import Nodetype
+    kind, detail = spec
+    if kind == Nodetype.BASE:
+        name = detail[0]
+        return '' if name in ('string', 'wstring') else False if name == 'bool' else (
+            0.0 if name.startswith('float') else 0)
+    if kind == Nodetype.NAME:
+        return make_msg(detail)
+    inner, size = detail
+    if inner[0] == Nodetype.BASE and inner[1][0] in _NUMPY:
+        return np.zeros(size if kind == Nodetype.ARRAY else 0, dtype=_NUMPY[inner[1][0]])
+    return [_default(inner) for _ in range(size)] if kind == Nodetype.ARRAY else []
+
+
+def make_msg(msgtype: str, **values: Any) -> Any:
+    """A rosbags message object: the given fields, every other field at its zero value.
+
+    Fields that the type (as its .msg text defines it now) does not have are dropped, so
+    writers keep working while the interfaces grow.
+    """
+    store = typestore()
+    _, fdefs = store.fielddefs[msgtype]
+    kw = {name: values[name] if name in values else _default(spec) for name, spec in fdefs}
+    return store.types[msgtype](**kw)
+
+
 def world_state_msg(step: int, time_step: float, road_length: float, road_width: float,
                     scenario: str, seed: int, vehicle_id: np.ndarray, x: np.ndarray,
                     y: np.ndarray, vx: np.ndarray, vy: np.ndarray, length: np.ndarray,
                     width: np.ndarray, desired_speed: np.ndarray, ax: np.ndarray,
-                    ay: np.ndarray, status: np.ndarray | None = None, crashes: int = 0,
-                    road_exits: int = 0, fallback_commands: int = 0,
-                    rejected_commands: int = 0, late_commands: int = 0):
-    """A tf_msgs/WorldState rosbags object from arrays (sorted by vehicle_id)."""
-    WorldState = typestore().types['tf_msgs/msg/WorldState']
+                    ay: np.ndarray, status: np.ndarray | None = None, **counters: Any):
+    """A tf_msgs/WorldState rosbags object from arrays (sorted by vehicle_id).
+
+    ``counters``: any other WorldState field (crashes, road_exits, steps, window,
+    detector_x, family, safety_layer, ...); the rest are zero.
+    """
     n = len(x)
     f8 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
-    return WorldState(
+    return make_msg(
+        'tf_msgs/msg/WorldState',
         header=header(sim_ns(step, time_step)), step=int(step), time_step=float(time_step),
         road_length=float(road_length), road_width=float(road_width), scenario=str(scenario),
         seed=int(seed), vehicle_id=np.asarray(vehicle_id, dtype=np.uint32), x=f8(x), y=f8(y),
         vx=f8(vx), vy=f8(vy), length=f8(length), width=f8(width),
         desired_speed=f8(desired_speed), ax=f8(ax), ay=f8(ay),
         status=(np.zeros(n, dtype=np.uint8) if status is None
-                else np.asarray(status, dtype=np.uint8)),
-        crashes=int(crashes), road_exits=int(road_exits),
-        fallback_commands=int(fallback_commands), rejected_commands=int(rejected_commands),
-        late_commands=int(late_commands))
+                else np.asarray(status, dtype=np.uint8)), **counters)
 
 
 def clock_msg(stamp_ns: int):
@@ -245,12 +285,13 @@ def clock_msg(stamp_ns: int):
 def write_batch_bag(path: str | os.PathLike, scenario_name: str, n: int, seed: int,
                     steps: int | None = None, family: str = 'paper',
                     storage: str = 'mcap', overrides: dict | None = None,
-                    clock: bool = True):
+                    clock: bool = True, compression: str = 'none'):
     """Run the batch engine and write its trajectory as a bag of WorldStates (+ /clock).
 
     Row k of the trajectory is the state at step k; WorldState ax/ay at step k are the
-    accelerations applied in the step k-1 -> k (0 at step 0), as the world node publishes.
-    The run's measurement settings go into metadata custom_data (trafficfluid.*).
+    accelerations applied in the step k-1 -> k (NaN at step 0), as the world node
+    publishes. The run's settings go into each WorldState (family, safety_layer, steps,
+    window, detector_x, where the interface has them) and into metadata custom_data.
     Returns the engine's RunResult (with the trajectory).
     """
     from tf_core import engine
@@ -268,19 +309,22 @@ def write_batch_bag(path: str | os.PathLike, scenario_name: str, n: int, seed: i
               'trafficfluid.detector_x': repr(sc.detector_x),
               'trafficfluid.source': 'tf_metrics.bag_io.write_batch_bag'}
     tr = res.trajectory
-    zeros = np.zeros(n)
-    with BagWriter(path, storage=storage, custom_data=custom) as bag:
+    nan = np.full(n, np.nan)
+    settings = {'family': family, 'safety_layer': bool(sc.strategy.safety_layer),
+                'steps': k_steps, 'window': min(meas.window, k_steps),
+                'detector_x': float(sc.detector_x)}
+    with BagWriter(path, storage=storage, custom_data=custom, compression=compression) as bag:
         bag.add_topic(WORLD_STATE, TOPIC_TYPES[WORLD_STATE])
         if clock:
             bag.add_topic(CLOCK, TOPIC_TYPES[CLOCK])
         for k in range(k_steps + 1):
             t_ns = sim_ns(k, meas.time_step)
-            ax = zeros if k == 0 else tr['fx'][k - 1]
-            ay = zeros if k == 0 else tr['fy'][k - 1]
+            ax = nan if k == 0 else tr['fx'][k - 1]
+            ay = nan if k == 0 else tr['fy'][k - 1]
             msg = world_state_msg(k, meas.time_step, sc.road.length, sc.road.width, sc.name,
                                   seed, init.vehicle_id, tr['x'][k], tr['y'][k], tr['vx'][k],
                                   tr['vy'][k], init.length, init.width, init.desired_speed,
-                                  ax, ay)
+                                  ax, ay, **settings)
             if clock:
                 bag.write(CLOCK, t_ns, clock_msg(t_ns))
             bag.write(WORLD_STATE, t_ns, msg)
@@ -317,6 +361,12 @@ class WorldFrame:
     fallback_commands: int
     rejected_commands: int
     late_commands: int
+    # The run's settings, when the WorldState carries them (None otherwise or when 0/'').
+    family: str | None = None
+    safety_layer: bool | None = None
+    run_steps: int | None = None
+    run_window: int | None = None
+    detector_x: float | None = None
 
     @property
     def n(self) -> int:
@@ -342,6 +392,10 @@ def frame_from_msg(msg: Any, bag_time_ns: int = 0) -> WorldFrame:
     kw: dict[str, Any] = {}
     for name in _ARRAYS:
         kw[name] = np.asarray(getattr(msg, name))
+    if getattr(msg, 'steps', 0):
+        kw.update(family=str(msg.family) or None, safety_layer=bool(msg.safety_layer),
+                  run_steps=int(msg.steps), run_window=int(msg.window) or None,
+                  detector_x=float(msg.detector_x))
     return WorldFrame(bag_time_ns=int(bag_time_ns),
                       stamp_ns=int(st.sec) * 1_000_000_000 + int(st.nanosec),
                       step=int(msg.step), time_step=float(msg.time_step),
@@ -501,9 +555,13 @@ def load_trajectory(path: str | os.PathLike, start: int | None = None,
 
 
 def detector_x_of(path: str | os.PathLike, road_length: float, scenario: str) -> float:
-    """The detector position of a recorded run: Metrics, custom data, preset, else L/2."""
+    """The detector position of a recorded run: WorldState, Metrics, custom data, preset,
+    else L/2."""
     with BagReader(path) as bag:
         info = bag.info()
+        first = next(bag.world_frames(), None)
+        if first is not None and first.detector_x is not None:
+            return first.detector_x
         for m in reversed(bag.metrics()):
             return float(m['detector_x'])
     if 'trafficfluid.detector_x' in info.custom_data:

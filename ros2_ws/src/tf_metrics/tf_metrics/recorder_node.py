@@ -15,6 +15,7 @@ Parameters (``--ros-args -p name:=value``):
     topics (string[]): topics to record; default: the run's six topics (bag_io.RUN_TOPICS).
     bag_path (string): the bag directory to create; default results/bags/run_<time>.
     storage (string): mcap (default) or sqlite3.
+    compression (string): none (default) or zstd (MCAP chunk compression).
     qos_reliability (string): auto (default: reliable, or best effort when a publisher
         offers only that, like ros2 bag record), reliable or best_effort.
     qos_depth (int): history depth; 0 (default) = KEEP_ALL.
@@ -84,6 +85,7 @@ class Recorder(Node):
         self.topics = list(p('topics', list(bag_io.RUN_TOPICS)).value)
         bag_path = str(p('bag_path', '').value)
         storage = str(p('storage', 'mcap').value)
+        compression = str(p('compression', 'none').value)
         self.reliability = str(p('qos_reliability', 'auto').value)
         self.depth = int(p('qos_depth', 0).value)
         self.flush_period = float(p('flush_period_s', 1.0).value)
@@ -99,7 +101,8 @@ class Recorder(Node):
         Path(bag_path).parent.mkdir(parents=True, exist_ok=True)
         data = dict(kv.split('=', 1) for kv in custom if '=' in kv)
         data.setdefault('trafficfluid.recorder', 'tf_metrics recorder')
-        self.bag = bag_io.BagWriter(bag_path, storage=storage, custom_data=data)
+        self.bag = bag_io.BagWriter(bag_path, storage=storage, custom_data=data,
+                                    compression=compression)
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self.subs: dict[str, Any] = {}
         self.sub_qos: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}

@@ -89,7 +89,14 @@ class ReplayResult:
 def _settings(bag: bag_io.BagReader, first: bag_io.WorldFrame, steps: int | None,
               window: int | None, detector_x: float | None,
               metrics: list[dict[str, Any]]) -> tuple[int | None, int | None, float]:
-    """(K, W, detector x): arguments first, then the bag's custom data, Metrics, preset."""
+    """(K, W, detector x): arguments, the WorldState's run settings, the bag's custom data,
+    the recorded Metrics, the scenario preset, in this order."""
+    if steps is None and first.run_steps:
+        steps = first.run_steps
+    if window is None and first.run_window:
+        window = first.run_window
+    if detector_x is None and first.detector_x is not None:
+        detector_x = first.detector_x
     custom = bag.info().custom_data
     if steps is None and 'trafficfluid.steps' in custom:
         steps = int(custom['trafficfluid.steps'])
@@ -123,11 +130,13 @@ def replay(path: str | Path, steps: int | None = None, window: int | None = None
 
     Args:
         path: the bag directory.
-        steps: K, the run's last step (default: the bag's custom data, else the last
-            recorded step).
-        window: W (default: custom data, the recorded Metrics' window_steps, the scenario
-            preset's window); capped at K as the engine does.
-        detector_x: detector position, m (default: custom data, Metrics, preset, L/2).
+        steps: K, the run's last step (default: the WorldState's ``steps``, the bag's
+            custom data, else the last recorded step).
+        window: W (default: the WorldState's ``window``, custom data, the recorded
+            Metrics' window_steps, the scenario preset's window); capped at K as the
+            engine does.
+        detector_x: detector position, m (default: the WorldState's ``detector_x``,
+            custom data, Metrics, preset, L/2).
     """
     path = Path(path)
     with bag_io.BagReader(path) as bag:
