@@ -21,11 +21,15 @@ def _metadata(path: Path) -> dict:
 
 
 def _installed_hash(msgtype: str) -> str | None:
-    """The RIHS01 hash rosidl generated for a type (its .json in the ament index)."""
+    """The RIHS01 hash rosidl generated for a type (its .json in the ament index); None
+    when there is none, or when tf_msgs' build is older than its .msg (being edited)."""
     pkg, _, name = msgtype.split('/')
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         f = Path(prefix, 'share', pkg, 'msg', f'{name}.json')
         if f.is_file():
+            src = Path(prefix, 'share', pkg, 'msg', f'{name}.msg').resolve()
+            if pkg == 'tf_msgs' and src.stat().st_mtime > f.resolve().stat().st_mtime:
+                return None
             hashes = json.loads(f.read_text())['type_hashes']
             return next(h['hash_string'] for h in hashes if h['type_name'] == msgtype)
     return None
@@ -81,7 +85,7 @@ def test_trajectory_reads_back_exactly(small_bag):
     # ax/ay at step k are the accelerations of the step k-1 -> k.
     assert np.array_equal(tr.ax[1:], res.trajectory['fx'][:-1])
     assert np.array_equal(tr.ay[1:], res.trajectory['fy'][:-1])
-    assert not tr.ax[0].any()
+    assert np.isnan(tr.ax[0]).all()                          # the world's convention
     from tf_core.params import load_scenario
     init = initial_state(load_scenario(SMALL['scenario_name'], **SMALL['overrides']),
                          SMALL['n'], SMALL['seed'])
@@ -102,6 +106,18 @@ def test_sqlite3_storage_and_thinned_reading(tmp_path):
     tr = bag_io.load_trajectory(path, start=10, stop=30, every=5)
     assert tr.steps.tolist() == [10, 15, 20, 25, 30]
     assert np.array_equal(tr.x, res.trajectory['x'][10:31:5])
+
+
+def test_zstd_chunks(tmp_path):
+    path = tmp_path / 'z'
+    res = bag_io.write_batch_bag(path, 'no_nudging', 30, 1, compression='zstd',
+                                 overrides={'measurement': {'steps': 20, 'window': 10}})
+    meta = _metadata(path)
+    assert meta['compression_mode'] == ''             # chunk-level: inside the MCAP file
+    assert b'zstd' in (path / 'z.mcap').read_bytes()  # the chunks' compression field
+    assert np.array_equal(bag_io.load_trajectory(path).vx, res.trajectory['vx'])
+    with pytest.raises(bag_io.BagError, match='zstd with mcap'):
+        bag_io.BagWriter(tmp_path / 'q', storage='sqlite3', compression='zstd')
 
 
 def test_writer_refuses_to_overwrite_and_bad_storage(small_bag, tmp_path):

@@ -89,12 +89,14 @@ def test_complete_run_is_recorded_and_replays_exactly(tmp_path, ros_env):
     assert r.complete and r.metrics_equal and len(r.metrics_checks) == 1
 
 
-@pytest.mark.parametrize('sig, storage', [(signal.SIGINT, 'mcap'), (signal.SIGTERM, 'mcap'),
-                                          (signal.SIGTERM, 'sqlite3')])
+@pytest.mark.parametrize('sig, storage, compression', [(signal.SIGINT, 'mcap', 'zstd'),
+                                                       (signal.SIGTERM, 'mcap', 'none'),
+                                                       (signal.SIGTERM, 'sqlite3', 'none')])
 def test_signal_mid_run_leaves_a_readable_bag_with_every_step(tmp_path, ros_env, sig,
-                                                              storage):
+                                                              storage, compression):
     bag = tmp_path / 'sig'
-    rec, rec_out = _start(recorder_cmd(bag, f'storage:={storage}'), ros_env)
+    rec, rec_out = _start(recorder_cmd(bag, f'storage:={storage}',
+                                       f'compression:={compression}'), ros_env)
     pub, pub_out = _start(publisher_cmd('--n', '40', '--steps', '60', '--forever',
                                         '--rate', '150'), ros_env)
     try:
@@ -115,5 +117,6 @@ def test_signal_mid_run_leaves_a_readable_bag_with_every_step(tmp_path, ros_env,
     assert steps[-1] >= delivered
     assert info.topics[bag_io.WORLD_STATE][1] == len(steps)
     assert info.storage == storage
-    res = replay.replay(bag, window=10)
+    # (--forever goes past the run's declared 60 steps: replay up to what was recorded.)
+    res = replay.replay(bag, steps=steps[-1], window=10)
     assert res.complete and res.last_step == steps[-1]

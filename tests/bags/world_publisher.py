@@ -52,10 +52,14 @@ def world_state(k: int, sc, seed: int, init, tr: dict, row: int) -> WorldState:
     m.vx, m.vy = _d(tr['vx'][row]), _d(tr['vy'][row])
     m.length, m.width = _d(init.length), _d(init.width)
     m.desired_speed = _d(init.desired_speed)
-    zeros = np.zeros(n)
-    m.ax = _d(zeros if row == 0 else tr['fx'][row - 1])
-    m.ay = _d(zeros if row == 0 else tr['fy'][row - 1])
+    nan = np.full(n, np.nan)
+    m.ax = _d(nan if row == 0 else tr['fx'][row - 1])
+    m.ay = _d(nan if row == 0 else tr['fy'][row - 1])
     m.status = array.array('B', bytes(n))
+    if hasattr(m, 'steps'):   # the run's settings, where the interface has them
+        m.family, m.safety_layer = 'paper', sc.strategy.safety_layer
+        m.steps, m.window = sc.measurement.steps, sc.measurement.window
+        m.detector_x = sc.detector_x
     return m
 
 
