@@ -66,6 +66,25 @@ def test_circle_layout_and_labels(frame):
         markers.world_markers(frame, layout='spiral')
 
 
+def test_cube_lists_hold_every_live_vehicle_to_scale(frame):
+    ms = markers.world_markers(frame, style='cube_lists')
+    lists = _by(ms, 'vehicle_classes')
+    assert all(m['type'] == 'CUBE_LIST' for m in lists)
+    live = frame.status != bag_io.STATUS_REMOVED
+    assert sum(len(m['points']) for m in lists) == int(live.sum())
+    classes = set(zip(frame.length[live].tolist(), frame.width[live].tolist()))
+    assert {m['scale'][:2] for m in lists} == classes
+    for m in lists:
+        assert len(m['colors']) == len(m['points'])
+        for (px, py, _), col in zip(m['points'], m['colors']):
+            i = int(np.flatnonzero((frame.x == px) & (frame.y == py))[0])
+            assert (frame.length[i], frame.width[i]) == m['scale'][:2]
+            pct = colors.speed_pct(frame.vx[i], frame.desired_speed[i])
+            assert np.allclose(col[:3], colors.speed_rgb(pct))
+    with pytest.raises(ValueError, match="accepted is layout 'straight'"):
+        markers.world_markers(frame, layout='circle', style='cube_lists')
+
+
 @pytest.mark.nodes
 def test_marker_array_message(frame):
     from visualization_msgs.msg import Marker
@@ -76,6 +95,10 @@ def test_marker_array_message(frame):
     assert sum(m.action == Marker.DELETE for m in arr.markers) == 2
     strips = [m for m in arr.markers if m.type == Marker.LINE_STRIP]
     assert len(strips) == 3 and all(len(m.points) == 2 for m in strips)
+    arr = markers.to_marker_array(markers.world_markers(frame, style='cube_lists'))
+    lists = [m for m in arr.markers if m.type == Marker.CUBE_LIST]
+    assert sum(len(m.points) for m in lists) == frame.n - 2
+    assert all(len(m.colors) == len(m.points) for m in lists)
 
 
 @pytest.mark.nodes

@@ -15,6 +15,11 @@ length x width x height, coloured by 100 vx / v_d like the pictures; removed veh
 DELETE), ``road`` (LINE_STRIP right edge id 0, left edge id 1), ``detector`` (LINE_STRIP
 across the road at the detector, id 0), and optionally ``labels`` (TEXT_VIEW_FACING with the
 speed %, id = vehicle_id).
+
+Cost: a MarkerArray of 450 CUBEs takes ~130 ms to build and serialise in rclpy (nested
+messages are slow), so markers_node throttles. ``cube_lists`` is the cheap alternative for
+the straight layout: one CUBE_LIST per vehicle size class (namespace ``vehicle_classes``,
+points and per-point colours; ~10x cheaper), vehicles still to scale.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ LAYOUTS = ('straight', 'circle')
 STATUS_REMOVED = 2
 
 # visualization_msgs/Marker constants (numbers as in Marker.msg).
-TYPES = {'CUBE': 1, 'LINE_STRIP': 4, 'TEXT_VIEW_FACING': 9}
+TYPES = {'CUBE': 1, 'LINE_STRIP': 4, 'CUBE_LIST': 6, 'TEXT_VIEW_FACING': 9}
 ACTIONS = {'ADD': 0, 'DELETE': 2, 'DELETEALL': 3}
 
 
@@ -128,12 +133,53 @@ def vehicle_markers(state: Any, layout: str = 'straight', height: float = 1.5,
     return out
 
 
+def cube_lists(state: Any, height: float = 1.5, max_classes: int = 64) -> list[dict[str, Any]]:
+    """Live vehicles as one CUBE_LIST per (length, width) class, straight layout only.
+
+    Ids are 0, 1, ... in the order of the sorted classes; each has ``points`` (centres)
+    and ``colors`` (speed colours). Raises ValueError past ``max_classes`` classes.
+    """
+    status = np.asarray(getattr(state, 'status', np.zeros(len(state.x))), dtype=np.int64)
+    if status.size != len(state.x):
+        status = np.zeros(len(state.x), dtype=np.int64)
+    live = status != STATUS_REMOVED
+    length = np.asarray(state.length, dtype=float)
+    width = np.asarray(state.width, dtype=float)
+    rgb = speed_rgb(speed_pct(state.vx, state.desired_speed))
+    px, py, _ = place(state.x, state.y, float(state.road_length), float(state.road_width))
+    classes = sorted(set(zip(length[live].tolist(), width[live].tolist())))
+    if len(classes) > max_classes:
+        raise ValueError(f'{len(classes)} vehicle size classes: more than max_classes='
+                         f'{max_classes}; use CUBE markers')
+    out = []
+    for cid, (ln, wd) in enumerate(classes):
+        idx = np.flatnonzero(live & (length == ln) & (width == wd))
+        out.append({'ns': 'vehicle_classes', 'id': cid, 'type': 'CUBE_LIST', 'action': 'ADD',
+                    'position': (0.0, 0.0, 0.5 * height),
+                    'orientation': (0.0, 0.0, 0.0, 1.0), 'scale': (ln, wd, float(height)),
+                    'color': (1.0, 1.0, 1.0, 1.0),
+                    'points': [(float(px[i]), float(py[i]), 0.0) for i in idx],
+                    'colors': [(*(float(c) for c in rgb[i]), 1.0) for i in idx], 'text': ''})
+    return out
+
+
 def world_markers(state: Any, detector_x: float | None = None, layout: str = 'straight',
-                  height: float = 1.5, labels: bool = False) -> list[dict[str, Any]]:
-    """Road, detector and vehicle markers of one state (see the module doc)."""
-    return (road_markers(float(state.road_length), float(state.road_width), detector_x,
-                         layout)
-            + vehicle_markers(state, layout=layout, height=height, labels=labels))
+                  height: float = 1.5, labels: bool = False,
+                  style: str = 'cubes') -> list[dict[str, Any]]:
+    """Road, detector and vehicle markers of one state (see the module doc).
+
+    ``style``: 'cubes' (one CUBE per vehicle) or 'cube_lists' (straight layout only).
+    """
+    road = road_markers(float(state.road_length), float(state.road_width), detector_x,
+                        layout)
+    if style == 'cube_lists':
+        if layout != 'straight':
+            raise ValueError("style='cube_lists' is invalid with layout "
+                             f"{layout!r}: accepted is layout 'straight'")
+        return road + cube_lists(state, height=height)
+    if style != 'cubes':
+        raise ValueError(f'style={style!r} is invalid: accepted are cubes, cube_lists')
+    return road + vehicle_markers(state, layout=layout, height=height, labels=labels)
 
 
 def to_marker_array(markers: list[dict[str, Any]], stamp: Any = None,
@@ -159,6 +205,8 @@ def to_marker_array(markers: list[dict[str, Any]], stamp: Any = None,
             m.color = ColorRGBA(r=c[0], g=c[1], b=c[2], a=c[3])
             if d.get('points'):
                 m.points = [Point(x=a, y=b, z=z) for a, b, z in d['points']]
+            if d.get('colors'):
+                m.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for r, g, b, a in d['colors']]
             m.text = d.get('text', '')
         arr.markers.append(m)
     return arr

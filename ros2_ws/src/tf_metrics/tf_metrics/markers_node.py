@@ -9,6 +9,8 @@ Parameters (``--ros-args -p name:=value``):
     frame_id (string): default ring.
     height (double): vehicle cube height, m (default 1.5).
     labels (bool): also a speed-% text per vehicle (default false).
+    style (string): cubes (default: one CUBE per vehicle) or cube_lists (one CUBE_LIST per
+        vehicle size class, ~10x cheaper for hundreds of vehicles; straight layout only).
     detector_x (double): detector position, m; < 0 (default): the scenario preset's, else
         L/2.
 """
@@ -51,10 +53,15 @@ class MarkersNode(Node):
         self.frame_id = str(p('frame_id', markers.FRAME_ID).value)
         self.height = float(p('height', 1.5).value)
         self.labels = bool(p('labels', False).value)
+        self.style = str(p('style', 'cubes').value)
         self.detector_x = float(p('detector_x', -1.0).value)
         if self.layout not in markers.LAYOUTS:
             raise ValueError(f'layout={self.layout!r} is invalid: accepted are '
                              + ', '.join(markers.LAYOUTS))
+        if self.style not in ('cubes', 'cube_lists') or (
+                self.style == 'cube_lists' and self.layout != 'straight'):
+            raise ValueError(f'style={self.style!r} is invalid: accepted are cubes, and '
+                             'cube_lists with layout straight')
         if not rate > 0:
             raise ValueError(f'rate_hz={rate} is invalid: accepted range is > 0')
         self.latest: WorldState | None = None
@@ -89,7 +96,7 @@ class MarkersNode(Node):
             return
         dicts = markers.world_markers(msg, detector_x=self._detector(msg),
                                       layout=self.layout, height=self.height,
-                                      labels=self.labels)
+                                      labels=self.labels, style=self.style)
         self.pub.publish(markers.to_marker_array(dicts, stamp=msg.header.stamp,
                                                  frame_id=self.frame_id))
         self.sent_step = int(msg.step)
