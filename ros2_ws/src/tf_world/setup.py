@@ -19,8 +19,10 @@ setup(
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
-        # Nodes will be added here as 'name = tf_world.module:main'; colcon installs
-        # them in install/tf_world/lib/tf_world/, where 'ros2 run tf_world name' looks.
-        'console_scripts': [],
+        # colcon installs them in install/tf_world/lib/tf_world/, where
+        # 'ros2 run tf_world world' looks.
+        'console_scripts': [
+            'world = tf_world.world_node:main',
+        ],
     },
 )

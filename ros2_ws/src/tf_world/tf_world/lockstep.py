@@ -1,0 +1,300 @@
+"""The lock-step barrier of the world: which commands count for a step, and when to stop
+waiting. Pure Python (no ROS), so every rule is unit-testable; the world node is a thin
+adapter around it.
+
+Policy (the world never integrates step k -> k+1 before one of these holds):
+
+1. Every live vehicle's command for step k has been accepted. This is the normal case.
+2. Step timeout (``step_timeout_s``, wall time since the frame of step k was sent, or
+   re-sent) with commands still missing: the world re-sends the BeaconFrame of step k
+   (counted in ``frame_resends``) and waits again, up to ``max_resends`` times.
+3. After ``max_resends`` resends and one more timeout: the missing vehicles get the
+   fallback command (:func:`fallback_command`; counted per vehicle in
+   ``fallback_commands``, status FALLBACK in that step's WorldState) and the step is
+   integrated. The world logs the ids that fell back.
+
+Startup (step 0) is a handshake, not a timeout policy: the frame of step 0 is repeated every
+``startup_repeat_s`` (not counted as resends) until all vehicles answered; after
+``startup_timeout_s`` the run fails with the list of missing vehicle ids. Vehicles answer
+every repeat, so the second and later answers for step 0 (whether they arrive before or
+after step 0 is integrated) are counted in ``startup_repeats`` only, not as duplicates or
+late commands: they are the handshake, not faults.
+
+What is accepted, for the step k being collected (each rejection counted by reason;
+rejected commands are never applied):
+
+- ``step < k``: LATE (counted in ``late``; its step has been integrated already).
+- ``step > k``: WRONG_STEP (rejected).
+- unknown ``vehicle_id``: UNKNOWN_VEHICLE (rejected).
+- NaN or infinite ``ax``/``ay``: NON_FINITE (rejected; the vehicle may still answer).
+- a second command for the same vehicle and step: DUPLICATE (rejected; the first stays).
+  A vehicle answering a re-sent frame produces these: they are harmless and counted.
+- a command for a known vehicle from another sender than the first one that commanded it:
+  :class:`DuplicateVehicleError` (two nodes claim one vehicle id; the run fails).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, fields
+from typing import Callable, Iterable
+
+import numpy as np
+
+FALLBACKS = ('brake', 'coast')
+
+
+class Verdict(enum.Enum):
+    """What became of one offered command."""
+
+    ACCEPTED = 'accepted'
+    LATE = 'late'
+    WRONG_STEP = 'wrong_step'
+    DUPLICATE = 'duplicate'
+    NON_FINITE = 'non_finite'
+    UNKNOWN_VEHICLE = 'unknown_vehicle'
+
+
+class Action(enum.Enum):
+    """What the world must do now (answer of :meth:`LockStep.poll`)."""
+
+    WAIT = 'wait'              # keep waiting (or: the step is complete, integrate it)
+    RESEND = 'resend'          # re-send the current frame
+    FALLBACK = 'fallback'      # give up on the missing vehicles: fallback commands
+    FAIL = 'fail'              # startup timed out: the run fails
+
+
+class DuplicateVehicleError(RuntimeError):
+    """Two senders command the same vehicle id."""
+
+    def __init__(self, vehicle_id: int, first: str, second: str) -> None:
+        super().__init__(f'duplicate vehicle id {vehicle_id}: commanded by {first!r} and by '
+                         f'{second!r} (two nodes claim one vehicle; vehicle ids must be '
+                         'unique across hosts)')
+        self.vehicle_id, self.first, self.second = vehicle_id, first, second
+
+
+@dataclass(frozen=True)
+class Policy:
+    """Timeouts and fallback of the barrier (see the module docstring).
+
+    Attributes:
+        step_timeout_s: wall seconds to wait for a step's commands before re-sending.
+        max_resends: re-sends of one step's frame before the fallback applies (>= 0).
+        fallback: 'brake' (strongest admissible deceleration, lateral speed to 0) or
+            'coast' (zero accelerations).
+        startup_timeout_s: wall seconds for all vehicles to answer step 0.
+        startup_repeat_s: period of the repeated step-0 frame during startup.
+    """
+
+    step_timeout_s: float = 2.0
+    max_resends: int = 3
+    fallback: str = 'brake'
+    startup_timeout_s: float = 60.0
+    startup_repeat_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ('step_timeout_s', 'startup_timeout_s', 'startup_repeat_s'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f'{name}={v!r} is invalid: accepted range is > 0 s')
+        if not (isinstance(self.max_resends, int) and self.max_resends >= 0):
+            raise ValueError(f'max_resends={self.max_resends!r} is invalid: accepted range '
+                             'is an integer >= 0')
+        if self.fallback not in FALLBACKS:
+            raise ValueError(f'fallback={self.fallback!r} is invalid: accepted are '
+                             + ', '.join(FALLBACKS))
+
+
+@dataclass
+class Counters:
+    """Cumulative counts since step 0 (published in every WorldState)."""
+
+    fallback: int = 0
+    late: int = 0
+    rejected_wrong_step: int = 0
+    rejected_duplicate: int = 0
+    rejected_non_finite: int = 0
+    rejected_unknown_vehicle: int = 0
+    frame_resends: int = 0
+    startup_repeats: int = 0
+
+    @property
+    def rejected(self) -> int:
+        """All rejected commands (late ones are counted apart)."""
+        return (self.rejected_wrong_step + self.rejected_duplicate + self.rejected_non_finite
+                + self.rejected_unknown_vehicle)
+
+    def as_dict(self) -> dict[str, int]:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d['rejected'] = self.rejected
+        return d
+
+
+_COUNTER_OF = {Verdict.LATE: 'late', Verdict.WRONG_STEP: 'rejected_wrong_step',
+               Verdict.DUPLICATE: 'rejected_duplicate',
+               Verdict.NON_FINITE: 'rejected_non_finite',
+               Verdict.UNKNOWN_VEHICLE: 'rejected_unknown_vehicle'}
+
+
+class LockStep:
+    """Collects the commands of one step at a time for a fixed set of vehicles.
+
+    Args:
+        vehicle_ids: the ids the world simulates, in state order.
+        policy: the timeout policy.
+        clock: monotonic time source in seconds (injectable for tests).
+    """
+
+    def __init__(self, vehicle_ids: Iterable[int], policy: Policy = Policy(),
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.ids = np.asarray(list(vehicle_ids), dtype=np.int64)
+        self.index = {int(v): i for i, v in enumerate(self.ids)}
+        if len(self.index) != self.ids.size:
+            raise ValueError('vehicle_ids holds duplicate ids')
+        self.policy = policy
+        self.clock = clock
+        self.counters = Counters()
+        self.owner: dict[int, str] = {}
+        n = self.ids.size
+        self.ax = np.zeros(n)
+        self.ay = np.zeros(n)
+        self.got = np.zeros(n, dtype=bool)
+        self.received = 0
+        self.step = 0
+        self.resends = 0
+        self.started = self.clock()
+        self.sent_at = self.started
+        self.last_verdict: Verdict | None = None
+
+    @property
+    def n(self) -> int:
+        return int(self.ids.size)
+
+    @property
+    def complete(self) -> bool:
+        """True when every vehicle's command for the current step has been accepted."""
+        return self.received == self.n
+
+    def missing_ids(self) -> list[int]:
+        """Ids whose command for the current step is still missing."""
+        return [int(v) for v in self.ids[~self.got]]
+
+    def begin(self, step: int) -> None:
+        """Start collecting step ``step`` (its frame is being sent now)."""
+        self.step = int(step)
+        self.got[:] = False
+        self.received = 0
+        self.resends = 0
+        self.sent_at = self.clock()
+
+    def sent(self) -> None:
+        """The current frame has just been (re-)sent: restart the step timeout."""
+        self.sent_at = self.clock()
+
+    def offer(self, step: int, vehicle_id: int, ax: float, ay: float,
+              sender: str = '') -> Verdict:
+        """Offer one command; returns its verdict (see the module docstring).
+
+        Raises:
+            DuplicateVehicleError: a second sender commands a known vehicle id.
+        """
+        i = self.index.get(int(vehicle_id))
+        if i is None:
+            return self._count(Verdict.UNKNOWN_VEHICLE)
+        first = self.owner.setdefault(int(vehicle_id), sender)
+        if first != sender:
+            raise DuplicateVehicleError(int(vehicle_id), first, sender)
+        if step == 0 and self.step > 0 and math.isfinite(ax) and math.isfinite(ay):
+            self.counters.startup_repeats += 1     # an answer to a startup repeat
+            self.last_verdict = Verdict.LATE
+            return Verdict.LATE
+        if step < self.step:
+            return self._count(Verdict.LATE)
+        if step > self.step:
+            return self._count(Verdict.WRONG_STEP)
+        if not (math.isfinite(ax) and math.isfinite(ay)):
+            return self._count(Verdict.NON_FINITE)
+        if self.got[i]:
+            if step == 0:
+                self.counters.startup_repeats += 1
+                self.last_verdict = Verdict.DUPLICATE
+                return Verdict.DUPLICATE
+            return self._count(Verdict.DUPLICATE)
+        self.got[i] = True
+        self.received += 1
+        self.ax[i] = ax
+        self.ay[i] = ay
+        self.last_verdict = Verdict.ACCEPTED
+        return Verdict.ACCEPTED
+
+    def _count(self, verdict: Verdict) -> Verdict:
+        name = _COUNTER_OF[verdict]
+        setattr(self.counters, name, getattr(self.counters, name) + 1)
+        self.last_verdict = verdict
+        return verdict
+
+    def poll(self) -> Action:
+        """The timeout policy: what to do now while the current step is incomplete.
+
+        RESEND and FALLBACK are acted upon by the caller (re-send the frame, or call
+        :meth:`commands` with fallback values). During startup (step 0) the answer is
+        RESEND every ``startup_repeat_s`` (not counted) and FAIL after
+        ``startup_timeout_s``.
+        """
+        if self.complete:
+            return Action.WAIT
+        now = self.clock()
+        p = self.policy
+        if self.step == 0:
+            if now - self.started >= p.startup_timeout_s:
+                return Action.FAIL
+            if now - self.sent_at >= p.startup_repeat_s:
+                self.sent_at = now
+                return Action.RESEND
+            return Action.WAIT
+        if now - self.sent_at < p.step_timeout_s:
+            return Action.WAIT
+        if self.resends < p.max_resends:
+            self.resends += 1
+            self.counters.frame_resends += 1
+            self.sent_at = now
+            return Action.RESEND
+        return Action.FALLBACK
+
+    def commands(self, fallback_ax: np.ndarray | None = None,
+                 fallback_ay: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray,
+                                                                 np.ndarray]:
+        """(ax, ay, fell_back) of the current step, in state order.
+
+        Vehicles without an accepted command get the fallback values (arrays over all
+        vehicles; only the missing entries are used) and are counted in ``fallback``.
+        """
+        ax, ay = self.ax.copy(), self.ay.copy()
+        fell_back = ~self.got
+        k = int(np.count_nonzero(fell_back))
+        if k:
+            if fallback_ax is None or fallback_ay is None:
+                raise ValueError(f'{k} command(s) missing and no fallback given')
+            ax[fell_back] = fallback_ax[fell_back]
+            ay[fell_back] = fallback_ay[fell_back]
+            self.counters.fallback += k
+        return ax, ay, fell_back
+
+
+def fallback_command(fallback: str, vx: np.ndarray, vy: np.ndarray, time_step: float,
+                     ux_min: float, uy_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """The fallback accelerations of every vehicle (m/s^2).
+
+    'brake': ax = max(ux_min, -vx/T) (the strongest admissible deceleration, never
+    reversing), ay = clip(-vy/T, -uy_max, uy_max) (stop drifting sideways). 'coast': zero.
+    """
+    if fallback == 'coast':
+        return np.zeros_like(vx), np.zeros_like(vy)
+    if fallback == 'brake':
+        ax = np.maximum(ux_min, -vx / time_step)
+        ay = np.clip(-vy / time_step, -uy_max, uy_max)
+        return ax, ay
+    raise ValueError(f'fallback={fallback!r} is invalid: accepted are ' + ', '.join(FALLBACKS))

@@ -1,0 +1,82 @@
+"""The named QoS profiles of the TrafficFluid runtime: the one place they are defined.
+
+Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "QoS"):
+
+- V2V (beacons, commands): BEST_EFFORT by default. Across processes RELIABLE showed
+  multi-second stalls from heartbeat repair at n = 450 (shared/ROS2-ON-PIP.md) and was
+  slower in our benchmark; the lock-step world recovers a lost frame or command by its
+  timeout policy (resend the frame), so best effort loses no correctness. ``reliable`` is
+  available (parameter ``v2v_reliability``) for networks that drop packets.
+- The shared command topic is KEEP_ALL on the world's side: one reader receives n commands
+  per step in a burst; with KEEP_LAST(10) the reader history silently overwrote commands
+  and steps never completed (ROS2-ON-PIP.md). Writers keep a few samples (one per step).
+- WorldState: RELIABLE, KEEP_ALL on readers (the metrics node must see every step; the
+  world waits for its subscribers before step 0). The writer keeps the last 100 steps.
+- /clock: RELIABLE writer, depth 1 (matches rclpy's best-effort TimeSource readers and
+  reliable tools alike). Metrics: RELIABLE, depth 10.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+V2V_RELIABILITY = ('best_effort', 'reliable')
+DEFAULT_V2V_RELIABILITY = 'best_effort'
+# Samples a vehicle's command writer keeps (it publishes one per step; a resend of a frame
+# makes a second one for the same step).
+COMMAND_WRITER_DEPTH = 8
+# A vehicle needs the newest frame only; frames come one per step in lock step.
+BEACON_READER_DEPTH = 2
+WORLD_STATE_WRITER_DEPTH = 100
+
+
+def _reliability(name: str) -> ReliabilityPolicy:
+    if name not in V2V_RELIABILITY:
+        raise ValueError(f'v2v_reliability={name!r} is invalid: accepted are '
+                         + ', '.join(V2V_RELIABILITY))
+    return (ReliabilityPolicy.RELIABLE if name == 'reliable'
+            else ReliabilityPolicy.BEST_EFFORT)
+
+
+def beacon_writer(reliability: str = DEFAULT_V2V_RELIABILITY) -> QoSProfile:
+    """The world's BeaconFrame writer."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=_reliability(reliability),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def beacon_reader(reliability: str = DEFAULT_V2V_RELIABILITY) -> QoSProfile:
+    """A CAV's BeaconFrame reader."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=BEACON_READER_DEPTH,
+                      reliability=_reliability(reliability),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def command_writer(reliability: str = DEFAULT_V2V_RELIABILITY) -> QoSProfile:
+    """A CAV's AccelCommand writer."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=COMMAND_WRITER_DEPTH,
+                      reliability=_reliability(reliability),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def command_reader(reliability: str = DEFAULT_V2V_RELIABILITY) -> QoSProfile:
+    """The world's reader of the shared command topic: KEEP_ALL (never depth < n)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                      reliability=_reliability(reliability),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+WORLD_STATE_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                                depth=WORLD_STATE_WRITER_DEPTH,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
+WORLD_STATE_READER = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
+CLOCK_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+METRICS_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+METRICS_READER = METRICS_WRITER

@@ -1,0 +1,423 @@
+"""The world node: the ring road, stepped in lock step with the CAV nodes.
+
+Each step k it publishes the V2V BeaconFrame of step k (all vehicles' beacons, one
+structure-of-arrays message: the world stands in for the radio), waits for one
+AccelCommand per vehicle for step k (the barrier and its timeout policy are
+:mod:`tf_world.lockstep`), integrates k -> k+1 with :func:`tf_core.kinematics.advance`,
+and publishes /clock and the WorldState of step k+1. The order of operations is the batch
+engine's (:func:`tf_core.engine.run`): same initial state, same accelerations (each CAV
+calls :func:`tf_core.strategy.accelerations` for itself from the same snapshot), same
+integration, same SafetyMonitor, so a distributed run reproduces the batch trajectories bit
+for bit.
+
+Lock-step policy (declared; counters in every WorldState):
+
+- Startup: the world waits (``startup_timeout_s``) for ``min_state_subscribers`` WorldState
+  readers (the metrics node), publishes the WorldState of step 0, then the frame of step 0
+  once the V2V endpoints of all vehicles are discovered (or after ``startup_repeat_s``),
+  repeating it every ``startup_repeat_s`` until every vehicle answered. After
+  ``startup_timeout_s`` it fails, listing the missing vehicle ids.
+- Step k > 0: no integration before every vehicle's command for step k is accepted; after
+  ``step_timeout_s`` without them the frame is re-sent (``frame_resends``), up to
+  ``max_resends`` times; then the missing vehicles get the ``fallback`` command ('brake':
+  ax = max(ux_min, -vx/T), ay = clip(-vy/T, +-uy_max); 'coast': zero), are counted in
+  ``fallback_commands`` and marked STATUS_FALLBACK, and the ids are logged.
+- Commands for an earlier step are late (``late_commands``); for a later step, duplicates,
+  NaN/inf and unknown vehicle ids are rejected (``rejected_commands`` and the per-reason
+  counters); none is ever applied. Two senders commanding one vehicle id (duplicate ids
+  across hosts) stop the run with an error naming both.
+- End: after step ``steps`` it publishes the final WorldState, a BeaconFrame with
+  ``final=True`` (vehicles shut down), waits for the WorldState readers' acknowledgements
+  and exits 0.
+
+Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
+    scenario (str): preset scenario name [nominal_nudging].
+    family (str): preset family [paper].
+    vehicles (int): n, number of vehicles [150].
+    seed (int): seed of the initial state [1].
+    steps (int): K, steps of the run; 0 = the scenario's [0].
+    window (int): flow window in steps; 0 = the scenario's, capped at K [0].
+    safety_layer (bool): the strategy with the safety layer [true].
+    step_timeout_s, max_resends, fallback, startup_timeout_s, startup_repeat_s: the
+        policy above [2.0, 3, brake, 60.0, 1.0].
+    min_state_subscribers (int): WorldState readers to wait for before step 0 [0].
+    v2v_reliability (str): best_effort | reliable, QoS of beacons and commands
+        [best_effort]; must match the vehicles'.
+    dump_npz (str): write the trajectories (x, y, vx, vy, fx, fy; arrays (K+1, n), row k =
+        state at step k and the accelerations applied from it, as engine.run(record=True))
+        to this .npz file at the end; '' = none [''].
+    log_every (int): progress log period in steps; 0 = every K/10 [0].
+    executor (str): events | single [events].
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from functools import partial
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from tf_msgs.msg import AccelCommand, BeaconFrame, WorldState
+
+from tf_core.kinematics import advance
+from tf_core.params import ParameterError
+from tf_core.safety import SafetyMonitor
+from tf_core.scenario import initial_state
+
+from . import qos, topics
+from .arrays import f64, u8, u32
+from .lockstep import FALLBACKS, Action, DuplicateVehicleError, LockStep, Policy, \
+    fallback_command
+from .node_params import EXIT_BAD_PARAMETER, EXIT_FAILURE, EXIT_OK, NodeParameterError, \
+    accepted_after, declare, run_scenario
+from .runtime import EXECUTORS, make_executor, resolve, spin_until_done
+
+FRAME_ID = 'ring'
+TICK_S = 0.05            # period of the policy timer (steady clock)
+DISCOVERY_SETTLE_S = 0.3  # all V2V endpoints matched for this long: send frame 0
+
+
+def stamp(step: int, time_step_ns: int) -> Time:
+    ns = step * time_step_ns
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class WorldNode(Node):
+    """The ring road and the lock-step barrier (see the module docstring)."""
+
+    def __init__(self, done: Future | None = None, **node_kwargs) -> None:
+        super().__init__('world', **node_kwargs)
+        self.done = done if done is not None else Future()
+        p = partial(declare, self)
+        family = p('family', 'paper', 'a preset family (paper, common_cx)')
+        name = p('scenario', 'nominal_nudging', 'a scenario name of the family')
+        n = p('vehicles', 150, 'an integer >= 1 that fits the road', check=lambda v: v >= 1)
+        seed = p('seed', 1, 'an integer >= 0', check=lambda v: v >= 0)
+        steps = p('steps', 0, 'an integer >= 0 (0 = the scenario\'s K)',
+                  check=lambda v: v >= 0)
+        window = p('window', 0, 'an integer >= 0 (0 = the scenario\'s)',
+                   check=lambda v: v >= 0)
+        safety = p('safety_layer', True, 'true or false')
+        pos = (lambda v: v > 0)
+        policy = dict(
+            step_timeout_s=p('step_timeout_s', 2.0, '> 0 s', check=pos, kind=float),
+            max_resends=p('max_resends', 3, 'an integer >= 0', check=lambda v: v >= 0),
+            fallback=p('fallback', 'brake', 'one of ' + ', '.join(FALLBACKS),
+                       check=lambda v: v in FALLBACKS),
+            startup_timeout_s=p('startup_timeout_s', 60.0, '> 0 s', check=pos, kind=float),
+            startup_repeat_s=p('startup_repeat_s', 1.0, '> 0 s', check=pos, kind=float))
+        self.min_state_subscribers = p('min_state_subscribers', 0, 'an integer >= 0',
+                                       check=lambda v: v >= 0)
+        reliability = p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
+                        'one of ' + ', '.join(qos.V2V_RELIABILITY),
+                        check=lambda v: v in qos.V2V_RELIABILITY)
+        self.dump_npz = p('dump_npz', '', 'a writable file path, or empty for none')
+        log_every = p('log_every', 0, 'an integer >= 0 (0 = every K/10 steps)',
+                      check=lambda v: v >= 0)
+        self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
+                               check=lambda v: v in EXECUTORS)
+        self.scenario, self.steps, self.window = run_scenario(name, family, safety,
+                                                                   steps, window)
+        try:
+            self.state = initial_state(self.scenario, n, seed)
+        except ParameterError as err:
+            raise NodeParameterError(f'vehicles={n} is invalid: '
+                                     + accepted_after(err)) from None
+        self.family, self.seed, self.n = family, seed, n
+        self.log_every = log_every or max(1, self.steps // 10)
+        sc = self.scenario
+        self.time_step = sc.measurement.time_step
+        self.time_step_ns = round(self.time_step * 1e9)
+        self.road = sc.road
+        self.monitor = SafetyMonitor(self.road.length, self.road.width)
+        self.monitor.observe(self.state)
+        self.lock = LockStep(self.state.vehicle_id, Policy(**policy))
+        self.k = 0
+        self.phase = 'subscribers'   # -> startup -> running -> finished | failed
+        self.frame0_sent = False
+        self.discovery_counts = (-1, -1)
+        self.discovery_changed = time.monotonic()
+        self.t_start = time.monotonic()
+        self.t_step1: float | None = None
+        self.record = self._new_record() if self.dump_npz else None
+
+        self.pub_frame = self.create_publisher(BeaconFrame, topics.BEACONS,
+                                               qos.beacon_writer(reliability))
+        self.pub_state = self.create_publisher(WorldState, topics.WORLD_STATE,
+                                               qos.WORLD_STATE_WRITER)
+        self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK_WRITER)
+        self.sub_cmd = self.create_subscription(AccelCommand, topics.COMMANDS,
+                                                self._on_command,
+                                                qos.command_reader(reliability))
+        self.timer = self.create_timer(TICK_S, self._tick,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._frame = self._frame_template()
+        self._world = self._state_template()
+        self._clock = ClockMsg()
+        self.get_logger().info(
+            f'{sc.name} ({family}, safety_layer={safety}): n={n} seed={seed} K={self.steps} '
+            f'window={self.window}; V2V {reliability}; waiting for '
+            f'{self.min_state_subscribers} WorldState reader(s) and {n} vehicles')
+
+    # --- messages ------------------------------------------------------------------------
+    def _frame_template(self) -> BeaconFrame:
+        m = BeaconFrame()
+        m.header.frame_id = FRAME_ID
+        m.road_length, m.road_width = float(self.road.length), float(self.road.width)
+        s = self.state
+        m.vehicle_id = u32(s.vehicle_id)
+        m.length, m.width, m.desired_speed = f64(s.length), f64(s.width), f64(s.desired_speed)
+        return m
+
+    def _state_template(self) -> WorldState:
+        m = WorldState()
+        m.header.frame_id = FRAME_ID
+        m.time_step = float(self.time_step)
+        m.road_length, m.road_width = float(self.road.length), float(self.road.width)
+        m.scenario, m.seed = self.scenario.name, int(self.seed)
+        s = self.state
+        m.vehicle_id = u32(s.vehicle_id)
+        m.length, m.width, m.desired_speed = f64(s.length), f64(s.width), f64(s.desired_speed)
+        m.family, m.safety_layer = self.family, bool(self.scenario.strategy.safety_layer)
+        m.steps, m.window = int(self.steps), int(self.window)
+        m.detector_x = float(self.scenario.detector_x)
+        return m
+
+    def _publish_frame(self, final: bool = False) -> None:
+        m, s = self._frame, self.state
+        m.header.stamp = stamp(self.k, self.time_step_ns)
+        m.step = self.k
+        m.x, m.y, m.vx, m.vy = f64(s.x), f64(s.y), f64(s.vx), f64(s.vy)
+        m.final = final
+        self.pub_frame.publish(m)
+
+    def _publish_state(self, ax: np.ndarray, ay: np.ndarray, status: np.ndarray) -> None:
+        t = stamp(self.k, self.time_step_ns)
+        self._clock.clock = t
+        self.pub_clock.publish(self._clock)
+        m, s, c = self._world, self.state, self.lock.counters
+        m.header.stamp = t
+        m.step = self.k
+        m.x, m.y, m.vx, m.vy = f64(s.x), f64(s.y), f64(s.vx), f64(s.vy)
+        m.ax, m.ay, m.status = f64(ax), f64(ay), u8(status)
+        m.crashes, m.road_exits = self.monitor.crashes, self.monitor.road_exits
+        m.fallback_commands, m.late_commands = c.fallback, c.late
+        m.rejected_commands = c.rejected
+        m.rejected_wrong_step, m.rejected_duplicate = c.rejected_wrong_step, \
+            c.rejected_duplicate
+        m.rejected_non_finite = c.rejected_non_finite
+        m.rejected_unknown_vehicle = c.rejected_unknown_vehicle
+        m.frame_resends = c.frame_resends
+        self.pub_state.publish(m)
+
+    # --- the loop ------------------------------------------------------------------------
+    def _on_command(self, msg: AccelCommand) -> None:
+        if self.phase not in ('startup', 'running'):
+            return
+        try:
+            self.lock.offer(msg.step, msg.vehicle_id, msg.ax, msg.ay, msg.sender)
+        except DuplicateVehicleError as err:
+            self._fail(str(err))
+            return
+        if self.lock.complete and self.frame0_sent:
+            self._guarded(self._integrate)
+
+    def _tick(self) -> None:
+        self._guarded(self._policy)
+
+    def _guarded(self, fn, *args) -> None:
+        """Run fn; an unexpected exception fails the run (callbacks must never raise)."""
+        try:
+            fn(*args)
+        except Exception as err:  # noqa: BLE001 - see tf_world.runtime
+            self._fail(f'internal error: {type(err).__name__}: {err}')
+
+    def _policy(self) -> None:
+        now = time.monotonic()
+        if self.phase == 'subscribers':
+            have = self.pub_state.get_subscription_count()
+            if have >= self.min_state_subscribers:
+                self.phase = 'startup'
+                nan = np.full(self.n, np.nan)
+                self._publish_state(nan, nan, np.zeros(self.n, dtype=np.uint8))
+                self.lock.begin(0)
+            elif now - self.t_start > self.lock.policy.startup_timeout_s:
+                self._fail(f'startup: {have}/{self.min_state_subscribers} WorldState '
+                           f'reader(s) after {self.lock.policy.startup_timeout_s:g} s (is the '
+                           'metrics node running, with the same ROS_DOMAIN_ID?)')
+            return
+        if self.phase == 'startup' and not self.frame0_sent:
+            self._discovery(now)
+            return
+        if self.phase not in ('startup', 'running'):
+            return
+        action = self.lock.poll()
+        if action is Action.WAIT:
+            return
+        if action is Action.RESEND:
+            if self.k == 0:
+                self.get_logger().info(f'step 0: {self.lock.received}/{self.n} vehicles '
+                                       'answered: repeating the first frame')
+                self._send_frame0('repeat')
+            else:
+                self.get_logger().warning(
+                    f'step {self.k}: no command after {self.lock.policy.step_timeout_s:g} s '
+                    f'from vehicle ids {_ids(self.lock.missing_ids())}: frame re-sent '
+                    f'({self.lock.resends}/{self.lock.policy.max_resends})')
+                self._publish_frame()
+        elif action is Action.FALLBACK:
+            self.get_logger().warning(
+                f'step {self.k}: no command from vehicle ids {_ids(self.lock.missing_ids())} '
+                f'after {self.lock.policy.max_resends} re-sends: fallback '
+                f'{self.lock.policy.fallback!r} applied')
+            self._integrate(fallback=True)
+        elif action is Action.FAIL:
+            self._policy_fail()
+
+    def _policy_fail(self) -> None:
+        self._fail(f'startup: no command for step 0 from vehicle ids '
+                   f'{_ids(self.lock.missing_ids())} after '
+                   f'{self.lock.policy.startup_timeout_s:g} s ({self.lock.received}/{self.n} '
+                   f'answered; V2V readers matched {self.pub_frame.get_subscription_count()}, '
+                   f'command writers matched {self.sub_cmd.get_publisher_count()})')
+
+    def _discovery(self, now: float) -> None:
+        """Send frame 0 once every vehicle's V2V endpoints are matched (then settled for
+        DISCOVERY_SETTLE_S), or once the matched counts stopped growing for
+        startup_repeat_s (vehicles are missing: those present answer, the startup timeout
+        then lists the others)."""
+        counts = (self.pub_frame.get_subscription_count(), self.sub_cmd.get_publisher_count())
+        if counts != self.discovery_counts:
+            self.discovery_counts, self.discovery_changed = counts, now
+        if min(counts) >= self.n:
+            if now - self.discovery_changed >= DISCOVERY_SETTLE_S:
+                self._send_frame0(f'all V2V endpoints matched: {counts[0]} beacon readers, '
+                                  f'{counts[1]} command writers')
+        elif now - self.discovery_changed >= self.lock.policy.startup_repeat_s:
+            self._send_frame0(f'only {counts[0]} beacon readers and {counts[1]} command '
+                              f'writers of {self.n} vehicles matched')
+        elif now - self.t_start > self.lock.policy.startup_timeout_s:
+            self._policy_fail()
+
+    def _send_frame0(self, why: str) -> None:
+        if not self.frame0_sent:
+            self.get_logger().info(f'step 0: sending the first frame ({why})')
+        self.frame0_sent = True
+        self._publish_frame()
+        self.lock.sent()
+
+    def _integrate(self, fallback: bool = False) -> None:
+        s, sc = self.state, self.scenario
+        if fallback:
+            fbx, fby = fallback_command(self.lock.policy.fallback, s.vx, s.vy,
+                                        self.time_step, sc.strategy.ux_min,
+                                        sc.strategy.uy_max)
+            ax, ay, fell = self.lock.commands(fbx, fby)
+        else:
+            ax, ay, fell = self.lock.commands()
+        if self.record is not None:
+            self._put(self.k, s, ax, ay)
+        new = advance(s, ax, ay, self.time_step, self.road.length)
+        self.monitor.observe(new)
+        self.state = new
+        self.k += 1
+        if self.k == 1:
+            self.t_step1 = time.monotonic()
+            self.phase = 'running'
+            self.get_logger().info(f'all {self.n} vehicles answered step 0 '
+                                   f'({self.t_step1 - self.t_start:.1f} s after start)')
+        self._publish_state(ax, ay, fell.astype(np.uint8) * WorldState.STATUS_FALLBACK)
+        if self.k >= self.steps:
+            self._finish()
+            return
+        self.lock.begin(self.k)
+        self._publish_frame()
+        if self.k % self.log_every == 0:
+            self.get_logger().info(f'step {self.k}/{self.steps} ({self._rate():.1f} steps/s)')
+
+    def _rate(self) -> float:
+        if self.t_step1 is None or self.k <= 1:
+            return float('nan')
+        return (self.k - 1) / max(time.monotonic() - self.t_step1, 1e-9)
+
+    def _finish(self) -> None:
+        self.phase = 'finished'
+        self._publish_frame(final=True)
+        if self.record is not None:
+            nan = np.full(self.n, np.nan)
+            self._put(self.k, self.state, nan, nan)
+            self._write_npz()
+        c = self.lock.counters
+        self.get_logger().info(
+            f'done: {self.steps} steps ({self._rate():.1f} steps/s), crashes '
+            f'{self.monitor.crashes}, road exits {self.monitor.road_exits}, fallback '
+            f'{c.fallback}, late {c.late}, rejected {c.rejected}, resends {c.frame_resends}, '
+            f'startup repeats answered {c.startup_repeats}')
+        if not self.pub_state.wait_for_all_acked(Duration(seconds=10)):
+            self.get_logger().warning('not every WorldState reader acknowledged the end')
+        resolve(self.done, EXIT_OK)
+
+    def _fail(self, why: str) -> None:
+        if self.phase in ('failed', 'finished'):
+            return
+        self.phase = 'failed'
+        self.get_logger().error(why)
+        resolve(self.done, EXIT_FAILURE)
+
+    # --- trajectory dump -----------------------------------------------------------------
+    def _new_record(self) -> dict[str, np.ndarray]:
+        return {k: np.empty((self.steps + 1, self.n)) for k in ('x', 'y', 'vx', 'vy', 'fx',
+                                                                  'fy')}
+
+    def _put(self, k: int, s, fx: np.ndarray, fy: np.ndarray) -> None:
+        r = self.record
+        r['x'][k], r['y'][k], r['vx'][k], r['vy'][k] = s.x, s.y, s.vx, s.vy
+        r['fx'][k], r['fy'][k] = fx, fy
+
+    def _write_npz(self) -> None:
+        path = self.dump_npz
+        tmp = f'{path}.tmp{os.getpid()}.npz'
+        np.savez(tmp, vehicle_id=self.state.vehicle_id, **self.record)
+        os.replace(tmp, path)
+        self.get_logger().info(f'trajectories written to {path}')
+
+
+def _ids(ids: list[int], limit: int = 20) -> str:
+    """A list of ids for a log line (the first ``limit`` and a count)."""
+    if len(ids) <= limit:
+        return str(ids)
+    return f'{ids[:limit]} and {len(ids) - limit} more'
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    done = Future()
+    try:
+        node = WorldNode(done=done)
+    except NodeParameterError as err:
+        print(f'world: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETER
+    executor = make_executor(node.executor_kind)
+    executor.add_node(node)
+    try:
+        spin_until_done(executor, done)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return done.result() if done.done() else EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())
