@@ -19,8 +19,11 @@ setup(
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
-        # Nodes will be added here as 'name = tf_vehicle.module:main'; colcon installs
-        # them in install/tf_vehicle/lib/tf_vehicle/, where 'ros2 run tf_vehicle name' looks.
-        'console_scripts': [],
+        # colcon installs them in install/tf_vehicle/lib/tf_vehicle/, where
+        # 'ros2 run tf_vehicle vehicle' looks.
+        'console_scripts': [
+            'vehicle = tf_vehicle.vehicle_node:main',
+            'vehicle_host = tf_vehicle.vehicle_host:main',
+        ],
     },
 )

@@ -1,0 +1,153 @@
+"""A vehicle host: many CAV nodes in one process (each its own rclpy Node).
+
+The host node (``vehicle_host``, rename with ``-r __node:=...``) reads the process's
+parameters and creates one :class:`tf_vehicle.vehicle_node.CavNode` per vehicle, named
+``cav_<id>``, each with its own BeaconFrame subscription and AccelCommand publisher. The
+CAV nodes ignore the process's command line (``use_global_arguments=False``) and get their
+parameters from the host, so a remap of the host's name does not rename them. They are
+lean (``enable_rosout=False, start_parameter_services=False``, ~0.4 MB each instead of
+~1.4 MB), so 450 fit on 2 cores. All are spun by one EventsExecutor.
+
+With ``shared_evaluation`` (default) the CAV nodes of the host share one vectorised
+evaluation per frame (:class:`tf_vehicle.cav.SharedEvaluator`: bit-identical results, one
+``accelerations`` call instead of one per vehicle); each node still answers from its own
+callback with its own publisher. With ``use_sim_time:=true`` one /clock subscription of
+the host drives every CAV node's clock.
+
+    ros2 run tf_vehicle vehicle_host --ros-args -p first_id:=0 -p count:=75
+
+Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
+    first_id (int), count (int): the vehicles first_id .. first_id + count - 1 [0, 0].
+    vehicle_ids (int[]): an explicit list instead of first_id/count [[]].
+    scenario, family, safety_layer, v2v_reliability: as the world's.
+    shared_evaluation (bool): one evaluation per frame for all of the host's CAVs [true].
+    lean (bool): lean CAV nodes (no rosout, no parameter services) [true].
+    executor (str): events | single [events].
+The host exits 0 when the final frame arrives or on SIGINT/SIGTERM, 1 when a CAV fails
+(e.g. its id is not in the world's frame).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from functools import partial
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from rclpy.time_source import TimeSource
+
+from tf_world import qos
+from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_OK, UINT32_MAX, \
+    NodeParameterError, declare, run_scenario
+from tf_world.runtime import EXECUTORS, make_executor, spin_until_done
+
+from .cav import SharedEvaluator, SoloEvaluator
+from .vehicle_node import CavNode, cav_name
+
+
+def host_ids(first_id: int, count: int, vehicle_ids: list[int]) -> list[int]:
+    """The host's vehicle ids from its parameters; NodeParameterError if inconsistent."""
+    if vehicle_ids:
+        if count:
+            raise NodeParameterError(f'count={count} is invalid: accepted range is 0 when '
+                                     'vehicle_ids is given (they are exclusive)')
+        bad = [v for v in vehicle_ids if not 0 <= v <= UINT32_MAX]
+        if bad:
+            raise NodeParameterError(f'vehicle_ids={vehicle_ids!r} is invalid: accepted '
+                                     f'range is ids in [0, {UINT32_MAX}] ({bad[0]} is not)')
+        if len(set(vehicle_ids)) != len(vehicle_ids):
+            raise NodeParameterError(f'vehicle_ids={vehicle_ids!r} is invalid: accepted '
+                                     'range is distinct ids')
+        return sorted(vehicle_ids)
+    if not 1 <= count <= UINT32_MAX + 1 - first_id:
+        raise NodeParameterError(f'count={count} is invalid: accepted range is an integer '
+                                 f'in [1, {UINT32_MAX + 1 - first_id}] (or give vehicle_ids)')
+    return list(range(first_id, first_id + count))
+
+
+class VehicleHost(Node):
+    """The host's parameter node; creates and owns the CAV nodes."""
+
+    def __init__(self, done: Future | None = None, **node_kwargs) -> None:
+        super().__init__('vehicle_host', **node_kwargs)
+        self.done = done if done is not None else Future()
+        p = partial(declare, self)
+        first = p('first_id', 0, f'an integer in [0, {UINT32_MAX}]',
+                  check=lambda v: 0 <= v <= UINT32_MAX)
+        count = p('count', 0, 'an integer >= 1 (or 0 with vehicle_ids)',
+                  check=lambda v: v >= 0)
+        listed = p('vehicle_ids', [], 'a list of distinct integer ids', kind=list)
+        family = p('family', 'paper', 'a preset family (paper, common_cx)')
+        scenario = p('scenario', 'nominal_nudging', 'a scenario name of the family')
+        safety = p('safety_layer', True, 'true or false')
+        reliability = p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
+                        'one of ' + ', '.join(qos.V2V_RELIABILITY),
+                        check=lambda v: v in qos.V2V_RELIABILITY)
+        shared = p('shared_evaluation', True, 'true or false')
+        lean = p('lean', True, 'true or false')
+        self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
+                               check=lambda v: v in EXECUTORS)
+        self.ids = host_ids(first, count, listed)
+        sc, _, _ = run_scenario(scenario, family, safety)
+        self.evaluator = SharedEvaluator(sc, self.ids) if shared else None
+        common = [Parameter('scenario', value=scenario), Parameter('family', value=family),
+                  Parameter('safety_layer', value=safety),
+                  Parameter('v2v_reliability', value=reliability)]
+        t0 = time.monotonic()
+        self.cavs: list[CavNode] = []
+        for v in self.ids:
+            self.cavs.append(CavNode(
+                cav_name(v), evaluator=self.evaluator or SoloEvaluator(sc), done=self.done,
+                context=self.context, use_global_arguments=False, enable_rosout=not lean,
+                start_parameter_services=not lean,
+                parameter_overrides=[Parameter('vehicle_id', value=v)] + common))
+        # One /clock subscription (when use_sim_time) for all the CAV nodes' clocks.
+        self.time_source = TimeSource(node=self)
+        for cav in self.cavs:
+            self.time_source.attach_clock(cav.get_clock())
+        self.get_logger().info(
+            f'{len(self.ids)} CAV nodes (ids {self.ids[0]}..{self.ids[-1]}, {sc.name}, '
+            f'{"shared" if shared else "per-vehicle"} evaluation, V2V {reliability}) in '
+            f'{time.monotonic() - t0:.1f} s')
+
+    def destroy_node(self) -> None:
+        for cav in self.cavs:
+            cav.destroy_node()
+        self.cavs = []
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    done = Future()
+    try:
+        host = VehicleHost(done=done)
+    except NodeParameterError as err:
+        print(f'vehicle_host: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETER
+    executor = make_executor(host.executor_kind)
+    executor.add_node(host)
+    for cav in host.cavs:
+        executor.add_node(cav)
+    try:
+        spin_until_done(executor, done)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        answered = sum(c.answered for c in host.cavs)
+        ev = host.evaluator
+        host.get_logger().info(
+            f'{answered} commands sent' + (f', {ev.evaluations} shared evaluations'
+                                           if ev is not None else ''))
+        host.destroy_node()
+        rclpy.try_shutdown()
+    return done.result() if done.done() else EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())

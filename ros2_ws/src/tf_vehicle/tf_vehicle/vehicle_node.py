@@ -1,0 +1,157 @@
+"""A CAV node: BeaconFrame in, its own AccelCommand out.
+
+The node subscribes to the V2V channel (``/trafficfluid/v2v/beacons``), computes its own
+acceleration from the frame with ``tf_core.strategy.accelerations(..., ego=[own index])``
+(through an evaluator of :mod:`tf_vehicle.cav`; it has no other input) and publishes one
+AccelCommand for the frame's step on ``/trafficfluid/vehicles/commands``, stamped with the
+frame's simulation time. A re-sent frame is answered again (the world counts the repeat as
+a duplicate). A frame with ``final=True`` ends the node (exit 0). A frame that does not
+carry the node's vehicle id, or carries another road than the scenario's, is an error
+(logged, exit 1).
+
+Executable ``vehicle``: one CAV per process, e.g.
+
+    ros2 run tf_vehicle vehicle --ros-args -p vehicle_id:=7 -p scenario:=nominal_nudging
+
+Its node is named ``cav_<id>`` (e.g. ``cav_007``) unless remapped. Many CAVs in one process:
+``vehicle_host`` (:mod:`tf_vehicle.vehicle_host`) creates these nodes itself.
+
+Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
+    vehicle_id (int): the vehicle, in [0, 2^32 - 1] (required).
+    scenario (str), family (str), safety_layer (bool): the strategy, as the world's
+        [nominal_nudging, paper, true].
+    v2v_reliability (str): best_effort | reliable, as the world's [best_effort].
+    executor (str): events | single [events] (the ``vehicle`` executable only).
+    use_sim_time (bool): the node's clock follows /clock [false]. Commands carry the
+        frame's stamp either way.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+from functools import partial
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+from tf_msgs.msg import AccelCommand, BeaconFrame
+
+from tf_world import qos, topics
+from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_FAILURE, EXIT_OK, UINT32_MAX, \
+    NodeParameterError, declare, run_scenario
+from tf_world.runtime import EXECUTORS, make_executor, resolve, spin_until_done
+
+from .cav import CavError, SharedEvaluator, SoloEvaluator
+
+FRAME_ID = 'ring'
+
+
+def cav_name(vehicle_id: int) -> str:
+    """The node name of a vehicle: cav_007."""
+    return f'cav_{vehicle_id:03d}'
+
+
+class CavNode(Node):
+    """One connected automated vehicle (see the module docstring).
+
+    Args:
+        name: node name (default ``cav``).
+        evaluator: a SharedEvaluator of the host; None = a SoloEvaluator of its own.
+        done: future completed with the exit status when the node must stop.
+        node_kwargs: rclpy Node arguments (context, parameter_overrides, ...).
+    """
+
+    def __init__(self, name: str = 'cav', *, evaluator: SharedEvaluator | None = None,
+                 done: Future | None = None, **node_kwargs) -> None:
+        super().__init__(name, **node_kwargs)
+        self.done = done if done is not None else Future()
+        p = partial(declare, self)
+        self.vehicle_id = p('vehicle_id', -1, f'an integer in [0, {UINT32_MAX}] (required)',
+                            check=lambda v: 0 <= v <= UINT32_MAX)
+        family = p('family', 'paper', 'a preset family (paper, common_cx)')
+        name_ = p('scenario', 'nominal_nudging', 'a scenario name of the family')
+        safety = p('safety_layer', True, 'true or false')
+        reliability = p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
+                        'one of ' + ', '.join(qos.V2V_RELIABILITY),
+                        check=lambda v: v in qos.V2V_RELIABILITY)
+        self.scenario, _, _ = run_scenario(name_, family, safety)
+        self.evaluator = evaluator if evaluator is not None else SoloEvaluator(self.scenario)
+        self.sender = (f'{self.get_fully_qualified_name()}@{socket.gethostname()}:'
+                       f'{os.getpid()}')
+        self._cmd = AccelCommand()
+        self._cmd.header.frame_id = FRAME_ID
+        self._cmd.vehicle_id = self.vehicle_id
+        self._cmd.sender = self.sender
+        self.answered = 0
+        self.pub = self.create_publisher(AccelCommand, topics.COMMANDS,
+                                         qos.command_writer(reliability))
+        self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on_frame,
+                                            qos.beacon_reader(reliability))
+
+    def _on_frame(self, msg: BeaconFrame) -> None:
+        if self.done.done():
+            return
+        if msg.final:
+            resolve(self.done, EXIT_OK)
+            return
+        try:
+            ax, ay = self.evaluator.command(msg, self.vehicle_id)
+        except CavError as err:
+            self.get_logger().error(str(err))
+            resolve(self.done, EXIT_FAILURE)
+            return
+        except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
+            self.get_logger().error(f'internal error: {type(err).__name__}: {err}')
+            resolve(self.done, EXIT_FAILURE)
+            return
+        c = self._cmd
+        c.header.stamp = msg.header.stamp
+        c.step = msg.step
+        c.ax, c.ay = ax, ay
+        self.pub.publish(c)
+        self.answered += 1
+
+
+def _name_from_args(argv: list[str]) -> str:
+    """cav_<id> from a ``-p vehicle_id:=N`` on the command line, else 'cav'.
+
+    Only picks the node's default name; the parameter itself is declared and validated by
+    the node (a remap ``-r __node:=...`` still wins).
+    """
+    for i, a in enumerate(argv[:-1]):
+        if a in ('-p', '--param') and argv[i + 1].startswith('vehicle_id:='):
+            v = argv[i + 1].split(':=', 1)[1]
+            if v.isdigit():
+                return cav_name(int(v))
+    return 'cav'
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = sys.argv if args is None else args
+    rclpy.init(args=argv)
+    done = Future()
+    try:
+        node = CavNode(_name_from_args(argv), done=done)
+        executor_kind = declare(node, 'executor', 'events', 'one of ' + ', '.join(EXECUTORS),
+                                check=lambda v: v in EXECUTORS)
+    except NodeParameterError as err:
+        print(f'vehicle: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETER
+    executor = make_executor(executor_kind)
+    executor.add_node(node)
+    try:
+        spin_until_done(executor, done)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return done.result() if done.done() else EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())
