@@ -22,6 +22,7 @@ setup(
         # Nodes will be added here as 'name = tf_metrics.module:main'; colcon installs
         # them in install/tf_metrics/lib/tf_metrics/, where 'ros2 run tf_metrics name' looks.
         'console_scripts': [
+            'metrics = tf_metrics.metrics_node:main',
             'recorder = tf_metrics.recorder_node:main',
             'markers_node = tf_metrics.markers_node:main',
             'tf_replay = tf_metrics.replay:main',

@@ -1,0 +1,273 @@
+"""The metrics node: flow, density and speed of a run, measured from its WorldStates.
+
+It measures exactly as the batch engine (:func:`tf_core.engine.run`): a
+:class:`tf_core.detector.FlowWindow` with the run's K, window, T, L, detector position and
+n (all read from the WorldState messages, which carry the run's settings) observes the
+transition into every step k = 1..K. Crashes and road exits are the world's counters (its
+SafetyMonitor is the engine's).
+
+While the run goes, every ``publish_every`` steps it publishes a Metrics message over the
+last ``window`` steps (fewer at the start: ``complete`` is False until the window is full
+and whenever a step of it was not received; ``gap_steps`` counts those). Each is computed
+like ``FlowWindow.observe`` would for a run ending at that step (the same additions in
+the same order), so ``tf_replay`` reproduces it bit for bit; the one at step K is the
+run's FD point. After step K it publishes that final Metrics, writes the FD point as one
+CSV row (the columns of tf_core.experiment.FD_COLUMNS, then the run's lock-step counters)
+to ``result`` atomically (temporary file + os.replace) and exits 0.
+
+A missing step (a gap) is never interpolated: its transition is not observed, the
+run's row gets ``complete`` False and ``gap_steps`` > 0.
+
+Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
+    result (str): CSV file for the run's FD point; '' = none [''].
+    publish_every (int): Metrics period in steps, >= 1 [100].
+    exit_at_end (bool): exit after step K [true].
+    executor (str): events | single [events].
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import time
+from functools import partial
+
+import numpy as np
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+from tf_msgs.msg import Metrics, WorldState
+
+from tf_core.detector import FlowWindow, crossings
+from tf_core.experiment import FD_COLUMNS
+from tf_world import qos, topics
+from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_OK, NodeParameterError, declare
+from tf_world.runtime import EXECUTORS, make_executor, resolve, spin_until_done
+
+# The row: FD_COLUMNS first (tf_core.experiment reads them), then the run's own counts.
+EXTRA_COLUMNS = ('gap_steps', 'complete', 'fallback_commands', 'rejected_commands',
+                 'late_commands', 'frame_resends', 'steps_per_s')
+RESULT_COLUMNS = tuple(FD_COLUMNS) + EXTRA_COLUMNS
+
+
+class RunMeasurement:
+    """The measurement of one run from its WorldStates (pure: no ROS).
+
+    Feed every WorldState in arrival order to :meth:`observe`; it keeps per-step crossings
+    and mean speeds for the windows of the periodic messages and the FlowWindow of the run.
+    """
+
+    def __init__(self, first: WorldState) -> None:
+        self.n = len(first.vehicle_id)
+        self.steps = int(first.steps)
+        self.window = int(min(first.window, first.steps)) if first.steps else 0
+        self.time_step = float(first.time_step)
+        self.road_length = float(first.road_length)
+        self.detector_x = float(first.detector_x)
+        self.scenario, self.family = first.scenario, first.family
+        self.safety_layer, self.seed = bool(first.safety_layer), int(first.seed)
+        if self.steps < 1 or not 1 <= self.window <= self.steps:
+            raise ValueError(f'WorldState carries no run settings (steps={first.steps}, '
+                             f'window={first.window}): is the world a TrafficFluid world?')
+        self.flow = FlowWindow(steps=self.steps, window=self.window,
+                               time_step=self.time_step, road_length=self.road_length,
+                               detector_x=self.detector_x, n=self.n)
+        size = self.steps + 1
+        self.cross = np.zeros(size, dtype=np.int64)
+        self.mean_vx = np.zeros(size)
+        self.seen = np.zeros(size, dtype=bool)       # transition into step k observed
+        self.received = np.zeros(size, dtype=bool)   # WorldState of step k received
+        self.last_step = -1
+        self.last_x: np.ndarray | None = None
+        self.last: WorldState | None = None
+        self.t_first = time.monotonic()
+        self.t_last = self.t_first
+        self.repeats = 0
+
+    def observe(self, msg: WorldState) -> bool:
+        """Take one WorldState in; False if it is a repeat or beyond K (ignored)."""
+        k = int(msg.step)
+        if k <= self.last_step or k > self.steps:
+            self.repeats += 1
+            return False
+        x = np.frombuffer(msg.x, dtype=np.float64)
+        vx = np.frombuffer(msg.vx, dtype=np.float64)
+        if k == self.last_step + 1 and self.last_x is not None:
+            self.flow.observe(k, self.last_x, x, vx)
+            self.cross[k] = crossings(self.last_x, x, self.detector_x, self.road_length)
+            self.mean_vx[k] = float(np.mean(vx))
+            self.seen[k] = True
+        self.received[k] = True
+        self.last_step, self.last_x, self.last = k, x, msg
+        self.t_last = time.monotonic()
+        return True
+
+    @property
+    def finished(self) -> bool:
+        return self.last_step >= self.steps
+
+    def window_at(self, step: int) -> tuple[FlowWindow, int, int]:
+        """(FlowWindow over the last min(window, step) steps ending at ``step``, steps in
+        it, steps of it not observed). The additions are FlowWindow.observe's, in order."""
+        w = min(self.window, step)
+        f = FlowWindow(steps=max(step, 1), window=max(w, 1), time_step=self.time_step,
+                       road_length=self.road_length, detector_x=self.detector_x, n=self.n)
+        gaps = 0
+        for k in range(step - w + 1, step + 1):
+            if not self.seen[k]:
+                gaps += 1
+                continue
+            f.crossings += int(self.cross[k])
+            f.speed_sum += float(self.mean_vx[k])
+            f.samples += 1
+        return f, w, gaps
+
+    def gap_steps(self) -> int:
+        """Steps 1..last whose transition was not observed (missing or after a gap)."""
+        return int(np.count_nonzero(~self.seen[1:self.last_step + 1]))
+
+    def metrics(self, step: int) -> Metrics:
+        """The Metrics message at ``step`` (the run's FD point when step == K)."""
+        f, w, gaps = self.window_at(step)
+        m = Metrics()
+        m.header.frame_id = 'ring'
+        if self.last is not None:
+            m.header.stamp = self.last.header.stamp
+            m.crashes, m.road_exits = self.last.crashes, self.last.road_exits
+        m.step = step
+        m.density_veh_km = f.density_veh_km
+        m.flow_veh_h = f.flow_veh_h if f.samples else math.nan
+        m.space_mean_flow_veh_h = f.space_mean_flow_veh_h if f.samples else math.nan
+        m.mean_speed_m_s = f.mean_speed_m_s
+        m.window_steps = w
+        m.detector_crossings = f.crossings
+        m.detector_x = self.detector_x
+        m.gap_steps = gaps
+        m.complete = gaps == 0 and w == self.window
+        return m
+
+    def row(self) -> dict:
+        """The run's FD point (RESULT_COLUMNS) from the FlowWindow of the whole run."""
+        f, last = self.flow, self.last
+        elapsed = max(self.t_last - self.t_first, 1e-9)
+        gaps = self.gap_steps() + max(0, self.steps - self.last_step)
+        return {'scenario': self.scenario, 'family': self.family,
+                'safety_layer': self.safety_layer, 'engine': 'ros2', 'n': self.n,
+                'seed': self.seed, 'steps': self.steps,
+                'density_veh_km': f.density_veh_km, 'flow_veh_h': f.flow_veh_h,
+                'space_mean_flow_veh_h': f.space_mean_flow_veh_h,
+                'mean_speed_m_s': f.mean_speed_m_s, 'detector_crossings': f.crossings,
+                'crashes': last.crashes, 'road_exits': last.road_exits,
+                'wall_time_s': round(elapsed, 3), 'gap_steps': gaps,
+                'complete': gaps == 0, 'fallback_commands': last.fallback_commands,
+                'rejected_commands': last.rejected_commands,
+                'late_commands': last.late_commands, 'frame_resends': last.frame_resends,
+                'steps_per_s': round(max(self.last_step, 0) / elapsed, 2)}
+
+
+def write_row(path: str, row: dict) -> None:
+    """Write one CSV row (with header) atomically: a temporary file renamed into place."""
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    tmp = os.path.join(directory, f'.{os.path.basename(path)}.tmp{os.getpid()}')
+    with open(tmp, 'w', newline='') as fh:
+        w = csv.DictWriter(fh, fieldnames=RESULT_COLUMNS, extrasaction='ignore')
+        w.writeheader()
+        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    os.replace(tmp, path)
+
+
+class MetricsNode(Node):
+    """Subscribes to WorldState; publishes Metrics; writes the run's FD point."""
+
+    def __init__(self, done: Future | None = None, **node_kwargs) -> None:
+        super().__init__('metrics', **node_kwargs)
+        self.done = done if done is not None else Future()
+        p = partial(declare, self)
+        self.result = p('result', '', 'a writable CSV file path, or empty for none')
+        self.publish_every = p('publish_every', 100, 'an integer >= 1',
+                               check=lambda v: v >= 1)
+        self.exit_at_end = p('exit_at_end', True, 'true or false')
+        self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
+                               check=lambda v: v in EXECUTORS)
+        if self.result:
+            d = os.path.dirname(os.path.abspath(self.result))
+            if not os.path.isdir(d) or not os.access(d, os.W_OK):
+                raise NodeParameterError(f'result={self.result!r} is invalid: accepted '
+                                         'range is a file in an existing, writable directory')
+        self.run: RunMeasurement | None = None
+        self.final_row: dict | None = None
+        self.pub = self.create_publisher(Metrics, topics.METRICS, qos.METRICS_WRITER)
+        self.sub = self.create_subscription(WorldState, topics.WORLD_STATE, self._on_state,
+                                            qos.WORLD_STATE_READER)
+
+    def _on_state(self, msg: WorldState) -> None:
+        if self.done.done() or self.final_row is not None:
+            return
+        try:
+            self._take(msg)
+        except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
+            self.get_logger().error(f'{type(err).__name__}: {err}')
+            resolve(self.done, 1)
+
+    def _take(self, msg: WorldState) -> None:
+        if self.run is None:
+            self.run = RunMeasurement(msg)
+            r = self.run
+            self.get_logger().info(
+                f'measuring {r.scenario} n={r.n} seed={r.seed}: K={r.steps}, window '
+                f'{r.window}, detector at {r.detector_x:g} m'
+                + (f' (first step received: {msg.step})' if msg.step else ''))
+        r = self.run
+        if not r.observe(msg):
+            return
+        k = r.last_step
+        if k % self.publish_every == 0 and k > 0 and k < r.steps:
+            self.pub.publish(r.metrics(k))
+        if r.finished:
+            self._finish()
+
+    def _finish(self) -> None:
+        r = self.run
+        self.pub.publish(r.metrics(r.steps))
+        self.final_row = row = r.row()
+        if self.result:
+            write_row(self.result, row)
+        self.get_logger().info(
+            f'FD point: flow {row["flow_veh_h"]:.1f} veh/h, density '
+            f'{row["density_veh_km"]:.1f} veh/km, speed {row["mean_speed_m_s"]:.2f} m/s, '
+            f'crossings {row["detector_crossings"]}, crashes {row["crashes"]}, road exits '
+            f'{row["road_exits"]}, gaps {row["gap_steps"]}'
+            + (f'; written to {self.result}' if self.result else ''))
+        self.pub.wait_for_all_acked(Duration(seconds=2))
+        if self.exit_at_end:
+            resolve(self.done, EXIT_OK)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    done = Future()
+    try:
+        node = MetricsNode(done=done)
+    except NodeParameterError as err:
+        print(f'metrics: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETER
+    executor = make_executor(node.executor_kind)
+    executor.add_node(node)
+    try:
+        spin_until_done(executor, done)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return done.result() if done.done() else EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())
