@@ -1,0 +1,351 @@
+#!/usr/bin/env bash
+# One distributed TrafficFluid run on the ring: the world, the metrics node and N CAV nodes
+# over P vehicle_host processes, each its own process group. Waits for the run to end,
+# prints the measured flow (last line exactly `flow_veh_h=<value>`), and stops every
+# process it started on Ctrl-C/SIGTERM or any failure. Exit status: 0 when the run
+# completed and every node exited 0; 1 when a node failed; 2 for a bad option.
+#
+#   scripts/launch_ring.sh --vehicles 150 --scenario nominal_nudging --steps 600 --seed 1
+#   scripts/launch_ring.sh --help
+#
+# Nodes are started with `ros2 run <pkg> <exe>` when `ros2` is on PATH, else the installed
+# executables ros2_ws/install/<pkg>/lib/<pkg>/<exe>. The script sources scripts/env.sh
+# itself when run from a plain shell. Node output goes to LOG_DIR/<name>.log (and, unless
+# --quiet, to the terminal prefixed with [name]); ROS's own log files to LOG_DIR/ros.
+#
+# Adding a node (e.g. a recorder): call `start_node ROLE NAME PKG EXE [ARGS...]` in the
+# "nodes" section below. ROLE decides how the run treats it:
+#   world      its exit ends the run (exactly one).
+#   metrics    must exit 0 by itself after the world (waited for up to END_WAIT_S).
+#   vehicle    must not fail; exits on the final frame, else stopped with SIGINT at the end.
+#   companion  must not fail; stopped with SIGINT after the run (must then exit 0).
+#   optional   stopped at the end; its exit status is ignored.
+# A node that reads WorldState and must see step 0 adds 1 to STATE_READERS before the
+# world starts (the world waits for that many WorldState readers).
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+PROG=launch_ring
+
+usage() {
+  cat <<EOF
+usage: scripts/launch_ring.sh [options]
+
+One distributed run of the TrafficFluid ring (world + metrics + N CAV nodes in P vehicle
+host processes). Prints the FD point; the last line is exactly flow_veh_h=<value>.
+
+  --vehicles N          number of vehicles n [150]
+  --scenario NAME       preset scenario [nominal_nudging]
+  --family F            preset family: paper | common_cx [paper]
+  --steps K             steps of the run; 0 = the scenario's (6000) [0]
+  --window W            flow window in steps; 0 = the scenario's, capped at K [0]
+  --seed S              seed of the initial state [1]
+  --raw-strategy        the strategy exactly as the paper writes it (no safety layer)
+  --processes P         vehicle_host processes, vehicles split in contiguous blocks [2]
+  --domain-id D         ROS_DOMAIN_ID of the run, 0..232 [\$ROS_DOMAIN_ID or 0]
+  --result FILE         CSV file for the run's FD point [LOG_DIR/result.csv]
+  --log-dir DIR         node logs [a new /tmp/tf_ring.XXXXXX]
+  --dump-npz FILE       the world writes the trajectories (x,y,vx,vy,fx,fy) to FILE
+  --v2v-reliability R   best_effort | reliable, QoS of beacons and commands [best_effort]
+  --executor E          events | single, executor of every node [events]
+  --no-shared-evaluation  each CAV computes itself even inside a host
+  --extra-vehicle ID    also start one single-CAV 'vehicle' process for ID (repeatable;
+                        e.g. to check duplicate or unknown vehicle ids)
+  --world-param P:=V    extra world parameter, e.g. step_timeout_s:=1.0 (repeatable)
+  --startup-timeout S   seconds for discovery and the step-0 handshake [60]
+  --quiet               node output to the log files only
+  -h, --help            this help
+
+Environment: ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST.
+EOF
+}
+
+die_usage() { echo "$PROG: $*" >&2; echo "(see scripts/launch_ring.sh --help)" >&2; exit 2; }
+log() { printf '[%s] %s\n' "$PROG" "$*" >&2; }
+
+is_uint() { [[ "$1" =~ ^[0-9]+$ ]]; }
+need_uint() {  # name value accepted-range-text [min] [max]
+  local name=$1 v=$2 accepted=$3 min=${4:-0} max=${5:-}
+  if ! is_uint "$v" || [ "$v" -lt "$min" ] || { [ -n "$max" ] && [ "$v" -gt "$max" ]; }; then
+    die_usage "$name=$v is invalid: accepted range is $accepted"
+  fi
+}
+
+# --- options ---------------------------------------------------------------------------
+VEHICLES=150 SCENARIO=nominal_nudging FAMILY=paper STEPS=0 WINDOW=0 SEED=1 PROCESSES=2
+DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" RAW=0 QUIET=0
+V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60
+EXTRA_VEHICLES=() WORLD_PARAMS=()
+while [ $# -gt 0 ]; do
+  opt=$1
+  case "$opt" in
+    -h|--help) usage; exit 0 ;;
+    --raw-strategy) RAW=1; shift; continue ;;
+    --quiet) QUIET=1; shift; continue ;;
+    --no-shared-evaluation) SHARED=false; shift; continue ;;
+  esac
+  val=""
+  case "$opt" in
+    --*=*) val=${opt#*=}; opt=${opt%%=*} ;;
+    --*) [ $# -ge 2 ] || die_usage "$opt needs a value"; val=$2; shift ;;
+    *) die_usage "unknown argument '$opt'" ;;
+  esac
+  shift
+  case "$opt" in
+    --vehicles) VEHICLES=$val ;;
+    --scenario) SCENARIO=$val ;;
+    --family) FAMILY=$val ;;
+    --steps) STEPS=$val ;;
+    --window) WINDOW=$val ;;
+    --seed) SEED=$val ;;
+    --processes) PROCESSES=$val ;;
+    --domain-id) DOMAIN_ID=$val ;;
+    --result) RESULT=$val ;;
+    --log-dir) LOG_DIR=$val ;;
+    --dump-npz) DUMP_NPZ=$val ;;
+    --v2v-reliability) V2V=$val ;;
+    --executor) EXECUTOR=$val ;;
+    --extra-vehicle) EXTRA_VEHICLES+=("$val") ;;
+    --world-param) WORLD_PARAMS+=("$val") ;;
+    --startup-timeout) STARTUP_TIMEOUT=$val ;;
+    *) die_usage "unknown option '$opt'" ;;
+  esac
+done
+need_uint --vehicles "$VEHICLES" "an integer >= 1" 1
+need_uint --steps "$STEPS" "an integer >= 0 (0 = the scenario's)"
+need_uint --window "$WINDOW" "an integer >= 0 (0 = the scenario's)"
+need_uint --seed "$SEED" "an integer >= 0"
+need_uint --processes "$PROCESSES" "an integer in [1, --vehicles=$VEHICLES]" 1 "$VEHICLES"
+need_uint --domain-id "$DOMAIN_ID" "an integer in [0, 232]" 0 232
+need_uint --startup-timeout "$STARTUP_TIMEOUT" "an integer >= 1 (seconds)" 1
+for v in "${EXTRA_VEHICLES[@]}"; do
+  need_uint --extra-vehicle "$v" "an integer in [0, 4294967295]" 0 4294967295
+done
+case "$V2V" in best_effort|reliable) ;; *)
+  die_usage "--v2v-reliability=$V2V is invalid: accepted are best_effort, reliable" ;; esac
+case "$EXECUTOR" in events|single) ;; *)
+  die_usage "--executor=$EXECUTOR is invalid: accepted are events, single" ;; esac
+for wp in "${WORLD_PARAMS[@]}"; do
+  [[ "$wp" == *:=* ]] || die_usage "--world-param=$wp is invalid: accepted form is NAME:=VALUE"
+done
+
+# --- environment -----------------------------------------------------------------------
+if [ -z "${TF_ROOT:-}" ] || ! python -c 'import rclpy, tf_msgs' 2>/dev/null; then
+  # shellcheck disable=SC1091
+  source "$ROOT/scripts/env.sh" || { log "ERROR: could not source scripts/env.sh"; exit 1; }
+fi
+export ROS_DOMAIN_ID="$DOMAIN_ID"
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export PYTHONUNBUFFERED=1
+if [ -z "$LOG_DIR" ]; then
+  LOG_DIR=$(mktemp -d /tmp/tf_ring.XXXXXX)
+else
+  mkdir -p "$LOG_DIR" || { log "ERROR: cannot create --log-dir $LOG_DIR"; exit 1; }
+fi
+export ROS_LOG_DIR="$LOG_DIR/ros"
+RESULT=${RESULT:-$LOG_DIR/result.csv}
+rm -f "$RESULT"
+SAFETY=true
+[ "$RAW" = 1 ] && SAFETY=false
+
+if command -v ros2 >/dev/null 2>&1; then
+  node_cmd() { echo ros2 run "$1" "$2"; }
+else
+  node_cmd() {
+    local exe="$ROOT/ros2_ws/install/$1/lib/$1/$2"
+    [ -x "$exe" ] || { log "ERROR: $exe not found: run scripts/setup.sh"; return 1; }
+    echo "$exe"
+  }
+fi
+
+# --- process bookkeeping ---------------------------------------------------------------
+NODE_PIDS=() NODE_NAMES=() NODE_ROLES=()
+declare -A NODE_RC=()
+STATE_READERS=0
+END_WAIT_S=30        # metrics nodes: time to exit after the world
+VEHICLE_GRACE_S=5    # vehicles: time to exit on the final frame
+STOP_GRACE_S=10      # SIGINT -> SIGKILL
+
+start_node() {  # ROLE NAME PKG EXE [ARGS...]: start in its own process group; remember it
+  local role=$1 name=$2 pkg=$3 exe=$4 cmd
+  shift 4
+  cmd=$(node_cmd "$pkg" "$exe") || return 1
+  local logf="$LOG_DIR/$name.log"
+  # shellcheck disable=SC2086  # cmd is 'ros2 run pkg exe' or one path
+  if [ "$QUIET" = 1 ]; then
+    setsid $cmd "$@" >"$logf" 2>&1 </dev/null &
+  else
+    setsid bash -c 'set -o pipefail; n=$1; f=$2; shift 2
+      "$@" 2>&1 </dev/null | tee "$f" | sed -u "s/^/[$n] /"' _ "$name" "$logf" \
+      $cmd "$@" &
+  fi
+  NODE_PIDS+=($!) NODE_NAMES+=("$name") NODE_ROLES+=("$role")
+}
+
+alive_pids() {  # pids of started nodes whose exit has not been collected
+  local i
+  for i in "${!NODE_PIDS[@]}"; do
+    [ -z "${NODE_RC[$i]+x}" ] && printf '%s ' "${NODE_PIDS[$i]}"
+  done
+}
+
+running() {  # pid is alive and not a zombie
+  local st
+  st=$(sed -E 's/^.*\) (.).*$/\1/' "/proc/$1/stat" 2>/dev/null) || return 1
+  [ -n "$st" ] && [ "$st" != Z ]
+}
+
+index_of() { local i; for i in "${!NODE_PIDS[@]}"; do
+  [ "${NODE_PIDS[$i]}" = "$1" ] && { echo "$i"; return; }; done; }
+
+reap() {  # wait for one node (up to $1 s, 0 = no limit); sets REAPED to its index or ''
+  local limit=$1 pid rc pids
+  REAPED=""
+  pids=$(alive_pids)
+  [ -n "$pids" ] || return 1
+  if [ "$limit" -gt 0 ]; then
+    local t_end=$((SECONDS + limit))
+    while [ $SECONDS -lt $t_end ]; do
+      for pid in $pids; do
+        if ! running "$pid"; then
+          wait "$pid"; rc=$?
+          REAPED=$(index_of "$pid"); NODE_RC[$REAPED]=$rc
+          return 0
+        fi
+      done
+      sleep 0.1
+    done
+    return 1
+  fi
+  # shellcheck disable=SC2086
+  wait -n -p pid $pids; rc=$?
+  [ -n "${pid:-}" ] || return 1
+  REAPED=$(index_of "$pid"); NODE_RC[$REAPED]=$rc
+  return 0
+}
+
+stop_nodes() {  # SIGINT to every live node's process group, SIGKILL after STOP_GRACE_S
+  local pid pids t_end
+  pids=$(alive_pids)
+  [ -n "$pids" ] || return 0
+  for pid in $pids; do kill -INT -- "-$pid" 2>/dev/null; done
+  t_end=$((SECONDS + STOP_GRACE_S))
+  while [ -n "$(alive_pids)" ] && [ $SECONDS -lt $t_end ]; do
+    reap 1 || true
+  done
+  for pid in $(alive_pids); do
+    log "node ${NODE_NAMES[$(index_of "$pid")]} did not stop: SIGKILL"
+    kill -KILL -- "-$pid" 2>/dev/null
+    wait "$pid" 2>/dev/null
+    NODE_RC[$(index_of "$pid")]=137
+  done
+}
+
+STOPPING=0
+on_signal() {
+  trap '' INT TERM
+  STOPPING=1
+  log "$1: stopping all nodes"
+  stop_nodes
+  if [ "$1" = INT ]; then exit 130; fi
+  exit 143
+}
+on_exit() {
+  local rc=$?
+  trap - EXIT
+  [ -n "$(alive_pids)" ] && stop_nodes
+  exit "$rc"
+}
+trap 'on_signal INT' INT
+trap 'on_signal TERM' TERM
+trap on_exit EXIT
+
+fail() {  # a node failed: report, stop everything, exit 1
+  log "ERROR: $*"
+  log "stopping all nodes (logs in $LOG_DIR)"
+  stop_nodes
+  exit 1
+}
+
+# --- nodes -----------------------------------------------------------------------------
+COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety_layer:=$SAFETY"
+        -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR")
+log "n=$VEHICLES $SCENARIO ($FAMILY, safety_layer=$SAFETY) K=$STEPS seed=$SEED over" \
+    "$PROCESSES vehicle process(es), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOG_DIR"
+
+start_node metrics metrics tf_metrics metrics --ros-args -p "result:=$RESULT" \
+  -p "executor:=$EXECUTOR" || fail "cannot start metrics"
+STATE_READERS=$((STATE_READERS + 1))
+
+WORLD_ARGS=(-p "vehicles:=$VEHICLES" -p "seed:=$SEED" -p "steps:=$STEPS"
+            -p "window:=$WINDOW" -p "min_state_subscribers:=$STATE_READERS"
+            -p "startup_timeout_s:=$STARTUP_TIMEOUT.0" -p "use_sim_time:=false")
+[ -n "$DUMP_NPZ" ] && WORLD_ARGS+=(-p "dump_npz:=$DUMP_NPZ")
+for wp in "${WORLD_PARAMS[@]}"; do WORLD_ARGS+=(-p "$wp"); done
+start_node world world tf_world world --ros-args "${COMMON[@]}" "${WORLD_ARGS[@]}" \
+  || fail "cannot start world"
+
+first=0
+for ((h = 0; h < PROCESSES; h++)); do
+  count=$(( (VEHICLES * (h + 1)) / PROCESSES - first ))
+  start_node vehicle "vehicles_$h" tf_vehicle vehicle_host --ros-args \
+    -r "__node:=vehicle_host_$h" -p "first_id:=$first" -p "count:=$count" \
+    -p "shared_evaluation:=$SHARED" -p use_sim_time:=true "${COMMON[@]}" \
+    || fail "cannot start vehicle host $h"
+  first=$((first + count))
+done
+for v in "${EXTRA_VEHICLES[@]}"; do
+  start_node vehicle "vehicle_$v" tf_vehicle vehicle --ros-args -p "vehicle_id:=$v" \
+    -p use_sim_time:=true "${COMMON[@]}" || fail "cannot start vehicle $v"
+done
+
+# --- wait for the run ------------------------------------------------------------------
+WORLD_RC=""
+while [ -z "$WORLD_RC" ]; do
+  reap 0 || fail "lost track of the nodes"
+  i=$REAPED name=${NODE_NAMES[$i]} role=${NODE_ROLES[$i]} rc=${NODE_RC[$i]}
+  case "$role" in
+    world) WORLD_RC=$rc
+           [ "$rc" = 0 ] || fail "world exited with status $rc (see $LOG_DIR/world.log)" ;;
+    optional) log "note: $name exited ($rc)" ;;
+    metrics) [ "$rc" = 0 ] || fail "$name exited with status $rc before the world ended" ;;
+    *) if [ "$rc" != 0 ]; then fail "$name exited with status $rc"; fi
+       log "note: $name exited before the world ended" ;;
+  esac
+done
+
+# The world ended the run: metrics nodes finish by themselves, vehicles on the final frame.
+wait_role() {  # ROLE SECONDS: wait for every live node of ROLE to exit
+  local role=$1 t_end=$((SECONDS + $2)) i left
+  while [ $SECONDS -lt $t_end ]; do
+    left=0
+    for i in "${!NODE_PIDS[@]}"; do
+      [ -z "${NODE_RC[$i]+x}" ] && [ "${NODE_ROLES[$i]}" = "$role" ] && left=1
+    done
+    [ "$left" = 0 ] && return 0
+    reap 1 || true
+  done
+  return 1
+}
+wait_role metrics "$END_WAIT_S" || fail "metrics did not finish within ${END_WAIT_S} s"
+wait_role vehicle "$VEHICLE_GRACE_S" || true
+stop_nodes
+for i in "${!NODE_PIDS[@]}"; do
+  rc=${NODE_RC[$i]:-?} role=${NODE_ROLES[$i]}
+  if [ "$rc" != 0 ] && [ "$role" != optional ]; then
+    fail "${NODE_NAMES[$i]} exited with status $rc"
+  fi
+done
+
+[ -s "$RESULT" ] || fail "no result in $RESULT"
+python - "$RESULT" <<'EOF' || fail "cannot read $RESULT"
+import csv, sys
+row = next(csv.DictReader(open(sys.argv[1])))
+print(f"[launch_ring] {row['scenario']} n={row['n']} seed={row['seed']} K={row['steps']}: "
+      f"density {float(row['density_veh_km']):.1f} veh/km, speed "
+      f"{float(row['mean_speed_m_s']):.2f} m/s, crossings {row['detector_crossings']}, "
+      f"crashes {row['crashes']}, road exits {row['road_exits']}, "
+      f"{row['steps_per_s']} steps/s (result: {sys.argv[1]})", file=sys.stderr)
+print(f"flow_veh_h={row['flow_veh_h']}")
+EOF
+exit 0
