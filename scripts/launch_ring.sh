@@ -17,8 +17,8 @@
 # "nodes" section below. ROLE decides how the run treats it:
 #   world      its exit ends the run (exactly one).
 #   metrics    must exit 0 by itself after the world (waited for up to END_WAIT_S).
-#   vehicle    must not fail; exits on the final frame, else stopped with SIGINT at the end.
-#   companion  must not fail; stopped with SIGINT after the run (must then exit 0).
+#   vehicle    must not fail; exits on the final frame, else stopped with SIGTERM at the end.
+#   companion  must not fail; stopped with SIGTERM after the run (must then exit 0).
 #   optional   stopped at the end; its exit status is ignored.
 # A node that reads WorldState and must see step 0 adds 1 to STATE_READERS before the
 # world starts (the world waits for that many WorldState readers).
@@ -83,6 +83,12 @@ while [ $# -gt 0 ]; do
     --raw-strategy) RAW=1; shift; continue ;;
     --quiet) QUIET=1; shift; continue ;;
     --no-shared-evaluation) SHARED=false; shift; continue ;;
+  esac
+  case "${opt%%=*}" in
+    --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\
+    --result|--log-dir|--dump-npz|--v2v-reliability|--executor|--extra-vehicle|\
+    --world-param|--startup-timeout) ;;
+    *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
   val=""
   case "$opt" in
@@ -164,7 +170,7 @@ declare -A NODE_RC=()
 STATE_READERS=0
 END_WAIT_S=30        # metrics nodes: time to exit after the world
 VEHICLE_GRACE_S=5    # vehicles: time to exit on the final frame
-STOP_GRACE_S=10      # SIGINT -> SIGKILL
+STOP_GRACE_S=10      # SIGTERM -> SIGKILL
 
 start_node() {  # ROLE NAME PKG EXE [ARGS...]: start in its own process group; remember it
   local role=$1 name=$2 pkg=$3 exe=$4 cmd
@@ -172,12 +178,12 @@ start_node() {  # ROLE NAME PKG EXE [ARGS...]: start in its own process group; r
   cmd=$(node_cmd "$pkg" "$exe") || return 1
   local logf="$LOG_DIR/$name.log"
   # shellcheck disable=SC2086  # cmd is 'ros2 run pkg exe' or one path
+  # setsid: the node leads a process group of its own (its pid is the group id); the
+  # tee/sed of its output run outside that group and end at its EOF.
   if [ "$QUIET" = 1 ]; then
     setsid $cmd "$@" >"$logf" 2>&1 </dev/null &
   else
-    setsid bash -c 'set -o pipefail; n=$1; f=$2; shift 2
-      "$@" 2>&1 </dev/null | tee "$f" | sed -u "s/^/[$n] /"' _ "$name" "$logf" \
-      $cmd "$@" &
+    setsid $cmd "$@" </dev/null > >(tee "$logf" | sed -u "s/^/[$name] /") 2>&1 &
   fi
   NODE_PIDS+=($!) NODE_NAMES+=("$name") NODE_ROLES+=("$role")
 }
@@ -224,11 +230,13 @@ reap() {  # wait for one node (up to $1 s, 0 = no limit); sets REAPED to its ind
   return 0
 }
 
-stop_nodes() {  # SIGINT to every live node's process group, SIGKILL after STOP_GRACE_S
+stop_nodes() {  # SIGTERM to every live node's process group, SIGKILL after STOP_GRACE_S
+  # (SIGTERM, not SIGINT: background jobs of a script start with SIGINT ignored, so a node
+  # still importing would miss it; rclpy shuts down cleanly on either once initialised.)
   local pid pids t_end
   pids=$(alive_pids)
   [ -n "$pids" ] || return 0
-  for pid in $pids; do kill -INT -- "-$pid" 2>/dev/null; done
+  for pid in $pids; do kill -TERM -- "-$pid" 2>/dev/null; done
   t_end=$((SECONDS + STOP_GRACE_S))
   while [ -n "$(alive_pids)" ] && [ $SECONDS -lt $t_end ]; do
     reap 1 || true
@@ -309,7 +317,8 @@ while [ -z "$WORLD_RC" ]; do
            [ "$rc" = 0 ] || fail "world exited with status $rc (see $LOG_DIR/world.log)" ;;
     optional) log "note: $name exited ($rc)" ;;
     metrics) [ "$rc" = 0 ] || fail "$name exited with status $rc before the world ended" ;;
-    *) if [ "$rc" != 0 ]; then fail "$name exited with status $rc"; fi
+    vehicle) [ "$rc" = 0 ] || fail "$name exited with status $rc" ;;  # 0: final frame
+    *) [ "$rc" = 0 ] || fail "$name exited with status $rc"
        log "note: $name exited before the world ended" ;;
   esac
 done

@@ -141,9 +141,12 @@ def main(args: list[str] | None = None) -> int:
     finally:
         answered = sum(c.answered for c in host.cavs)
         ev = host.evaluator
-        host.get_logger().info(
-            f'{answered} commands sent' + (f', {ev.evaluations} shared evaluations'
-                                           if ev is not None else ''))
+        summary = f'{answered} commands sent' + (f', {ev.evaluations} shared evaluations'
+                                                 if ev is not None else '')
+        if host.context.ok():
+            host.get_logger().info(summary)
+        else:                 # stopped by a signal: rosout is gone with the context
+            print(f'[{host.get_name()}] {summary}', file=sys.stderr)
         host.destroy_node()
         rclpy.try_shutdown()
     return done.result() if done.done() else EXIT_OK

@@ -86,6 +86,7 @@ class CavNode(Node):
         self._cmd.vehicle_id = self.vehicle_id
         self._cmd.sender = self.sender
         self.answered = 0
+        self.failure: str | None = None
         self.pub = self.create_publisher(AccelCommand, topics.COMMANDS,
                                          qos.command_writer(reliability))
         self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on_frame,
@@ -100,19 +101,27 @@ class CavNode(Node):
         try:
             ax, ay = self.evaluator.command(msg, self.vehicle_id)
         except CavError as err:
-            self.get_logger().error(str(err))
-            resolve(self.done, EXIT_FAILURE)
+            self._fail(str(err))
             return
         except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
-            self.get_logger().error(f'internal error: {type(err).__name__}: {err}')
-            resolve(self.done, EXIT_FAILURE)
+            self._fail(f'internal error: {type(err).__name__}: {err}')
             return
         c = self._cmd
         c.header.stamp = msg.header.stamp
         c.step = msg.step
         c.ax, c.ay = ax, ay
-        self.pub.publish(c)
+        try:
+            self.pub.publish(c)
+        except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
+            if self.context.ok():     # else: shutting down (SIGINT/SIGTERM) meanwhile
+                self._fail(f'cannot publish: {type(err).__name__}: {err}')
+            return
         self.answered += 1
+
+    def _fail(self, why: str) -> None:
+        self.failure = why
+        self.get_logger().error(why)
+        resolve(self.done, EXIT_FAILURE)
 
 
 def _name_from_args(argv: list[str]) -> str:

@@ -25,7 +25,9 @@ Lock-step policy (declared; counters in every WorldState):
 - Commands for an earlier step are late (``late_commands``); for a later step, duplicates,
   NaN/inf and unknown vehicle ids are rejected (``rejected_commands`` and the per-reason
   counters); none is ever applied. Two senders commanding one vehicle id (duplicate ids
-  across hosts) stop the run with an error naming both.
+  across hosts) stop the run with an error naming both; so do two command writers of
+  nodes of one name ``cav_<id>`` in the ROS graph (checked every second, so a duplicate
+  is found even before it commands).
 - End: after step ``steps`` it publishes the final WorldState, a BeaconFrame with
   ``final=True`` (vehicles shut down), waits for the WorldState readers' acknowledgements
   and exits 0.
@@ -53,6 +55,7 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
 from __future__ import annotations
 
 import os
+import re
 import sys
 import time
 from functools import partial
@@ -84,6 +87,8 @@ from .runtime import EXECUTORS, make_executor, resolve, spin_until_done
 FRAME_ID = 'ring'
 TICK_S = 0.05            # period of the policy timer (steady clock)
 DISCOVERY_SETTLE_S = 0.3  # all V2V endpoints matched for this long: send frame 0
+GRAPH_CHECK_S = 1.0      # period of the duplicate-name check of the command writers
+CAV_NAME = re.compile(r'cav_(\d+)')
 
 
 def stamp(step: int, time_step_ns: int) -> Time:
@@ -143,7 +148,9 @@ class WorldNode(Node):
         self.lock = LockStep(self.state.vehicle_id, Policy(**policy))
         self.k = 0
         self.phase = 'subscribers'   # -> startup -> running -> finished | failed
+        self.failure: str | None = None
         self.frame0_sent = False
+        self.graph_checked = 0.0
         self.discovery_counts = (-1, -1)
         self.discovery_changed = time.monotonic()
         self.t_start = time.monotonic()
@@ -239,10 +246,17 @@ class WorldNode(Node):
         try:
             fn(*args)
         except Exception as err:  # noqa: BLE001 - see tf_world.runtime
+            if not self.context.ok():
+                return            # shutting down (SIGINT/SIGTERM) while publishing
             self._fail(f'internal error: {type(err).__name__}: {err}')
 
     def _policy(self) -> None:
         now = time.monotonic()
+        if now - self.graph_checked >= GRAPH_CHECK_S and self.phase in ('startup', 'running'):
+            self.graph_checked = now
+            self._check_graph()
+            if self.phase == 'failed':
+                return
         if self.phase == 'subscribers':
             have = self.pub_state.get_subscription_count()
             if have >= self.min_state_subscribers:
@@ -289,6 +303,21 @@ class WorldNode(Node):
                    f'{self.lock.policy.startup_timeout_s:g} s ({self.lock.received}/{self.n} '
                    f'answered; V2V readers matched {self.pub_frame.get_subscription_count()}, '
                    f'command writers matched {self.sub_cmd.get_publisher_count()})')
+
+    def _check_graph(self) -> None:
+        """Fail on two command writers of nodes with one name cav_<id> (the same vehicle id
+        twice, seen in the ROS graph before either commands anything)."""
+        seen: dict[str, int] = {}
+        for info in self.get_publishers_info_by_topic(topics.COMMANDS):
+            m = CAV_NAME.fullmatch(info.node_name)
+            if m is None:
+                continue
+            fqn = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+            seen[fqn] = seen.get(fqn, 0) + 1
+            if seen[fqn] == 2:
+                self._fail(f'duplicate vehicle id {int(m.group(1))}: two command writers of '
+                           f'nodes named {fqn} (vehicle ids must be unique across hosts)')
+                return
 
     def _discovery(self, now: float) -> None:
         """Send frame 0 once every vehicle's V2V endpoints are matched (then settled for
@@ -370,6 +399,7 @@ class WorldNode(Node):
         if self.phase in ('failed', 'finished'):
             return
         self.phase = 'failed'
+        self.failure = why
         self.get_logger().error(why)
         resolve(self.done, EXIT_FAILURE)
 

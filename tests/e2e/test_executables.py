@@ -1,0 +1,45 @@
+"""The node executables refuse bad parameters with one line and status 2, before spinning;
+the ros2 engine of the FD sweep gives the batch engine's row."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+from tf_core.experiment import FD_COLUMNS, Point, run_point
+
+from .conftest import executable, node_env
+
+pytestmark = pytest.mark.e2e
+
+
+@pytest.mark.parametrize('pkg, exe, params, message', [
+    ('tf_world', 'world', ['vehicles:=0'],
+     'world: vehicles=0 is invalid: accepted range is an integer >= 1'),
+    ('tf_world', 'world', ['scenario:=nope'], "world: scenario='nope' is invalid"),
+    ('tf_vehicle', 'vehicle_host', ['first_id:=0'], 'vehicle_host: count=0 is invalid'),
+    ('tf_vehicle', 'vehicle', [], 'vehicle: vehicle_id=-1 is invalid: accepted range is an '
+                                  'integer in [0, 4294967295] (required)'),
+    ('tf_metrics', 'metrics', ['publish_every:=0'], 'metrics: publish_every=0 is invalid'),
+])
+def test_bad_parameter_one_line_exit_2(pkg, exe, params, message):
+    args = [executable(pkg, exe), '--ros-args']
+    for p in params:
+        args += ['-p', p]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=60, env=node_env())
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip() == message or proc.stderr.strip().startswith(message)
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_ros2_engine_point_equals_the_batch_point(monkeypatch):
+    monkeypatch.setenv('TF_ROS2_DOMAIN_IDS', '20-39')
+    p = Point('moderate_nudging', 'paper', True, 25, 6, 150, 100, engine='ros2')
+    got = run_point(p)
+    want = run_point(Point('moderate_nudging', 'paper', True, 25, 6, 150, 100))
+    for k in FD_COLUMNS:
+        if k not in ('engine', 'wall_time_s'):
+            assert got[k] == want[k], k
+            assert type(got[k]) is type(want[k]), k
+    assert got['engine'] == 'ros2' and got['complete'] is True

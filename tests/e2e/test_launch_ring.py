@@ -1,0 +1,129 @@
+"""scripts/launch_ring.sh end to end: real world, metrics and vehicle-host processes.
+
+A distributed run reproduces the batch engine's trajectories bit for bit (every vehicle,
+every step) and its flow exactly (the same detector crossings); bad parameters, duplicate
+and unknown vehicle ids fail with clear errors; SIGTERM or SIGINT stops every process it started.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from tf_core.engine import run
+from tf_core.params import load_scenario
+
+from .conftest import processes_of
+
+pytestmark = pytest.mark.e2e
+
+
+def last_line(proc: subprocess.CompletedProcess) -> str:
+    return proc.stdout.rstrip('\n').splitlines()[-1]
+
+
+def read_row(path) -> dict:
+    with open(path, newline='') as fh:
+        return next(csv.DictReader(fh))
+
+
+def test_distributed_run_equals_the_batch_engine_bit_for_bit(launch, tmp_path):
+    n, steps, seed = 40, 300, 3
+    npz, result = tmp_path / 'traj.npz', tmp_path / 'point.csv'
+    proc = launch('--vehicles', str(n), '--steps', str(steps), '--seed', str(seed),
+                  '--processes', '3', '--scenario', 'nominal_nudging', '--dump-npz', str(npz),
+                  '--result', str(result))
+    assert proc.returncode == 0, proc.stdout
+    ref = run(load_scenario('nominal_nudging'), n, seed, steps=steps, record=True)
+    got = np.load(npz)
+    for k in ('x', 'y', 'vx', 'vy', 'fx', 'fy'):
+        assert got[k].shape == (steps + 1, n)
+        assert np.array_equal(got[k], ref.trajectory[k], equal_nan=True), k
+    assert last_line(proc) == f'flow_veh_h={ref.flow_veh_h!r}'
+    row = read_row(result)
+    assert int(row['detector_crossings']) == ref.detector_crossings
+    assert float(row['mean_speed_m_s']) == ref.mean_speed_m_s
+    assert (row['fallback_commands'], row['rejected_commands'], row['late_commands'],
+            row['frame_resends'], row['gap_steps']) == ('0', '0', '0', '0', '0')
+
+
+def test_a_150_vehicle_ring_end_to_end(launch):
+    ref = run(load_scenario('no_nudging', strategy={'safety_layer': False}), 150, 4,
+              steps=200)
+    proc = launch('--vehicles', '150', '--scenario', 'no_nudging', '--raw-strategy',
+                  '--steps', '200', '--seed', '4', '--processes', '2', timeout=180)
+    assert proc.returncode == 0, proc.stdout
+    assert last_line(proc) == f'flow_veh_h={ref.flow_veh_h!r}'
+    assert 'all 150 vehicles answered step 0' in launch.log('world')
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--scenario', 'nope'], "scenario='nope' is invalid: accepted are no_nudging"),
+    (['--vehicles', '2000'], 'vehicles=2000 is invalid: accepted range is [1, '),
+    (['--family', 'other'], "family='other' is invalid: accepted are common_cx, paper"),
+])
+def test_bad_parameters_fail_with_a_clear_error(launch, args, message):
+    proc = launch('--steps', '50', '--processes', '1', *args, timeout=60)
+    assert proc.returncode == 1, proc.stdout
+    assert message in launch.log('world')
+    assert 'world exited with status 2' in proc.stdout or 'status 2' in proc.stdout
+
+
+def test_duplicate_vehicle_ids_across_hosts_are_detected(launch):
+    proc = launch('--vehicles', '6', '--steps', '5000', '--processes', '2',
+                  '--extra-vehicle', '2', timeout=60)
+    assert proc.returncode == 1, proc.stdout
+    world = launch.log('world')
+    # found in the graph (two writers of nodes named /cav_002) or by the commands' senders
+    assert ('duplicate vehicle id 2: two command writers of nodes named /cav_002' in world
+            or "duplicate vehicle id 2: commanded by '/cav_002@" in world), world
+    assert 'world exited with status 1' in proc.stdout
+
+
+def test_a_vehicle_id_the_world_does_not_know_is_an_error(launch):
+    proc = launch('--vehicles', '6', '--steps', '5000', '--processes', '1',
+                  '--extra-vehicle', '99', timeout=60)
+    assert proc.returncode == 1, proc.stdout
+    # it joins the running world at some step and cannot answer it
+    assert re.search(r"vehicle_id=99 is not in the world's BeaconFrame of step \d+ "
+                     r"\(6 vehicles, ids 0\.\.5\)", launch.log('vehicle_99'))
+    assert 'vehicle_99 exited with status 1' in proc.stdout
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--processes', '0'], '--processes=0 is invalid: accepted range is an integer in [1, '),
+    (['--vehicles', 'many'], '--vehicles=many is invalid'),
+    (['--v2v-reliability', 'tcp'], '--v2v-reliability=tcp is invalid'),
+    (['--bogus'], "unknown option '--bogus'"),
+])
+def test_bad_options(launch, args, message):
+    proc = launch(*args, timeout=30)
+    assert proc.returncode == 2 and message in proc.stdout
+
+
+def test_help(launch):
+    proc = subprocess.run([launch.args()[0], '--help'], capture_output=True, text=True)
+    assert proc.returncode == 0 and '--vehicles N' in proc.stdout
+    assert '--raw-strategy' in proc.stdout and '--result FILE' in proc.stdout
+
+
+@pytest.mark.parametrize('sig, status', [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_stops_every_process(launch, sig, status):
+    p = subprocess.Popen(launch.args('--vehicles', '20', '--steps', '100000'),
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    t_end = time.monotonic() + 60
+    while 'answered step 0' not in launch.log('world') and time.monotonic() < t_end:
+        time.sleep(0.2)
+    assert 'answered step 0' in launch.log('world')
+    assert len(processes_of(launch.log_dir)) >= 4          # world, metrics, 2 hosts
+    p.send_signal(sig)
+    out, _ = p.communicate(timeout=30)
+    assert p.returncode == status, out
+    assert f'{sig.name[3:]}: stopping all nodes' in out
+    assert processes_of(launch.log_dir) == []

@@ -1,0 +1,98 @@
+"""tf_vehicle.cav: a CAV computes exactly the batch engine's acceleration from a frame, and
+the host's shared evaluation is bit-identical to each vehicle computing itself (no ROS
+graph: messages are built in-process)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tf_core.engine import run
+from tf_core.params import load_scenario
+from tf_msgs.msg import BeaconFrame
+from tf_vehicle.cav import CavError, SharedEvaluator, SoloEvaluator, frame_state
+from tf_world.arrays import f64, u32
+
+
+def frame(step, ids, x, y, vx, vy, length, width, vd, road=(1000.0, 10.2)) -> BeaconFrame:
+    m = BeaconFrame()
+    m.step = step
+    m.road_length, m.road_width = road
+    m.vehicle_id = u32(ids)
+    m.x, m.y, m.vx, m.vy = f64(x), f64(y), f64(vx), f64(vy)
+    m.length, m.width, m.desired_speed = f64(length), f64(width), f64(vd)
+    return m
+
+
+@pytest.fixture(scope='module')
+def recorded():
+    sc = load_scenario('nominal_nudging')
+    from tf_core.scenario import initial_state
+    n = 120
+    s0 = initial_state(sc, n, 7)
+    r = run(sc, n, 7, steps=60, record=True)
+    return sc, s0, r.trajectory
+
+
+def frames_of(s0, traj, steps):
+    for k in steps:
+        yield k, frame(k, s0.vehicle_id, traj['x'][k], traj['y'][k], traj['vx'][k],
+                       traj['vy'][k], s0.length, s0.width, s0.desired_speed)
+
+
+def test_frame_state_is_the_snapshot(recorded):
+    sc, s0, traj = recorded
+    _, m = next(frames_of(s0, traj, [3]))
+    st = frame_state(m)
+    assert st.vehicle_id.dtype == np.int64 and st.vehicle_id.tolist() == list(range(s0.n))
+    assert np.array_equal(st.x, traj['x'][3]) and np.array_equal(st.width, s0.width)
+
+
+def test_solo_and_shared_equal_the_batch_engine_bit_for_bit(recorded):
+    sc, s0, traj = recorded
+    solo = SoloEvaluator(sc)
+    half = list(range(0, s0.n, 2))            # a host holding every other vehicle
+    shared = SharedEvaluator(sc, half)
+    for k, m in frames_of(s0, traj, range(0, 60, 7)):
+        for v in half:
+            a = shared.command(m, v)
+            b = solo.command(m, v)
+            assert a == b == (traj['fx'][k][v], traj['fy'][k][v]), (k, v)
+    assert shared.evaluations == len(range(0, 60, 7))
+
+
+def test_shared_evaluation_caches_per_frame(recorded):
+    sc, s0, traj = recorded
+    shared = SharedEvaluator(sc, [1, 2, 3])
+    (_, m0), (_, m1) = frames_of(s0, traj, [10, 11])
+    for v in (1, 2, 3):
+        shared.command(m0, v)
+    assert shared.evaluations == 1 and shared.hits == 2
+    again = frame(10, s0.vehicle_id, traj['x'][10], traj['y'][10], traj['vx'][10],
+                  traj['vy'][10], s0.length, s0.width, s0.desired_speed)   # a re-sent frame
+    shared.command(again, 2)
+    assert shared.evaluations == 1
+    shared.command(m1, 2)
+    assert shared.evaluations == 2
+
+
+def test_unknown_own_id_is_a_clear_error(recorded):
+    sc, s0, traj = recorded
+    _, m = next(frames_of(s0, traj, [0]))
+    with pytest.raises(CavError, match=r"vehicle_id=999 is not in the world's BeaconFrame of "
+                                       r"step 0 \(120 vehicles, ids 0..119\)"):
+        SoloEvaluator(sc).command(m, 999)
+    with pytest.raises(CavError, match='vehicle_id=500'):
+        SharedEvaluator(sc, [3, 500]).command(m, 3)
+
+
+def test_other_road_and_malformed_frames_are_errors(recorded):
+    sc, s0, traj = recorded
+    wide = frame(0, s0.vehicle_id, traj['x'][0], traj['y'][0], traj['vx'][0],
+                 traj['vy'][0], s0.length, s0.width, s0.desired_speed, road=(1000.0, 11.9))
+    with pytest.raises(CavError, match='different scenarios'):
+        SoloEvaluator(sc).command(wide, 1)
+    short = frame(0, s0.vehicle_id, traj['x'][0][:-1], traj['y'][0], traj['vx'][0],
+                  traj['vy'][0], s0.length, s0.width, s0.desired_speed)
+    with pytest.raises(CavError, match='malformed BeaconFrame at step 0: x has 119 entries'):
+        SoloEvaluator(sc).command(short, 1)

@@ -1,0 +1,83 @@
+"""Parameters are declared once and validated: a one-line error naming the parameter and
+the accepted range, raised in the constructor (before any spinning)."""
+
+from __future__ import annotations
+
+import pytest
+from rclpy.parameter import Parameter
+
+from tf_metrics.metrics_node import MetricsNode
+from tf_vehicle.vehicle_host import VehicleHost
+from tf_vehicle.vehicle_node import CavNode, _name_from_args
+from tf_world.node_params import NodeParameterError
+from tf_world.world_node import WorldNode
+
+pytestmark = pytest.mark.nodes
+
+
+def build(cls, ctx, **kw):
+    return cls(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in kw.items()])
+
+
+@pytest.mark.parametrize('kw, message', [
+    ({'scenario': 'nope'}, "scenario='nope' is invalid: accepted are no_nudging, "
+                           "moderate_nudging, nominal_nudging, nominal_widened"),
+    ({'family': 'x'}, "family='x' is invalid: accepted are common_cx, paper"),
+    ({'vehicles': 0}, 'vehicles=0 is invalid: accepted range is an integer >= 1'),
+    ({'vehicles': 5000}, 'vehicles=5000 is invalid: accepted range is [1, '),
+    ({'vehicles': 'ten'}, "vehicles='ten' is invalid: accepted range is an integer >= 1"),
+    ({'seed': -1}, 'seed=-1 is invalid'),
+    ({'steps': 100, 'window': 200}, 'window=200 is invalid: accepted range is [0, steps=100]'),
+    ({'step_timeout_s': 0.0}, 'step_timeout_s=0.0 is invalid: accepted range is > 0 s'),
+    ({'fallback': 'stop'}, "fallback='stop' is invalid: accepted range is one of brake, coast"),
+    ({'v2v_reliability': 'tcp'}, "v2v_reliability='tcp' is invalid"),
+    ({'safety_layer': 1}, 'safety_layer=1 is invalid: accepted range is true or false'),
+])
+def test_world_parameters(ros_context, kw, message):
+    with pytest.raises(NodeParameterError) as err:
+        build(WorldNode, ros_context, **kw)
+    assert message in str(err.value) and '\n' not in str(err.value)
+
+
+def test_world_accepts_an_integer_literal_for_a_float_parameter(ros_context):
+    node = build(WorldNode, ros_context, vehicles=5, step_timeout_s=3)
+    assert node.lock.policy.step_timeout_s == 3.0
+    node.destroy_node()
+
+
+@pytest.mark.parametrize('kw, message', [
+    ({}, 'count=0 is invalid: accepted range is an integer in [1, 4294967296]'),
+    ({'count': 3, 'vehicle_ids': [1, 2]}, 'count=3 is invalid: accepted range is 0 when '
+                                          'vehicle_ids is given'),
+    ({'vehicle_ids': [4, 4]}, 'vehicle_ids=[4, 4] is invalid: accepted range is distinct ids'),
+    ({'vehicle_ids': [-1]}, 'vehicle_ids=[-1] is invalid'),
+    ({'count': 2, 'scenario': 'nope'}, "scenario='nope' is invalid"),
+])
+def test_vehicle_host_parameters(ros_context, kw, message):
+    with pytest.raises(NodeParameterError, match=None) as err:
+        build(VehicleHost, ros_context, **kw)
+    assert message in str(err.value)
+
+
+def test_vehicle_host_builds_named_lean_cav_nodes(ros_context):
+    host = build(VehicleHost, ros_context, vehicle_ids=[7, 3])
+    assert [c.get_name() for c in host.cavs] == ['cav_003', 'cav_007']
+    assert [c.vehicle_id for c in host.cavs] == [3, 7]
+    assert host.evaluator is host.cavs[0].evaluator is host.cavs[1].evaluator
+    assert not host.cavs[0].has_parameter('first_id')       # the host's only
+    host.destroy_node()
+
+
+def test_cav_parameters_and_name(ros_context):
+    with pytest.raises(NodeParameterError, match=r'vehicle_id=-1 is invalid: accepted range '
+                                                 r'is an integer in \[0, 4294967295\]'):
+        build(CavNode, ros_context)
+    assert _name_from_args(['x', '--ros-args', '-p', 'vehicle_id:=7']) == 'cav_007'
+    assert _name_from_args(['x', '--ros-args', '-p', 'vehicle_id:=oops']) == 'cav'
+
+
+def test_metrics_parameters(ros_context, tmp_path):
+    with pytest.raises(NodeParameterError, match='publish_every=0 is invalid'):
+        build(MetricsNode, ros_context, publish_every=0)
+    with pytest.raises(NodeParameterError, match="result='/nonexistent/dir/r.csv' is invalid"):
+        build(MetricsNode, ros_context, result='/nonexistent/dir/r.csv')

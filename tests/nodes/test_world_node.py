@@ -1,0 +1,182 @@
+"""The world node in-process: lock step with vehicle hosts reproduces the batch engine bit
+for bit; bad commands are rejected and counted; the timeout policy resends, then falls
+back; startup and duplicate-id failures are clear. Each test has its own rclpy Context and
+ROS_DOMAIN_ID (conftest.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+
+from tf_core.engine import run
+from tf_core.params import load_scenario
+from tf_msgs.msg import AccelCommand, BeaconFrame, WorldState
+from tf_vehicle.vehicle_host import VehicleHost
+from tf_world import qos, topics
+from tf_world.world_node import WorldNode
+
+pytestmark = pytest.mark.nodes
+
+
+def params(**kw):
+    return [Parameter(k, value=v) for k, v in kw.items()]
+
+
+class Recorder(Node):
+    """Keeps a copy of every WorldState (the test's recorder)."""
+
+    def __init__(self, context) -> None:
+        super().__init__('test_recorder', context=context, enable_rosout=False,
+                         start_parameter_services=False)
+        self.states: list[dict] = []
+        self.sub = self.create_subscription(WorldState, topics.WORLD_STATE, self._on,
+                                            qos.WORLD_STATE_READER)
+
+    def _on(self, m: WorldState) -> None:
+        d = {k: np.frombuffer(getattr(m, k), dtype=np.float64).copy()
+             for k in ('x', 'y', 'vx', 'vy', 'ax', 'ay')}
+        d['status'] = np.frombuffer(m.status, dtype=np.uint8).copy()
+        for k in ('step', 'fallback_commands', 'rejected_commands', 'late_commands',
+                  'rejected_wrong_step', 'rejected_duplicate', 'rejected_non_finite',
+                  'rejected_unknown_vehicle', 'frame_resends', 'steps', 'window',
+                  'detector_x', 'family', 'safety_layer', 'scenario', 'seed'):
+            d[k] = getattr(m, k)
+        self.states.append(d)
+
+
+class FakeVehicles(Node):
+    """Answers BeaconFrames for some ids with the 'coast' command (0, 0), under test control.
+
+    ``script(step, vehicle_id) -> list of (step, vid, ax, ay)`` decides what is sent.
+    """
+
+    def __init__(self, context, ids, script=None, sender='fake') -> None:
+        super().__init__('fake_vehicles', context=context, enable_rosout=False,
+                         start_parameter_services=False)
+        self.ids, self.sender = list(ids), sender
+        self.script = script or (lambda k, v: [(k, v, 0.0, 0.0)])
+        self.frames: list[int] = []
+        self.final = False
+        self.pub = self.create_publisher(AccelCommand, topics.COMMANDS, qos.command_writer())
+        self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on,
+                                            qos.beacon_reader())
+
+    def _on(self, m: BeaconFrame) -> None:
+        if m.final:
+            self.final = True
+            return
+        self.frames.append(m.step)
+        for v in self.ids:
+            for step, vid, ax, ay in self.script(m.step, v):
+                self.send(step, vid, ax, ay)
+
+    def send(self, step, vid, ax, ay, sender=None) -> None:
+        c = AccelCommand()
+        c.step, c.vehicle_id, c.ax, c.ay = step, vid, ax, ay
+        c.sender = sender or self.sender
+        self.pub.publish(c)
+
+
+def test_lock_step_run_equals_the_batch_engine(harness):
+    n, steps, seed = 20, 60, 5
+    done = Future()
+    rec = harness.add(Recorder(harness.context))
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=n, steps=steps, seed=seed, min_state_subscribers=1)))
+    hosts = [VehicleHost(context=harness.context,
+                         cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
+                         parameter_overrides=params(first_id=10 * h, count=10))
+             for h in range(2)]
+    for h in hosts:
+        harness.add(h, *h.cavs)
+    assert harness.spin_until(lambda: done.done() and len(rec.states) == steps + 1
+                              and all(h.done.done() for h in hosts), 60)
+    assert done.result() == 0 and world.failure is None
+    assert [h.done.result() for h in hosts] == [0, 0]      # ended by the final frame
+    ref = run(load_scenario('nominal_nudging'), n, seed, steps=steps, record=True).trajectory
+    assert [s['step'] for s in rec.states] == list(range(steps + 1))
+    for s in rec.states:
+        k = s['step']
+        for a in ('x', 'y', 'vx', 'vy'):
+            assert np.array_equal(s[a], ref[a][k]), (a, k)
+        if k == 0:
+            assert np.isnan(s['ax']).all() and np.isnan(s['ay']).all()
+        else:
+            assert np.array_equal(s['ax'], ref['fx'][k - 1]), k
+            assert np.array_equal(s['ay'], ref['fy'][k - 1]), k
+        assert not s['status'].any()
+        assert s['fallback_commands'] == s['rejected_commands'] == s['late_commands'] == 0
+    last = rec.states[-1]
+    assert (last['steps'], last['window'], last['detector_x']) == (steps, steps, 500.0)
+    assert (last['family'], last['safety_layer'], last['seed']) == ('paper', True, seed)
+
+
+def test_bad_commands_are_rejected_counted_and_not_applied(harness):
+    done = Future()
+    rec = harness.add(Recorder(harness.context))
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=3, steps=2, min_state_subscribers=1, startup_repeat_s=0.2)))
+
+    def script(k, v):
+        out = [(k, v, 0.0, 0.0)]
+        if k == 1 and v == 0:       # before its good command: garbage of every kind
+            out = [(k, 99, 1.0, 1.0), (k, 0, math.nan, 0.0), (k, 0, 0.0, math.inf),
+                   (k + 5, 0, 1.0, 1.0)] + out + [(k, 0, 3.0, 3.0)]
+        return out
+    fake = harness.add(FakeVehicles(harness.context, [0, 1, 2], script))
+    assert harness.spin_until(lambda: done.done() and len(rec.states) == 3 and fake.final, 30)
+    assert done.result() == 0, world.failure
+    s = rec.states[-1]
+    assert s['rejected_unknown_vehicle'] == 1 and s['rejected_non_finite'] == 2
+    assert s['rejected_wrong_step'] == 1 and s['rejected_duplicate'] == 1
+    assert s['rejected_commands'] == 5 and s['fallback_commands'] == 0
+    # only the (0, 0) commands were applied
+    assert not s['ax'].any() and not s['ay'].any() and not s['status'].any()
+    assert fake.final
+
+
+def test_timeout_resends_the_frame_then_applies_the_fallback(harness):
+    done = Future()
+    rec = harness.add(Recorder(harness.context))
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=2, steps=4, min_state_subscribers=1, startup_repeat_s=0.2,
+        step_timeout_s=0.2, max_resends=1, fallback='brake')))
+    # vehicle 1 is silent at step 2; vehicle 0 answers every frame (the re-sent one too)
+    harness.add(FakeVehicles(harness.context, [0, 1],
+                             lambda k, v: [] if (k, v) == (2, 1) else [(k, v, 0.0, 0.0)]))
+    assert harness.spin_until(lambda: done.done() and len(rec.states) == 5, 30)
+    assert done.result() == 0, world.failure
+    s3 = rec.states[3]                       # the state after step 2 -> 3
+    assert s3['status'].tolist() == [0, WorldState.STATUS_FALLBACK]
+    assert s3['frame_resends'] == 1 and s3['fallback_commands'] == 1
+    assert s3['rejected_duplicate'] == 1     # vehicle 0 answered the re-sent frame again
+    assert s3['ax'][0] == 0.0 and s3['ay'][0] == 0.0   # brake at rest: 0
+    assert rec.states[4]['status'].tolist() == [0, 0]
+
+
+def test_startup_timeout_lists_the_missing_vehicles(harness):
+    done = Future()
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=4, steps=5, startup_repeat_s=0.2, startup_timeout_s=1.5)))
+    harness.add(FakeVehicles(harness.context, [0, 2]))
+    assert harness.spin_until(done.done, 20)
+    assert done.result() == 1
+    assert 'no command for step 0 from vehicle ids [1, 3]' in world.failure
+
+
+def test_two_senders_for_one_vehicle_id_fail_the_run(harness):
+    done = Future()
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=2, steps=50, startup_repeat_s=0.2)))
+    fake = harness.add(FakeVehicles(harness.context, [0, 1], sender='/cav@a:1'))
+    assert harness.spin_until(lambda: len(fake.frames) >= 2, 20)
+    fake.send(fake.frames[-1], 1, 0.0, 0.0, sender='/cav_001@b:2')
+    assert harness.spin_until(done.done, 10)
+    assert done.result() == 1
+    assert "duplicate vehicle id 1: commanded by '/cav@a:1' and by '/cav_001@b:2'" \
+        in world.failure
