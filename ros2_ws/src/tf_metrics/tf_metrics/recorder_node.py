@@ -16,8 +16,10 @@ Parameters (``--ros-args -p name:=value``):
     bag_path (string): the bag directory to create; default results/bags/run_<time>.
     storage (string): mcap (default) or sqlite3.
     compression (string): none (default) or zstd (MCAP chunk compression).
-    qos_reliability (string): auto (default: reliable, or best effort when a publisher
-        offers only that, like ros2 bag record), reliable or best_effort.
+    qos_reliability (string): auto (default): the run's topics are subscribed at once,
+        reliable, except beacons and commands, best effort (matching either V2V
+        reliability); other topics when their first publishers appear, like ros2 bag
+        record (reliable unless one of them is best effort). Or reliable, best_effort.
     qos_depth (int): history depth; 0 (default) = KEEP_ALL.
     flush_period_s (double): flush interval, s (default 1.0; 0 = only at close).
     stop_at_step (int): finish stop_grace_s after recording this WorldState step (default
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import importlib
 import signal
+from collections import Counter
 import struct
 import sys
 import time
@@ -45,6 +48,9 @@ from rclpy.signals import SignalHandlerOptions
 from . import bag_io
 
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+# In auto mode, the V2V topics are read best effort: that matches their writers whether the
+# run's v2v_reliability is best_effort (the default) or reliable.
+AUTO_BEST_EFFORT = (bag_io.BEACONS, bag_io.COMMANDS)
 
 
 def world_step(raw: bytes) -> int:
@@ -105,31 +111,40 @@ class Recorder(Node):
                                     compression=compression)
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self.subs: dict[str, Any] = {}
+        self._told_incompatible: set[str] = set()
         self.sub_qos: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}
         self.types: dict[str, str] = {t: bag_io.TOPIC_TYPES[t] for t in self.topics
                                       if t in bag_io.TOPIC_TYPES}
         self.last_step = -1
+        self.command_steps: Counter = Counter()   # commands recorded per step
         self.world_count = 0
         self.done = False
         self.finish_at: float | None = None
         self._last_flush = time.monotonic()
         self._last_status = time.monotonic()
-        self._t0 = time.monotonic()
+        self._t_first: float | None = None
+        self._t_last = 0.0
         for topic in self.topics:
             self._ensure_subscription(topic)
-        self.timer = self.create_timer(0.2, self._tick)
+        self.timer = self.create_timer(0.1, self._tick)
         self.get_logger().info(f'recording {len(self.topics)} topics into {bag_path} '
                                f'({storage})')
 
     # --- subscriptions ----------------------------------------------------------------------
-    def _wanted_qos(self, topic: str) -> tuple[ReliabilityPolicy, DurabilityPolicy]:
+    def _wanted_qos(self, topic: str) -> tuple[ReliabilityPolicy, DurabilityPolicy] | None:
+        """The QoS to subscribe with; None (auto mode) while an unknown topic has no
+        publisher yet."""
         if self.reliability == 'reliable':
             return ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
         if self.reliability == 'best_effort':
             return ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE
+        if topic in AUTO_BEST_EFFORT:
+            return ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE
+        if topic in bag_io.TOPIC_TYPES:
+            return ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
         infos = self.get_publishers_info_by_topic(topic)
         if not infos:
-            return ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+            return None
         rel = (ReliabilityPolicy.RELIABLE
                if all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
                else ReliabilityPolicy.BEST_EFFORT)
@@ -140,16 +155,32 @@ class Recorder(Node):
         return rel, dur
 
     def _ensure_subscription(self, topic: str) -> None:
+        """Subscribe once the topic's type (and, for other topics in auto mode, a
+        publisher) is known.
+
+        Subscriptions are never re-created while spinning (a subscription destroyed under
+        the EventsExecutor crashed rclpy 7.1.6, and a late subscription misses messages):
+        a publisher that appears later with QoS the subscription cannot match (best
+        effort after reliable ones) is reported, not recorded.
+        """
+        if topic in self.subs:
+            if self.reliability == 'auto' and topic not in self._told_incompatible:
+                wanted = self._wanted_qos(topic)
+                if wanted is not None and wanted[0] != self.sub_qos[topic][0]:
+                    self._told_incompatible.add(topic)
+                    self.get_logger().warning(
+                        f'{topic}: a publisher with other reliability appeared after the '
+                        'recorder subscribed; its messages are not recorded (start the '
+                        'recorder with -p qos_reliability:=best_effort to take all)')
+            return
         if topic not in self.types:
             found = dict(self.get_topic_names_and_types()).get(topic)
             if not found:
                 return
             self.types[topic] = found[0]
         wanted = self._wanted_qos(topic)
-        if self.sub_qos.get(topic) == wanted:
+        if wanted is None:
             return
-        if topic in self.subs:
-            self.destroy_subscription(self.subs.pop(topic))
         rel, dur = wanted
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL if self.depth <= 0
                          else HistoryPolicy.KEEP_LAST,
@@ -160,6 +191,7 @@ class Recorder(Node):
 
     def _callback(self, topic: str):
         is_world = topic == bag_io.WORLD_STATE
+        is_command = topic == bag_io.COMMANDS
 
         def cb(raw: bytes) -> None:
             if self.done:
@@ -171,7 +203,12 @@ class Recorder(Node):
             t_ns = (self.get_clock().now().nanoseconds if self.use_sim_time
                     else time.time_ns())
             self.bag.write_raw(topic, t_ns, raw)
-            if is_world:
+            self._t_last = time.monotonic()
+            if self._t_first is None:
+                self._t_first = self._t_last
+            if is_command:  # AccelCommand starts like WorldState: header, then step
+                self.command_steps[world_step(raw)] += 1
+            elif is_world:
                 self.world_count += 1
                 self.last_step = world_step(raw)
                 if 0 <= self.stop_at_step <= self.last_step and self.finish_at is None:
@@ -198,16 +235,30 @@ class Recorder(Node):
 
     def status(self) -> str:
         total = sum(self.bag.counts.values())
-        dt = max(time.monotonic() - self._t0, 1e-9)
-        return (f'{total} messages ({total / dt:.0f}/s), {self.world_count} WorldStates, '
+        rate = ''
+        if self._t_first is not None and self._t_last > self._t_first:
+            rate = f' ({total / (self._t_last - self._t_first):.0f}/s while receiving)'
+        return (f'{total} messages{rate}, {self.world_count} WorldStates, '
                 f'last step {self.last_step}')
 
     def close(self) -> None:
-        """Close the bag (idempotent); subscriptions are dropped first."""
+        """Close the bag (idempotent); later messages are dropped."""
         self.done = True
-        for topic in list(self.subs):
-            self.destroy_subscription(self.subs.pop(topic))
         self.bag.close()
+        short = self.short_command_steps()
+        if short:
+            self.get_logger().warning(
+                f'{bag_io.COMMANDS}: {len(short)} step(s) have fewer commands than the '
+                f'most recorded for a step (steps {short[0]}..{short[-1]}): a vehicle host '
+                'discovered after the run started is missing there (WorldState is '
+                'complete; the world waits for its state readers)')
+
+    def short_command_steps(self) -> list[int]:
+        """Steps with fewer recorded commands than the fullest step."""
+        if not self.command_steps:
+            return []
+        full = max(self.command_steps.values())
+        return sorted(k for k, c in self.command_steps.items() if c < full)
 
 
 def main(args: list[str] | None = None) -> int:
