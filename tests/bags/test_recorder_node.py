@@ -120,3 +120,45 @@ def test_signal_mid_run_leaves_a_readable_bag_with_every_step(tmp_path, ros_env,
     # (--forever goes past the run's declared 60 steps: replay up to what was recorded.)
     res = replay.replay(bag, steps=steps[-1], window=10)
     assert res.complete and res.last_step == steps[-1]
+
+
+def test_real_distributed_run_replays_to_the_metrics_nodes_result(tmp_path, ros_env):
+    """scripts/launch_ring.sh (world, metrics, 2 vehicle hosts) with the recorder beside
+    it: the replay of the bag equals the metrics node's FD row exactly."""
+    import csv
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[2] / 'scripts' / 'launch_ring.sh'
+    if not script.is_file():
+        pytest.skip('scripts/launch_ring.sh is not there')
+    bag, result = tmp_path / 'ring', tmp_path / 'fd.csv'
+    k = 120
+    rec, rec_out = _start(recorder_cmd(bag, f'stop_at_step:={k}', 'stop_grace_s:=1.0'),
+                          ros_env)
+    try:
+        # Start the recorder first (as docs/recording.md says): nodes it discovers only
+        # after a ~1 s run has ended would be missing from the bag (WorldState never is:
+        # the world waits for min_state_subscribers readers).
+        assert rec_out.wait_for(lambda s: 'recording' in s, 20), rec_out.text()
+        time.sleep(1.5)
+        run = subprocess.run(
+            ['bash', str(script), '--vehicles', '30', '--steps', str(k), '--window', '40',
+             '--seed', '3', '--domain-id', ros_env['ROS_DOMAIN_ID'], '--quiet',
+             '--world-param', 'min_state_subscribers:=2', '--result', str(result),
+             '--log-dir', str(tmp_path / 'logs')],
+            env=ros_env, capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0, run.stderr[-3000:]
+        assert rec.wait(timeout=30) == 0, rec_out.text()
+    finally:
+        _stop(rec)
+    row = next(csv.DictReader(result.open()))
+    r = replay.replay(bag)
+    assert r.complete and r.steps == k and r.n == 30
+    for f in ('density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s'):
+        assert getattr(r, f) == float(row[f]), f
+    for f in ('detector_crossings', 'crashes', 'road_exits'):
+        assert getattr(r, f) == int(row[f]), f
+    assert r.metrics_checks and r.metrics_equal
+    with bag_io.BagReader(bag) as b:
+        topics = b.info().topics
+    assert topics[bag_io.WORLD_STATE][1] == k + 1
+    assert set(bag_io.RUN_TOPICS) - {bag_io.MARKERS} <= set(topics)
