@@ -6,7 +6,8 @@
 #   TF_SCENARIO=moderate_nudging TF_STEPS=3000 docker compose -f docker/compose.yaml up
 #
 # The vehicle hosts' first_id/count must cover 0..TF_VEHICLES-1 (here 0-74 and 75-149);
-# change them together with TF_VEHICLES. See docker/README.md.
+# change them together with TF_VEHICLES. The node parameters are those of
+# scripts/launch_ring.sh (world, metrics, vehicle_host). See docker/README.md.
 name: trafficfluid
 
 x-ros: &ros
@@ -38,15 +39,27 @@ services:
 
   metrics:
     <<: *ros
-    command: ros2 run tf_metrics metrics
+    command: >-
+      ros2 run tf_metrics metrics --ros-args
+      -p result:=/opt/trafficfluid/results/${TF_BAG:-compose_run}_fd.csv
+    volumes:
+      - ../results:/opt/trafficfluid/results
 
   vehicles_a:
     <<: *ros
-    command: ros2 run tf_vehicle vehicle_host --ros-args -p first_id:=0 -p count:=75
+    command: >-
+      ros2 run tf_vehicle vehicle_host --ros-args -r __node:=vehicle_host_0
+      -p first_id:=0 -p count:=75
+      -p scenario:=${TF_SCENARIO:-nominal_nudging} -p family:=${TF_FAMILY:-paper}
+      -p v2v_reliability:=${TF_V2V:-best_effort} -p use_sim_time:=true
 
   vehicles_b:
     <<: *ros
-    command: ros2 run tf_vehicle vehicle_host --ros-args -p first_id:=75 -p count:=75
+    command: >-
+      ros2 run tf_vehicle vehicle_host --ros-args -r __node:=vehicle_host_1
+      -p first_id:=75 -p count:=75
+      -p scenario:=${TF_SCENARIO:-nominal_nudging} -p family:=${TF_FAMILY:-paper}
+      -p v2v_reliability:=${TF_V2V:-best_effort} -p use_sim_time:=true
 
   markers:
     <<: *ros
@@ -55,12 +68,15 @@ services:
 
   world:
     <<: *ros
+    # min_state_subscribers: the world starts once the metrics node and the recorder read
+    # WorldState, so both get step 0.
     command: >-
       ros2 run tf_world world --ros-args
-      -p scenario:=${TF_SCENARIO:-nominal_nudging}
-      -p vehicles:=${TF_VEHICLES:-150}
-      -p seed:=${TF_SEED:-1}
-      -p steps:=${TF_STEPS:-6000}
+      -p scenario:=${TF_SCENARIO:-nominal_nudging} -p family:=${TF_FAMILY:-paper}
+      -p vehicles:=${TF_VEHICLES:-150} -p seed:=${TF_SEED:-1}
+      -p steps:=${TF_STEPS:-6000} -p window:=${TF_WINDOW:-0}
+      -p v2v_reliability:=${TF_V2V:-best_effort}
+      -p min_state_subscribers:=2 -p startup_timeout_s:=120.0
     depends_on: [recorder, metrics, vehicles_a, vehicles_b]
 
 networks:
