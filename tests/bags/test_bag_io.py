@@ -71,7 +71,7 @@ def test_hashes_of_tf_msgs_match_rosidl():
     for name in bag_io.TF_MSGS:
         want = _installed_hash(f'tf_msgs/msg/{name}')
         if want is None:
-            pytest.skip('tf_msgs is not built (no share/tf_msgs/msg/*.json)')
+            pytest.skip('tf_msgs is not built, or its build is older than its .msg files')
         assert store.hash_rihs01(f'tf_msgs/msg/{name}') == want
 
 
