@@ -49,6 +49,7 @@ host processes). Prints the FD point; the last line is exactly flow_veh_h=<value
   --v2v-reliability R   best_effort | reliable, QoS of beacons and commands [best_effort]
   --executor E          events | single, executor of every node [events]
   --no-shared-evaluation  each CAV computes itself even inside a host
+  --profile             world and hosts log where the time goes (profile {json} lines)
   --extra-vehicle ID    also start one single-CAV 'vehicle' process for ID (repeatable;
                         e.g. to check duplicate or unknown vehicle ids)
   --world-param P:=V    extra world parameter, e.g. step_timeout_s:=1.0 (repeatable)
@@ -74,7 +75,7 @@ need_uint() {  # name value accepted-range-text [min] [max]
 # --- options ---------------------------------------------------------------------------
 VEHICLES=150 SCENARIO=nominal_nudging FAMILY=paper STEPS=0 WINDOW=0 SEED=1 PROCESSES=2
 DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" RAW=0 QUIET=0
-V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60
+V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
 EXTRA_VEHICLES=() WORLD_PARAMS=()
 while [ $# -gt 0 ]; do
   opt=$1
@@ -83,6 +84,7 @@ while [ $# -gt 0 ]; do
     --raw-strategy) RAW=1; shift; continue ;;
     --quiet) QUIET=1; shift; continue ;;
     --no-shared-evaluation) SHARED=false; shift; continue ;;
+    --profile) PROFILE=true; shift; continue ;;
   esac
   case "${opt%%=*}" in
     --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\
@@ -287,7 +289,7 @@ STATE_READERS=$((STATE_READERS + 1))
 
 WORLD_ARGS=(-p "vehicles:=$VEHICLES" -p "seed:=$SEED" -p "steps:=$STEPS"
             -p "window:=$WINDOW" -p "min_state_subscribers:=$STATE_READERS"
-            -p "startup_timeout_s:=$STARTUP_TIMEOUT.0" -p "use_sim_time:=false")
+            -p "startup_timeout_s:=$STARTUP_TIMEOUT.0" -p "profile:=$PROFILE")
 [ -n "$DUMP_NPZ" ] && WORLD_ARGS+=(-p "dump_npz:=$DUMP_NPZ")
 for wp in "${WORLD_PARAMS[@]}"; do WORLD_ARGS+=(-p "$wp"); done
 start_node world world tf_world world --ros-args "${COMMON[@]}" "${WORLD_ARGS[@]}" \
@@ -298,7 +300,8 @@ for ((h = 0; h < PROCESSES; h++)); do
   count=$(( (VEHICLES * (h + 1)) / PROCESSES - first ))
   start_node vehicle "vehicles_$h" tf_vehicle vehicle_host --ros-args \
     -r "__node:=vehicle_host_$h" -p "first_id:=$first" -p "count:=$count" \
-    -p "shared_evaluation:=$SHARED" -p use_sim_time:=true "${COMMON[@]}" \
+    -p "shared_evaluation:=$SHARED" -p "profile:=$PROFILE" -p use_sim_time:=true \
+    "${COMMON[@]}" \
     || fail "cannot start vehicle host $h"
   first=$((first + count))
 done

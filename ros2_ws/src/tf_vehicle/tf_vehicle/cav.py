@@ -15,11 +15,17 @@ Pure Python + numpy (no ROS): a CAV node is a thin adapter around an evaluator.
 
 Both only ever read the frame: the snapshot of positions, speeds and sizes that the V2V
 beacons carry. Neither has access to the world's arrays.
+
+Frames arrive serialized (the CAV nodes subscribe with ``raw=True``) and
+:meth:`SoloEvaluator.decode` turns the bytes into a message with the decoder the node
+injects (rclpy's ``deserialize_message``): a host's evaluator decodes each frame once, and
+its other CAV nodes get the same decoded frame for byte-identical bytes. Deserialising a
+450-vehicle BeaconFrame costs ~35 us; once per CAV node it was ~30 % of a host's CPU.
 """
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -76,10 +82,37 @@ def positions(ids_in_frame: np.ndarray, wanted: np.ndarray, step: int) -> np.nda
     return pos
 
 
-class SoloEvaluator:
-    """One vehicle's acceleration from a frame, computed for that vehicle alone."""
+class _Decoding:
+    """decode(raw): the frame of serialized bytes, decoded once per distinct bytes."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, decode: Callable[[bytes], Any] | None) -> None:
+        self._decode = decode
+        self._raw: bytes | None = None
+        self._decoded: Any = None
+        self.decodes = 0
+
+    def decode(self, raw: bytes) -> Any:
+        """The frame serialized in ``raw`` (the previous object when the bytes repeat)."""
+        if raw != self._raw:
+            if self._decode is None:
+                raise CavError('no frame decoder given to the evaluator')
+            self._decoded = self._decode(raw)
+            self._raw = raw
+            self.decodes += 1
+        return self._decoded
+
+
+class SoloEvaluator(_Decoding):
+    """One vehicle's acceleration from a frame, computed for that vehicle alone.
+
+    Args:
+        scenario: the scenario (strategy, road, time step).
+        decode: serialized BeaconFrame -> message (for :meth:`decode`).
+    """
+
+    def __init__(self, scenario: Scenario,
+                 decode: Callable[[bytes], Any] | None = None) -> None:
+        super().__init__(decode)
         self.scenario = scenario
         self.time_step = scenario.measurement.time_step
         self.evaluations = 0
@@ -95,15 +128,18 @@ class SoloEvaluator:
         return float(fx[0]), float(fy[0])
 
 
-class SharedEvaluator:
+class SharedEvaluator(_Decoding):
     """The accelerations of a host's vehicles, one vectorised evaluation per frame.
 
     Args:
         scenario: the scenario (strategy, road, time step).
         vehicle_ids: the ids of the host's vehicles.
+        decode: serialized BeaconFrame -> message (for :meth:`decode`).
     """
 
-    def __init__(self, scenario: Scenario, vehicle_ids: Iterable[int]) -> None:
+    def __init__(self, scenario: Scenario, vehicle_ids: Iterable[int],
+                 decode: Callable[[bytes], Any] | None = None) -> None:
+        super().__init__(decode)
         self.scenario = scenario
         self.time_step = scenario.measurement.time_step
         self.ids = np.asarray(sorted(int(v) for v in vehicle_ids), dtype=np.int64)

@@ -23,6 +23,7 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     shared_evaluation (bool): one evaluation per frame for all of the host's CAVs [true].
     lean (bool): lean CAV nodes (no rosout, no parameter services) [true].
     executor (str): events | single [events].
+    profile (bool): time the CAVs' compute and publish; logged at the end [false].
 The host exits 0 when the final frame arrives or on SIGINT/SIGTERM, 1 when a CAV fails
 (e.g. its id is not in the world's frame).
 """
@@ -43,10 +44,11 @@ from rclpy.time_source import TimeSource
 from tf_world import qos
 from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_OK, UINT32_MAX, \
     NodeParameterError, declare, run_scenario
+from tf_world.profile import Profile
 from tf_world.runtime import EXECUTORS, make_executor, spin_until_done
 
 from .cav import SharedEvaluator, SoloEvaluator
-from .vehicle_node import CavNode, cav_name
+from .vehicle_node import CavNode, cav_name, decode_frame
 
 
 def host_ids(first_id: int, count: int, vehicle_ids: list[int]) -> list[int]:
@@ -89,11 +91,12 @@ class VehicleHost(Node):
                         check=lambda v: v in qos.V2V_RELIABILITY)
         shared = p('shared_evaluation', True, 'true or false')
         lean = p('lean', True, 'true or false')
+        self.prof = Profile() if p('profile', False, 'true or false') else None
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                check=lambda v: v in EXECUTORS)
         self.ids = host_ids(first, count, listed)
         sc, _, _ = run_scenario(scenario, family, safety)
-        self.evaluator = SharedEvaluator(sc, self.ids) if shared else None
+        self.evaluator = SharedEvaluator(sc, self.ids, decode_frame) if shared else None
         common = [Parameter('scenario', value=scenario), Parameter('family', value=family),
                   Parameter('safety_layer', value=safety),
                   Parameter('v2v_reliability', value=reliability)]
@@ -101,7 +104,8 @@ class VehicleHost(Node):
         self.cavs: list[CavNode] = []
         for v in self.ids:
             self.cavs.append(CavNode(
-                cav_name(v), evaluator=self.evaluator or SoloEvaluator(sc), done=self.done,
+                cav_name(v), evaluator=self.evaluator or SoloEvaluator(sc, decode_frame), done=self.done,
+                profile=self.prof,
                 context=self.context, use_global_arguments=False, enable_rosout=not lean,
                 start_parameter_services=not lean,
                 parameter_overrides=[Parameter('vehicle_id', value=v)] + common))
@@ -143,6 +147,9 @@ def main(args: list[str] | None = None) -> int:
         ev = host.evaluator
         summary = f'{answered} commands sent' + (f', {ev.evaluations} shared evaluations'
                                                  if ev is not None else '')
+        if host.prof is not None:
+            summary += '; profile ' + host.prof.as_json(node=host.get_name(),
+                                                        vehicles=len(host.ids))
         if host.context.ok():
             host.get_logger().info(summary)
         else:                 # stopped by a signal: rosout is gone with the context

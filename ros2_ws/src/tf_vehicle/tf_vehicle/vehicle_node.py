@@ -31,22 +31,30 @@ from __future__ import annotations
 import os
 import socket
 import sys
+import time
 from functools import partial
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from tf_msgs.msg import AccelCommand, BeaconFrame
 
 from tf_world import qos, topics
 from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_FAILURE, EXIT_OK, UINT32_MAX, \
     NodeParameterError, declare, run_scenario
+from tf_world.profile import Profile
 from tf_world.runtime import EXECUTORS, make_executor, resolve, spin_until_done
 
 from .cav import CavError, SharedEvaluator, SoloEvaluator
 
 FRAME_ID = 'ring'
+
+
+def decode_frame(raw: bytes) -> BeaconFrame:
+    """A BeaconFrame from its serialized bytes."""
+    return deserialize_message(raw, BeaconFrame)
 
 
 def cav_name(vehicle_id: int) -> str:
@@ -65,9 +73,11 @@ class CavNode(Node):
     """
 
     def __init__(self, name: str = 'cav', *, evaluator: SharedEvaluator | None = None,
-                 done: Future | None = None, **node_kwargs) -> None:
+                 done: Future | None = None, profile: Profile | None = None,
+                 **node_kwargs) -> None:
         super().__init__(name, **node_kwargs)
         self.done = done if done is not None else Future()
+        self.prof = profile
         p = partial(declare, self)
         self.vehicle_id = p('vehicle_id', -1, f'an integer in [0, {UINT32_MAX}] (required)',
                             check=lambda v: 0 <= v <= UINT32_MAX)
@@ -78,7 +88,8 @@ class CavNode(Node):
                         'one of ' + ', '.join(qos.V2V_RELIABILITY),
                         check=lambda v: v in qos.V2V_RELIABILITY)
         self.scenario, _, _ = run_scenario(name_, family, safety)
-        self.evaluator = evaluator if evaluator is not None else SoloEvaluator(self.scenario)
+        self.evaluator = (evaluator if evaluator is not None
+                          else SoloEvaluator(self.scenario, decode_frame))
         self.sender = (f'{self.get_fully_qualified_name()}@{socket.gethostname()}:'
                        f'{os.getpid()}')
         self._cmd = AccelCommand()
@@ -89,16 +100,19 @@ class CavNode(Node):
         self.failure: str | None = None
         self.pub = self.create_publisher(AccelCommand, topics.COMMANDS,
                                          qos.command_writer(reliability))
+        # raw=True: the frame arrives serialized; the evaluator decodes it (once per host).
         self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on_frame,
-                                            qos.beacon_reader(reliability))
+                                            qos.beacon_reader(reliability), raw=True)
 
-    def _on_frame(self, msg: BeaconFrame) -> None:
+    def _on_frame(self, raw: bytes) -> None:
         if self.done.done():
             return
-        if msg.final:
-            resolve(self.done, EXIT_OK)
-            return
+        t0 = time.perf_counter() if self.prof is not None else 0.0
         try:
+            msg = self.evaluator.decode(raw)
+            if msg.final:
+                resolve(self.done, EXIT_OK)
+                return
             ax, ay = self.evaluator.command(msg, self.vehicle_id)
         except CavError as err:
             self._fail(str(err))
@@ -110,6 +124,7 @@ class CavNode(Node):
         c.header.stamp = msg.header.stamp
         c.step = msg.step
         c.ax, c.ay = ax, ay
+        t1 = time.perf_counter() if self.prof is not None else 0.0
         try:
             self.pub.publish(c)
         except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
@@ -117,6 +132,11 @@ class CavNode(Node):
                 self._fail(f'cannot publish: {type(err).__name__}: {err}')
             return
         self.answered += 1
+        if self.prof is not None:
+            t2 = time.perf_counter()
+            self.prof.add('compute', t1 - t0)
+            self.prof.add('publish', t2 - t1)
+            self.prof.add('callbacks', t2 - t0)
 
     def _fail(self, why: str) -> None:
         self.failure = why

@@ -50,6 +50,8 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
         to this .npz file at the end; '' = none [''].
     log_every (int): progress log period in steps; 0 = every K/10 [0].
     executor (str): events | single [events].
+    profile (bool): time the barrier wait, command callbacks, integration and publishing;
+        logged at the end as ``profile {json}`` [false].
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from tf_msgs.msg import AccelCommand, BeaconFrame, WorldState
@@ -76,12 +79,13 @@ from tf_core.params import ParameterError
 from tf_core.safety import SafetyMonitor
 from tf_core.scenario import initial_state
 
-from . import qos, topics
+from . import cdr, qos, topics
 from .arrays import f64, u8, u32
 from .lockstep import FALLBACKS, Action, DuplicateVehicleError, LockStep, Policy, \
     fallback_command
 from .node_params import EXIT_BAD_PARAMETER, EXIT_FAILURE, EXIT_OK, NodeParameterError, \
     accepted_after, declare, run_scenario
+from .profile import Profile
 from .runtime import EXECUTORS, make_executor, resolve, spin_until_done
 
 FRAME_ID = 'ring'
@@ -130,6 +134,7 @@ class WorldNode(Node):
                       check=lambda v: v >= 0)
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                check=lambda v: v in EXECUTORS)
+        self.prof = Profile() if p('profile', False, 'true or false') else None
         self.scenario, self.steps, self.window = run_scenario(name, family, safety,
                                                                    steps, window)
         try:
@@ -151,6 +156,7 @@ class WorldNode(Node):
         self.failure: str | None = None
         self.frame0_sent = False
         self.graph_checked = 0.0
+        self.frame_sent_at = 0.0
         self.discovery_counts = (-1, -1)
         self.discovery_changed = time.monotonic()
         self.t_start = time.monotonic()
@@ -162,9 +168,12 @@ class WorldNode(Node):
         self.pub_state = self.create_publisher(WorldState, topics.WORLD_STATE,
                                                qos.WORLD_STATE_WRITER)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK_WRITER)
+        # raw=True: commands are read from their bytes (tf_world.cdr, ~1 us instead of
+        # ~18 us each), or by rclpy's deserialize_message when the decoder's self-check fails.
+        self.fast_decode = cdr.self_check()
         self.sub_cmd = self.create_subscription(AccelCommand, topics.COMMANDS,
                                                 self._on_command,
-                                                qos.command_reader(reliability))
+                                                qos.command_reader(reliability), raw=True)
         self.timer = self.create_timer(TICK_S, self._tick,
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._frame = self._frame_template()
@@ -227,14 +236,34 @@ class WorldNode(Node):
         self.pub_state.publish(m)
 
     # --- the loop ------------------------------------------------------------------------
-    def _on_command(self, msg: AccelCommand) -> None:
+    def _decode(self, raw: bytes) -> tuple[int, int, float, float, str] | None:
+        if self.fast_decode:
+            try:
+                return cdr.decode_accel_command(raw)
+            except cdr.DecodeError:
+                pass
+        try:
+            m = deserialize_message(raw, AccelCommand)
+        except Exception as err:  # noqa: BLE001 - a malformed sample: dropped, logged
+            self.get_logger().warning(f'dropped an undecodable AccelCommand: {err}',
+                                      throttle_duration_sec=5.0)
+            return None
+        return m.step, m.vehicle_id, m.ax, m.ay, m.sender
+
+    def _on_command(self, raw: bytes) -> None:
         if self.phase not in ('startup', 'running'):
             return
+        t0 = time.perf_counter() if self.prof is not None else 0.0
+        cmd = self._decode(raw)
+        if cmd is None:
+            return
         try:
-            self.lock.offer(msg.step, msg.vehicle_id, msg.ax, msg.ay, msg.sender)
+            self.lock.offer(*cmd)
         except DuplicateVehicleError as err:
             self._fail(str(err))
             return
+        if self.prof is not None:
+            self.prof.add('command_callbacks', time.perf_counter() - t0)
         if self.lock.complete and self.frame0_sent:
             self._guarded(self._integrate)
 
@@ -345,6 +374,9 @@ class WorldNode(Node):
         self.lock.sent()
 
     def _integrate(self, fallback: bool = False) -> None:
+        t0 = time.perf_counter()
+        if self.prof is not None and self.k > 0:
+            self.prof.add('barrier_wait', t0 - self.frame_sent_at)   # frame k -> all commands
         s, sc = self.state, self.scenario
         if fallback:
             fbx, fby = fallback_command(self.lock.policy.fallback, s.vx, s.vy,
@@ -359,6 +391,7 @@ class WorldNode(Node):
         self.monitor.observe(new)
         self.state = new
         self.k += 1
+        t1 = time.perf_counter()
         if self.k == 1:
             self.t_step1 = time.monotonic()
             self.phase = 'running'
@@ -370,6 +403,10 @@ class WorldNode(Node):
             return
         self.lock.begin(self.k)
         self._publish_frame()
+        self.frame_sent_at = time.perf_counter()
+        if self.prof is not None:
+            self.prof.add('integrate', t1 - t0)
+            self.prof.add('publish', self.frame_sent_at - t1)
         if self.k % self.log_every == 0:
             self.get_logger().info(f'step {self.k}/{self.steps} ({self._rate():.1f} steps/s)')
 
@@ -391,6 +428,9 @@ class WorldNode(Node):
             f'{self.monitor.crashes}, road exits {self.monitor.road_exits}, fallback '
             f'{c.fallback}, late {c.late}, rejected {c.rejected}, resends {c.frame_resends}, '
             f'startup repeats answered {c.startup_repeats}')
+        if self.prof is not None:
+            self.get_logger().info('profile ' + self.prof.as_json(node='world', n=self.n,
+                                                                 steps=self.steps))
         if not self.pub_state.wait_for_all_acked(Duration(seconds=10)):
             self.get_logger().warning('not every WorldState reader acknowledged the end')
         resolve(self.done, EXIT_OK)

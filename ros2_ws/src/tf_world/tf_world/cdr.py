@@ -1,0 +1,77 @@
+"""A direct decoder of serialized AccelCommand messages (the world's hot path).
+
+The world receives n commands per step; rclpy's ``deserialize_message`` builds a Python
+message with a Header, a Time and two strings for each (~18 us, ~8 ms per step at
+n = 450), while the five fields the world needs can be read from the CDR bytes with
+``struct`` in ~1 us. The layout is the one rmw_fastrtps writes for tf_msgs/AccelCommand:
+XCDR1 little endian (encapsulation 0x0001), fields aligned to their size relative to the
+byte after the 4-byte encapsulation header:
+
+    header.stamp.sec int32, header.stamp.nanosec uint32, header.frame_id string,
+    step uint64, vehicle_id uint32, ax float64, ay float64, sender string
+
+(string = uint32 length including the NUL, the bytes, the NUL). :func:`self_check`
+compares the decoder with rclpy's on sample messages; the world uses the decoder only when
+it passes (e.g. not after a change of AccelCommand.msg) and rclpy's otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+_U32 = struct.Struct('<I')
+_U64 = struct.Struct('<Q')
+_F64X2 = struct.Struct('<dd')
+CDR_LE = b'\x00\x01'
+
+
+class DecodeError(ValueError):
+    """The bytes are not a little-endian XCDR1 AccelCommand."""
+
+
+def _align8(p: int) -> int:
+    return p + (-(p - 4)) % 8
+
+
+def decode_accel_command(raw: bytes) -> tuple[int, int, float, float, str]:
+    """(step, vehicle_id, ax, ay, sender) of a serialized AccelCommand."""
+    if raw[:2] != CDR_LE:
+        raise DecodeError(f'encapsulation {raw[:2].hex()} is not CDR little endian')
+    try:
+        n = _U32.unpack_from(raw, 12)[0]
+        p = _align8(16 + n)
+        step = _U64.unpack_from(raw, p)[0]
+        vid = _U32.unpack_from(raw, p + 8)[0]
+        p = _align8(p + 12)
+        ax, ay = _F64X2.unpack_from(raw, p)
+        m = _U32.unpack_from(raw, p + 16)[0]
+        if m < 1 or p + 20 + m > len(raw):
+            raise DecodeError('sender string runs past the end')
+        sender = raw[p + 20:p + 19 + m].decode()
+    except (struct.error, UnicodeDecodeError) as err:
+        raise DecodeError(str(err)) from None
+    return step, vid, ax, ay, sender
+
+
+def self_check() -> bool:
+    """True when the decoder reads sample messages exactly as rclpy does."""
+    from rclpy.serialization import serialize_message
+    from tf_msgs.msg import AccelCommand
+    samples = [('ring', 0, 0, 0.0, -0.0, ''), ('', 7, 2 ** 32 - 1, 1.5, -4.5, '/cav_007@h:1'),
+               ('abc', 2 ** 63, 12, math.nan, math.inf, '/ns/cav_012@host-name:99999'),
+               ('ringx', 123456, 3, 1e-300, -2.0, 'é')]
+    for frame_id, step, vid, ax, ay, sender in samples:
+        c = AccelCommand()
+        c.header.frame_id, c.header.stamp.sec, c.header.stamp.nanosec = frame_id, 5, 6
+        c.step, c.vehicle_id, c.ax, c.ay, c.sender = step, vid, ax, ay, sender
+        try:
+            got = decode_accel_command(serialize_message(c))
+        except DecodeError:
+            return False
+        want = (step, vid, ax, ay, sender)
+        if got[:2] != want[:2] or got[4] != sender or not all(
+                (a == b) or (math.isnan(a) and math.isnan(b))
+                for a, b in zip(got[2:4], want[2:4])):
+            return False
+    return True
