@@ -104,9 +104,9 @@ class VehicleHost(Node):
         self.cavs: list[CavNode] = []
         for v in self.ids:
             self.cavs.append(CavNode(
-                cav_name(v), evaluator=self.evaluator or SoloEvaluator(sc, decode_frame), done=self.done,
-                profile=self.prof,
-                context=self.context, use_global_arguments=False, enable_rosout=not lean,
+                cav_name(v), evaluator=self.evaluator or SoloEvaluator(sc, decode_frame),
+                done=self.done, profile=self.prof, context=self.context,
+                use_global_arguments=False, enable_rosout=not lean,
                 start_parameter_services=not lean,
                 parameter_overrides=[Parameter('vehicle_id', value=v)] + common))
         # One /clock subscription (when use_sim_time) for all the CAV nodes' clocks.
