@@ -107,7 +107,7 @@ class CavNode(Node):
     def _on_frame(self, raw: bytes) -> None:
         if self.done.done():
             return
-        t0 = time.perf_counter() if self.prof is not None else 0.0
+        t0 = time.thread_time() if self.prof is not None else 0.0
         try:
             msg = self.evaluator.decode(raw)
             if msg.final:
@@ -124,7 +124,7 @@ class CavNode(Node):
         c.header.stamp = msg.header.stamp
         c.step = msg.step
         c.ax, c.ay = ax, ay
-        t1 = time.perf_counter() if self.prof is not None else 0.0
+        t1 = time.thread_time() if self.prof is not None else 0.0
         try:
             self.pub.publish(c)
         except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
@@ -133,7 +133,7 @@ class CavNode(Node):
             return
         self.answered += 1
         if self.prof is not None:
-            t2 = time.perf_counter()
+            t2 = time.thread_time()
             self.prof.add('compute', t1 - t0)
             self.prof.add('publish', t2 - t1)
             self.prof.add('callbacks', t2 - t0)

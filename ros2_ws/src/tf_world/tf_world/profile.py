@@ -1,6 +1,8 @@
 """Optional per-node timing (parameter ``profile:=true``) for benchmarks/bench_ros2.py.
 
-A :class:`Profile` sums wall seconds per named section and counts events; a node logs it
+A :class:`Profile` sums seconds per named section and counts events (the nodes time their
+callbacks in thread CPU seconds, which preemption on a loaded machine does not inflate,
+and the world's barrier wait in wall seconds); a node logs it
 once at the end as ``profile {json}`` together with the process's CPU seconds (all threads,
 DDS included). When profiling is off the nodes hold None and pay nothing.
 """

@@ -253,7 +253,7 @@ class WorldNode(Node):
     def _on_command(self, raw: bytes) -> None:
         if self.phase not in ('startup', 'running'):
             return
-        t0 = time.perf_counter() if self.prof is not None else 0.0
+        t0 = time.thread_time() if self.prof is not None else 0.0
         cmd = self._decode(raw)
         if cmd is None:
             return
@@ -263,7 +263,7 @@ class WorldNode(Node):
             self._fail(str(err))
             return
         if self.prof is not None:
-            self.prof.add('command_callbacks', time.perf_counter() - t0)
+            self.prof.add('command_callbacks', time.thread_time() - t0)
         if self.lock.complete and self.frame0_sent:
             self._guarded(self._integrate)
 

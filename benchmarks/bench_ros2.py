@@ -1,0 +1,230 @@
+#!/usr/bin/env python3
+"""Benchmark of the distributed ROS 2 runtime (not a test): steps/s and where the time goes.
+
+    source scripts/env.sh && python benchmarks/bench_ros2.py            # ~2-3 min
+    python benchmarks/bench_ros2.py --quick                             # main table only
+    python benchmarks/bench_ros2.py --json results/bench_ros2.json
+
+1. Micro-costs, in-process: deserialising a BeaconFrame (rclpy), decoding an AccelCommand
+   (rclpy vs tf_world.cdr), the strategy for a host's vehicles (one shared call vs one
+   call per vehicle), the world's integration step (advance + SafetyMonitor).
+2. Distributed runs, scripts/launch_ring.sh --profile (world + metrics + P vehicle_host
+   processes), n = 50, 150, 450: steps/s (from step 1 to K, the world's count) and per
+   step: the world's barrier wait (wall: frame k sent -> last command of k in), its
+   command callbacks (CPU), integration and publishing (wall), its CPU; each host's CPU,
+   the CAVs' callbacks in CPU time: compute (one frame decode per host + the shared
+   evaluation + lookups) and publish (serialise + DDS write). A host's CPU outside its
+   callbacks is the executor and the DDS threads (deliveries of the frame to every CAV's
+   reader, discovery, heartbeats).
+3. Comparisons behind the defaults (skipped by --quick): V2V QoS best_effort vs reliable,
+   EventsExecutor vs SingleThreadedExecutor, shared vs per-vehicle evaluation.
+
+Other people's jobs share this machine: the load (``uptime``) is printed with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = ROOT / 'scripts' / 'launch_ring.sh'
+
+
+def uptime() -> str:
+    try:
+        return subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return 'load average: ' + ', '.join(f'{v:.2f}' for v in os.getloadavg())
+
+
+def timeit(fn, number: int) -> float:
+    """Seconds per call (best of 3 batches)."""
+    best = float('inf')
+    for _ in range(3):
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t) / number)
+    return best
+
+
+# --- 1. micro-costs -------------------------------------------------------------------
+def micro(ns: list[int]) -> list[dict]:
+    from rclpy.serialization import deserialize_message, serialize_message
+    from tf_core.kinematics import advance
+    from tf_core.params import load_scenario
+    from tf_core.safety import SafetyMonitor
+    from tf_core.scenario import initial_state
+    from tf_core.strategy import accelerations
+    from tf_msgs.msg import AccelCommand, BeaconFrame
+    from tf_world.arrays import f64, u32
+    from tf_world.cdr import decode_accel_command
+
+    sc = load_scenario('nominal_nudging')
+    out = []
+    c = AccelCommand()
+    c.header.frame_id, c.sender = 'ring', '/cav_007@host:12345'
+    raw_c = serialize_message(c)
+    cmd_rclpy = timeit(lambda: deserialize_message(raw_c, AccelCommand), 5000)
+    cmd_cdr = timeit(lambda: decode_accel_command(raw_c), 5000)
+    for n in ns:
+        st = initial_state(sc, n, 1)
+        m = BeaconFrame()
+        m.vehicle_id = u32(st.vehicle_id)
+        for k in ('x', 'y', 'vx', 'vy', 'length', 'width', 'desired_speed'):
+            setattr(m, k, f64(getattr(st, k)))
+        raw = serialize_message(m)
+        half = np.arange(0, n, 2)
+        mon = SafetyMonitor(sc.road.length, sc.road.width)
+        fx, fy = accelerations(st, sc.strategy, sc.road, 0.2)
+
+        def world_step():
+            new = advance(st, fx, fy, 0.2, sc.road.length)
+            mon.observe(new)
+        per_vehicle = timeit(lambda: accelerations(st, sc.strategy, sc.road, 0.2,
+                                                   ego=[3]), 50)
+        out.append({
+            'n': n, 'frame_bytes': len(raw),
+            'frame_deserialise_us': 1e6 * timeit(lambda: deserialize_message(raw, BeaconFrame),
+                                                 500),
+            'command_deserialise_rclpy_us': 1e6 * cmd_rclpy,
+            'command_decode_cdr_us': 1e6 * cmd_cdr,
+            'shared_eval_half_ms': 1e3 * timeit(
+                lambda: accelerations(st, sc.strategy, sc.road, 0.2, ego=half), 20),
+            'per_vehicle_eval_half_ms': 1e3 * per_vehicle * half.size,
+            'world_step_ms': 1e3 * timeit(world_step, 50)})
+    return out
+
+
+# --- 2./3. distributed runs -----------------------------------------------------------
+def launch(n: int, steps: int, processes: int, domain: int, extra: list[str]) -> dict:
+    with tempfile.TemporaryDirectory(prefix='tf_bench_') as tmp:
+        logs = Path(tmp) / 'logs'
+        cmd = [str(LAUNCH), '--vehicles', str(n), '--steps', str(steps), '--seed', '1',
+               '--processes', str(processes), '--domain-id', str(domain), '--log-dir',
+               str(logs), '--quiet', '--profile', *extra]
+        load0 = os.getloadavg()[0]
+        t = time.perf_counter()
+        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True, timeout=1800)
+        wall = time.perf_counter() - t
+        if proc.returncode != 0:
+            raise RuntimeError(f'launch_ring.sh failed ({proc.returncode}):\n'
+                               + '\n'.join(proc.stdout.splitlines()[-20:]))
+        world = (logs / 'world.log').read_text()
+        rate = float(re.search(r'done: \d+ steps \(([\d.]+) steps/s\)', world).group(1))
+        startup = float(re.search(r'answered step 0 \(([\d.]+) s after start', world).group(1))
+        profiles = [json.loads(line.split('profile ', 1)[1])
+                    for f in sorted(logs.glob('*.log')) for line in f.read_text().splitlines()
+                    if 'profile {' in line]
+        counters = re.search(r'fallback (\d+), late (\d+), rejected (\d+), resends (\d+)',
+                             world).groups()
+    return {'n': n, 'steps': steps, 'processes': processes, 'options': ' '.join(extra),
+            'steps_per_s': rate, 'startup_s': startup, 'wall_s': wall,
+            'load_1min': [load0, os.getloadavg()[0]], 'profiles': profiles,
+            'fallback_late_rejected_resends': [int(v) for v in counters]}
+
+
+def per_step(r: dict) -> dict:
+    """ms per step of the profile sections."""
+    k = r['steps']
+    out = {}
+    for p in r['profiles']:
+        name, sec = p['node'], p['seconds']
+        if name == 'world':
+            out['world'] = {key: 1e3 * sec.get(key, 0.0) / k for key in
+                            ('barrier_wait', 'command_callbacks', 'integrate', 'publish')}
+            out['world']['cpu'] = 1e3 * p['cpu_s'] / k
+        else:
+            d = {key: 1e3 * sec.get(key, 0.0) / k for key in ('compute', 'publish',
+                                                               'callbacks')}  # CPU
+            d['cpu'] = 1e3 * p['cpu_s'] / k
+            d['vehicles'] = p['vehicles']
+            out[name] = d
+    return out
+
+
+def print_run(r: dict) -> None:
+    ps = per_step(r)
+    w = ps.get('world', {})
+    print(f"n={r['n']:4d} K={r['steps']:4d} P={r['processes']} {r['options'] or 'defaults':28s}"
+          f" {r['steps_per_s']:7.1f} steps/s  (startup {r['startup_s']:.1f} s, load "
+          f"{r['load_1min'][0]:.1f}->{r['load_1min'][1]:.1f}; fallback/late/rejected/resends "
+          f"{'/'.join(map(str, r['fallback_late_rejected_resends']))})")
+    if w:
+        print(f"    world ms/step: barrier wait {w['barrier_wait']:.1f} (its command callbacks "
+              f"{w['command_callbacks']:.1f}), integrate {w['integrate']:.2f}, publish "
+              f"{w['publish']:.2f}; CPU {w['cpu']:.1f}")
+    for name, h in sorted(ps.items()):
+        if name == 'world':
+            continue
+        print(f"    {name} ({h['vehicles']} CAVs) CPU ms/step: {h['cpu']:.1f} = callbacks "
+              f"{h['callbacks']:.1f} (compute {h['compute']:.1f} + publish {h['publish']:.1f})"
+              f" + executor/DDS {h['cpu'] - h['callbacks']:.1f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--quick', action='store_true', help='micro-costs and the main table')
+    ap.add_argument('--processes', type=int, default=2, help='vehicle processes [2]')
+    ap.add_argument('--domain-id', type=int, default=16, help='ROS_DOMAIN_ID [16]')
+    ap.add_argument('--scale', type=float, default=1.0, help='multiply the run lengths')
+    ap.add_argument('--json', help='also write the figures to this JSON file')
+    a = ap.parse_args(argv)
+    S = (lambda k: max(20, int(k * a.scale)))
+    report: dict = {'uptime_before': uptime(), 'cpus': os.cpu_count()}
+    print(f'load: {report["uptime_before"]}  ({report["cpus"]} CPUs)\n')
+
+    print('1. micro-costs (in-process)')
+    report['micro'] = micro([50, 150, 450])
+    for m in report['micro']:
+        print(f"  n={m['n']:4d}: BeaconFrame {m['frame_bytes']} B deserialise "
+              f"{m['frame_deserialise_us']:.1f} us; AccelCommand rclpy "
+              f"{m['command_deserialise_rclpy_us']:.1f} us vs cdr "
+              f"{m['command_decode_cdr_us']:.1f} us; strategy for n/2 CAVs: shared "
+              f"{m['shared_eval_half_ms']:.2f} ms vs per vehicle "
+              f"{m['per_vehicle_eval_half_ms']:.1f} ms; world step {m['world_step_ms']:.2f} ms")
+
+    print(f'\n2. distributed runs ({a.processes} vehicle processes, defaults: V2V best_effort, '
+          'EventsExecutor, shared evaluation)')
+    report['runs'] = []
+    for n, k in ((50, 600), (150, 400), (450, 300)):
+        r = launch(n, S(k), a.processes, a.domain_id, [])
+        report['runs'].append(r)
+        print_run(r)
+
+    if not a.quick:
+        print('\n3. comparisons')
+        report['comparisons'] = []
+        for n, k, extra in ((150, 400, ['--v2v-reliability', 'reliable']),
+                            (450, 300, ['--v2v-reliability', 'reliable']),
+                            (50, 100, ['--executor', 'single']),
+                            (450, 60, ['--no-shared-evaluation'])):
+            try:
+                r = launch(n, S(k), a.processes, a.domain_id, extra)
+            except (RuntimeError, subprocess.TimeoutExpired) as err:
+                print(f'n={n} {" ".join(extra)}: FAILED {err}')
+                continue
+            report['comparisons'].append(r)
+            print_run(r)
+    report['uptime_after'] = uptime()
+    print(f'\nload after: {report["uptime_after"]}')
+    if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.json).write_text(json.dumps(report, indent=1))
+        print(f'wrote {a.json}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
