@@ -8,6 +8,7 @@ and unknown vehicle ids fail with clear errors; SIGTERM or SIGINT stops every pr
 from __future__ import annotations
 
 import csv
+import os
 import re
 import signal
 import subprocess
@@ -19,7 +20,7 @@ import pytest
 from tf_core.engine import run
 from tf_core.params import load_scenario
 
-from .conftest import processes_of
+from .conftest import ROOT, processes_of
 
 pytestmark = pytest.mark.e2e
 
@@ -127,3 +128,25 @@ def test_a_signal_stops_every_process(launch, sig, status):
     assert p.returncode == status, out
     assert f'{sig.name[3:]}: stopping all nodes' in out
     assert processes_of(launch.log_dir) == []
+
+
+def test_uses_ros2_run_when_ros2_is_on_path(launch, tmp_path):
+    """With a `ros2` on PATH the nodes are started as `ros2 run <pkg> <exe>` (a shim here:
+    this machine has no ros2cli; it logs its arguments and runs the installed executable)."""
+    shim = tmp_path / 'bin' / 'ros2'
+    shim.parent.mkdir()
+    calls = tmp_path / 'ros2_calls.txt'
+    shim.write_text('#!/bin/bash\n'
+                    f'echo "$1 $2 $3" >> {calls}\n'
+                    '[ "$1" = run ] || exit 64\n'
+                    f'exec {ROOT}/ros2_ws/install/$2/lib/$2/$3 "${{@:4}}"\n')
+    shim.chmod(0o755)
+    env = dict(os.environ, PATH=f'{shim.parent}:{os.environ["PATH"]}')
+    proc = subprocess.run(launch.args('--vehicles', '8', '--steps', '60'), env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stdout
+    assert last_line(proc).startswith('flow_veh_h=')
+    assert sorted(calls.read_text().splitlines()) == [
+        'run tf_metrics metrics', 'run tf_vehicle vehicle_host', 'run tf_vehicle vehicle_host',
+        'run tf_world world']

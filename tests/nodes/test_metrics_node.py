@@ -72,7 +72,7 @@ def test_gaps_are_counted_never_interpolated(batch):
     assert m.gap_steps == 2 and not m.complete
     assert meas.metrics(125).gap_steps == 2 and not meas.metrics(125).complete
     assert meas.metrics(119).gap_steps == 0 and meas.metrics(119).complete
-    assert meas.metrics(221 - 100).complete is False       # [22, 121] holds 120 and 121
+    assert meas.metrics(121).complete is False             # [22, 121] holds 120 and 121
     assert meas.metrics(K).window_steps == W
     # a repeat is ignored
     assert not meas.observe(next(states(batch, [K])))

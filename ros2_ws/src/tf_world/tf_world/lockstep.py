@@ -167,7 +167,6 @@ class LockStep:
         self.resends = 0
         self.started = self.clock()
         self.sent_at = self.started
-        self.last_verdict: Verdict | None = None
 
     @property
     def n(self) -> int:
@@ -209,7 +208,6 @@ class LockStep:
             raise DuplicateVehicleError(int(vehicle_id), first, sender)
         if step == 0 and self.step > 0 and math.isfinite(ax) and math.isfinite(ay):
             self.counters.startup_repeats += 1     # an answer to a startup repeat
-            self.last_verdict = Verdict.LATE
             return Verdict.LATE
         if step < self.step:
             return self._count(Verdict.LATE)
@@ -220,20 +218,17 @@ class LockStep:
         if self.got[i]:
             if step == 0:
                 self.counters.startup_repeats += 1
-                self.last_verdict = Verdict.DUPLICATE
                 return Verdict.DUPLICATE
             return self._count(Verdict.DUPLICATE)
         self.got[i] = True
         self.received += 1
         self.ax[i] = ax
         self.ay[i] = ay
-        self.last_verdict = Verdict.ACCEPTED
         return Verdict.ACCEPTED
 
     def _count(self, verdict: Verdict) -> Verdict:
         name = _COUNTER_OF[verdict]
         setattr(self.counters, name, getattr(self.counters, name) + 1)
-        self.last_verdict = verdict
         return verdict
 
     def poll(self) -> Action:

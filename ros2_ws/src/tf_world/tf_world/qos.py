@@ -2,11 +2,13 @@
 
 Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "QoS"):
 
-- V2V (beacons, commands): BEST_EFFORT by default. Across processes RELIABLE showed
-  multi-second stalls from heartbeat repair at n = 450 (shared/ROS2-ON-PIP.md) and was
-  slower in our benchmark; the lock-step world recovers a lost frame or command by its
-  timeout policy (resend the frame), so best effort loses no correctness. ``reliable`` is
-  available (parameter ``v2v_reliability``) for networks that drop packets.
+- V2V (beacons, commands): BEST_EFFORT by default. RELIABLE was slower everywhere in
+  benchmarks/bench_ros2.py (2 vehicle processes: n = 150, 67 vs 111 steps/s; n = 450,
+  5.5 vs 38 steps/s, with multi-second stalls from heartbeat repair that tripped the
+  step timeout 13 times in 300 steps, as shared/ROS2-ON-PIP.md warned); best effort lost
+  nothing in any run here, and the lock-step world would recover a lost frame or command
+  by its timeout policy (resend the frame). ``reliable`` stays available (parameter
+  ``v2v_reliability``) for networks that drop packets.
 - The shared command topic is KEEP_ALL on the world's side: one reader receives n commands
   per step in a burst; with KEEP_LAST(10) the reader history silently overwrote commands
   and steps never completed (ROS2-ON-PIP.md). Writers keep a few samples (one per step).

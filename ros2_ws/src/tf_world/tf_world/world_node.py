@@ -135,8 +135,8 @@ class WorldNode(Node):
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                check=lambda v: v in EXECUTORS)
         self.prof = Profile() if p('profile', False, 'true or false') else None
-        self.scenario, self.steps, self.window = run_scenario(name, family, safety,
-                                                                   steps, window)
+        self.scenario, self.steps, self.window = run_scenario(name, family, safety, steps,
+                                                              window)
         try:
             self.state = initial_state(self.scenario, n, seed)
         except ParameterError as err:
