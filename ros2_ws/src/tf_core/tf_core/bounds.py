@@ -35,7 +35,8 @@ def boundary_accel_limit(distance: np.ndarray, speed: np.ndarray, u: float,
     Derived form of eq. (10) (SPEC slip 3): a state (d, v) with v the speed towards the
     boundary is safe iff v <= sqrt(2 u d); requiring it at t + T gives
     a <= 0.5 (-(u + 2v/T) + sqrt(u^2 - 4 u v / T + 8 u d / T^2)).
-    Where the root's argument is negative (an unsafe state, never reached from a safe one)
+    Where the root's argument is negative, or the limit is below -u (unsafe states, never
+    reached from a safe one; the 1 um EDGE_MARGIN can make a state on the edge look so),
     the limit is -u: brake away at the technical maximum. Never NaN or inf.
 
     Args:
@@ -49,7 +50,7 @@ def boundary_accel_limit(distance: np.ndarray, speed: np.ndarray, u: float,
     disc = u * u - 4.0 * u * speed / t + 8.0 * u * d / (t * t)
     root = np.sqrt(np.maximum(disc, 0.0))
     limit = 0.5 * (-(u + 2.0 * speed / t) + root)
-    return np.where(disc >= 0.0, limit, -u)
+    return np.where(disc >= 0.0, np.maximum(limit, -u), -u)
 
 
 def bound_longitudinal(fx: np.ndarray, vx: np.ndarray, vd: np.ndarray, leader: np.ndarray,
