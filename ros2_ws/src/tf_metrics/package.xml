@@ -11,6 +11,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>tf_msgs</exec_depend>
   <exec_depend>tf_core</exec_depend>
+  <exec_depend>tf_world</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
 

@@ -13,7 +13,10 @@ Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "Q
   per step in a burst; with KEEP_LAST(10) the reader history silently overwrote commands
   and steps never completed (ROS2-ON-PIP.md). Writers keep a few samples (one per step).
 - WorldState: RELIABLE, KEEP_ALL on readers (the metrics node must see every step; the
-  world waits for its subscribers before step 0). The writer keeps the last 100 steps.
+  world waits for its subscribers before step 0). The writer keeps the last 3000 steps:
+  with 100, a metrics node starved of CPU (two FD sweeps beside a 150-vehicle run at
+  150 steps/s) fell more than 100 steps behind and lost 168 steps to the writer's history.
+  Fast DDS allocates the history as it fills, so a reader that keeps up costs nothing.
 - /clock: RELIABLE writer, depth 1 (matches rclpy's best-effort TimeSource readers and
   reliable tools alike). Metrics: RELIABLE, depth 10.
 """
@@ -29,7 +32,7 @@ DEFAULT_V2V_RELIABILITY = 'best_effort'
 COMMAND_WRITER_DEPTH = 8
 # A vehicle needs the newest frame only; frames come one per step in lock step.
 BEACON_READER_DEPTH = 2
-WORLD_STATE_WRITER_DEPTH = 100
+WORLD_STATE_WRITER_DEPTH = 3000
 
 
 def _reliability(name: str) -> ReliabilityPolicy:
