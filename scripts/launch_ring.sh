@@ -46,6 +46,11 @@ host processes). Prints the FD point; the last line is exactly flow_veh_h=<value
   --result FILE         CSV file for the run's FD point [LOG_DIR/result.csv]
   --log-dir DIR         node logs [a new /tmp/tf_ring.XXXXXX]
   --dump-npz FILE       the world writes the trajectories (x,y,vx,vy,fx,fy) to FILE
+  --record DIR          record every topic of the run to the rosbag2 bag DIR (the
+                        project's recorder node; must not exist yet)
+  --storage S           bag storage: mcap | sqlite3 [mcap]
+  --no-markers          do not publish /trafficfluid/markers (RViz2/Foxglove)
+  --markers-rate HZ     MarkerArray rate, Hz [5]
   --v2v-reliability R   best_effort | reliable, QoS of beacons and commands [best_effort]
   --executor E          events | single, executor of every node [events]
   --no-shared-evaluation  each CAV computes itself even inside a host
@@ -75,6 +80,7 @@ need_uint() {  # name value accepted-range-text [min] [max]
 # --- options ---------------------------------------------------------------------------
 VEHICLES=150 SCENARIO=nominal_nudging FAMILY=paper STEPS=0 WINDOW=0 SEED=1 PROCESSES=2
 DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" RAW=0 QUIET=0
+RECORD="" STORAGE=mcap MARKERS=1 MARKERS_RATE=5
 V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
 EXTRA_VEHICLES=() WORLD_PARAMS=()
 while [ $# -gt 0 ]; do
@@ -85,11 +91,12 @@ while [ $# -gt 0 ]; do
     --quiet) QUIET=1; shift; continue ;;
     --no-shared-evaluation) SHARED=false; shift; continue ;;
     --profile) PROFILE=true; shift; continue ;;
+    --no-markers) MARKERS=0; shift; continue ;;
   esac
   case "${opt%%=*}" in
     --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\
     --result|--log-dir|--dump-npz|--v2v-reliability|--executor|--extra-vehicle|\
-    --world-param|--startup-timeout) ;;
+    --world-param|--startup-timeout|--record|--storage|--markers-rate) ;;
     *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
   val=""
@@ -116,6 +123,9 @@ while [ $# -gt 0 ]; do
     --extra-vehicle) EXTRA_VEHICLES+=("$val") ;;
     --world-param) WORLD_PARAMS+=("$val") ;;
     --startup-timeout) STARTUP_TIMEOUT=$val ;;
+    --record) RECORD=$val ;;
+    --storage) STORAGE=$val ;;
+    --markers-rate) MARKERS_RATE=$val ;;
     *) die_usage "unknown option '$opt'" ;;
   esac
 done
@@ -133,6 +143,13 @@ case "$V2V" in best_effort|reliable) ;; *)
   die_usage "--v2v-reliability=$V2V is invalid: accepted are best_effort, reliable" ;; esac
 case "$EXECUTOR" in events|single) ;; *)
   die_usage "--executor=$EXECUTOR is invalid: accepted are events, single" ;; esac
+case "$STORAGE" in mcap|sqlite3) ;; *)
+  die_usage "--storage=$STORAGE is invalid: accepted are mcap, sqlite3" ;; esac
+[[ "$MARKERS_RATE" =~ ^[0-9]+([.][0-9]+)?$ ]] && [ "$MARKERS_RATE" != 0 ] \
+  || die_usage "--markers-rate=$MARKERS_RATE is invalid: accepted range is a number > 0"
+if [ -n "$RECORD" ] && [ -e "$RECORD" ]; then
+  die_usage "--record=$RECORD is invalid: accepted is a path that does not exist yet"
+fi
 for wp in "${WORLD_PARAMS[@]}"; do
   [[ "$wp" == *:=* ]] || die_usage "--world-param=$wp is invalid: accepted form is NAME:=VALUE"
 done
@@ -283,6 +300,21 @@ COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety_layer:=$SAFETY"
 log "n=$VEHICLES $SCENARIO ($FAMILY, safety_layer=$SAFETY) K=$STEPS seed=$SEED over" \
     "$PROCESSES vehicle process(es), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOG_DIR"
 
+if [ -n "$RECORD" ]; then
+  # first, and counted as a WorldState reader: the bag then holds every step from 0
+  mkdir -p "$(dirname "$RECORD")" || fail "cannot create the folder of --record $RECORD"
+  start_node companion recorder tf_metrics recorder --ros-args -p "bag_path:=$RECORD" \
+    -p "storage:=$STORAGE" || fail "cannot start recorder"
+  STATE_READERS=$((STATE_READERS + 1))
+fi
+if [ "$MARKERS" = 1 ]; then
+  [[ "$MARKERS_RATE" == *.* ]] || MARKERS_RATE="$MARKERS_RATE.0"  # a DOUBLE parameter
+  start_node optional markers tf_metrics markers_node --ros-args \
+    -p "rate_hz:=$MARKERS_RATE" -p style:=cube_lists || fail "cannot start markers"
+  # counted too: the world waits for a number of WorldState readers, so an uncounted one
+  # could stand in for the metrics node and step 0 would reach only the others
+  STATE_READERS=$((STATE_READERS + 1))
+fi
 start_node metrics metrics tf_metrics metrics --ros-args -p "result:=$RESULT" \
   -p "executor:=$EXECUTOR" || fail "cannot start metrics"
 STATE_READERS=$((STATE_READERS + 1))
