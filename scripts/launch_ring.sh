@@ -185,7 +185,7 @@ fi
 
 # --- process bookkeeping ---------------------------------------------------------------
 NODE_PIDS=() NODE_NAMES=() NODE_ROLES=()
-declare -A NODE_RC=()
+declare -A NODE_RC=() LOST_VEHICLES=()
 STATE_READERS=0
 END_WAIT_S=30        # metrics nodes: time to exit after the world
 VEHICLE_GRACE_S=5    # vehicles: time to exit on the final frame
@@ -352,7 +352,13 @@ while [ -z "$WORLD_RC" ]; do
            [ "$rc" = 0 ] || fail "world exited with status $rc (see $LOG_DIR/world.log)" ;;
     optional) log "note: $name exited ($rc)" ;;
     metrics) [ "$rc" = 0 ] || fail "$name exited with status $rc before the world ended" ;;
-    vehicle) [ "$rc" = 0 ] || fail "$name exited with status $rc" ;;  # 0: final frame
+    vehicle) if [ "$rc" -ge 128 ]; then  # killed: the world's policy covers its vehicles
+               LOST_VEHICLES[$i]=1
+               log "WARNING: $name was killed (status $rc): the world falls back, then" \
+                   "drops its vehicles (lock-step policy); the run goes on"
+             else
+               [ "$rc" = 0 ] || fail "$name exited with status $rc"  # 0: final frame
+             fi ;;
     *) [ "$rc" = 0 ] || fail "$name exited with status $rc"
        log "note: $name exited before the world ended" ;;
   esac
@@ -376,7 +382,7 @@ wait_role vehicle "$VEHICLE_GRACE_S" || true
 stop_nodes
 for i in "${!NODE_PIDS[@]}"; do
   rc=${NODE_RC[$i]:-?} role=${NODE_ROLES[$i]}
-  if [ "$rc" != 0 ] && [ "$role" != optional ]; then
+  if [ "$rc" != 0 ] && [ "$role" != optional ] && [ -z "${LOST_VEHICLES[$i]+x}" ]; then
     fail "${NODE_NAMES[$i]} exited with status $rc"
   fi
 done

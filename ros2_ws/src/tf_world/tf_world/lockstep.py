@@ -12,6 +12,13 @@ Policy (the world never integrates step k -> k+1 before one of these holds):
    fallback command (:func:`fallback_command`; counted per vehicle in
    ``fallback_commands``, status FALLBACK in that step's WorldState) and the step is
    integrated. The world logs the ids that fell back.
+4. Removal: a vehicle that fell back in ``drop_after`` consecutive steps (its process died,
+   or its host is cut off) is dropped from the barrier: the world no longer waits for it,
+   it gets the fallback command every step (counted in ``fallback_commands``, status
+   FALLBACK) and its id is released (counted in ``dropped``, logged). A command of it for
+   the current step re-admits it (``rejoined``, logged), from its old sender or from a new
+   one (a restarted vehicle process). ``drop_after`` = 0 never drops (every step then
+   waits ``(max_resends + 1) x step_timeout_s`` for it).
 
 Startup (step 0) is a handshake, not a timeout policy: the frame of step 0 is repeated every
 ``startup_repeat_s`` (not counted as resends) until all vehicles answered; after
@@ -94,6 +101,7 @@ class Policy:
     fallback: str = 'brake'
     startup_timeout_s: float = 60.0
     startup_repeat_s: float = 1.0
+    drop_after: int = 3
 
     def __post_init__(self) -> None:
         for name in ('step_timeout_s', 'startup_timeout_s', 'startup_repeat_s'):
@@ -103,6 +111,9 @@ class Policy:
         if not (isinstance(self.max_resends, int) and self.max_resends >= 0):
             raise ValueError(f'max_resends={self.max_resends!r} is invalid: accepted range '
                              'is an integer >= 0')
+        if not (isinstance(self.drop_after, int) and self.drop_after >= 0):
+            raise ValueError(f'drop_after={self.drop_after!r} is invalid: accepted range '
+                             'is an integer >= 0 (0 = never)')
         if self.fallback not in FALLBACKS:
             raise ValueError(f'fallback={self.fallback!r} is invalid: accepted are '
                              + ', '.join(FALLBACKS))
@@ -120,6 +131,8 @@ class Counters:
     rejected_unknown_vehicle: int = 0
     frame_resends: int = 0
     startup_repeats: int = 0
+    dropped: int = 0
+    rejoined: int = 0
 
     @property
     def rejected(self) -> int:
@@ -163,6 +176,12 @@ class LockStep:
         self.ay = np.zeros(n)
         self.got = np.zeros(n, dtype=bool)
         self.received = 0
+        self.misses = np.zeros(n, dtype=np.int64)     # consecutive steps on the fallback
+        self.dropped = np.zeros(n, dtype=bool)        # not waited for (rule 4)
+        self.awaited = 0                              # accepted commands of awaited ones
+        self.expected = n                             # vehicles waited for this step
+        self.dropped_now: list[int] = []              # dropped at the end of this step
+        self.rejoined_now: list[int] = []             # re-admitted during this step
         self.step = 0
         self.resends = 0
         self.started = self.clock()
@@ -174,18 +193,22 @@ class LockStep:
 
     @property
     def complete(self) -> bool:
-        """True when every vehicle's command for the current step has been accepted."""
-        return self.received == self.n
+        """True when every awaited vehicle's command for the current step has been
+        accepted (dropped vehicles are not awaited)."""
+        return self.awaited == self.expected
 
     def missing_ids(self) -> list[int]:
-        """Ids whose command for the current step is still missing."""
-        return [int(v) for v in self.ids[~self.got]]
+        """Awaited ids whose command for the current step is still missing."""
+        return [int(v) for v in self.ids[~self.got & ~self.dropped]]
 
     def begin(self, step: int) -> None:
         """Start collecting step ``step`` (its frame is being sent now)."""
         self.step = int(step)
         self.got[:] = False
         self.received = 0
+        self.awaited = 0
+        self.expected = self.n - int(np.count_nonzero(self.dropped))
+        self.dropped_now, self.rejoined_now = [], []
         self.resends = 0
         self.sent_at = self.clock()
 
@@ -222,6 +245,12 @@ class LockStep:
             return self._count(Verdict.DUPLICATE)
         self.got[i] = True
         self.received += 1
+        if self.dropped[i]:                        # rule 4: back in the barrier
+            self.dropped[i] = False
+            self.counters.rejoined += 1
+            self.rejoined_now.append(int(vehicle_id))
+        else:
+            self.awaited += 1
         self.ax[i] = ax
         self.ay[i] = ay
         return Verdict.ACCEPTED
@@ -266,6 +295,8 @@ class LockStep:
 
         Vehicles without an accepted command get the fallback values (arrays over all
         vehicles; only the missing entries are used) and are counted in ``fallback``.
+        Rule 4: those that now fell back ``drop_after`` steps in a row are dropped (their
+        ids in ``dropped_now``, their sender released).
         """
         ax, ay = self.ax.copy(), self.ay.copy()
         fell_back = ~self.got
@@ -276,6 +307,18 @@ class LockStep:
             ax[fell_back] = fallback_ax[fell_back]
             ay[fell_back] = fallback_ay[fell_back]
             self.counters.fallback += k
+            self.misses[fell_back] += 1
+            self.misses[~fell_back] = 0
+            if self.policy.drop_after:
+                new = fell_back & ~self.dropped & (self.misses >= self.policy.drop_after)
+                if new.any():
+                    self.dropped |= new
+                    self.dropped_now = [int(v) for v in self.ids[new]]
+                    self.counters.dropped += len(self.dropped_now)
+                    for v in self.dropped_now:
+                        self.owner.pop(v, None)
+        elif self.misses.any():
+            self.misses[:] = 0
         return ax, ay, fell_back
 
 

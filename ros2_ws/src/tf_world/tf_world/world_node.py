@@ -21,7 +21,10 @@ Lock-step policy (declared; counters in every WorldState):
   ``step_timeout_s`` without them the frame is re-sent (``frame_resends``), up to
   ``max_resends`` times; then the missing vehicles get the ``fallback`` command ('brake':
   ax = max(ux_min, -vx/T), ay = clip(-vy/T, +-uy_max); 'coast': zero), are counted in
-  ``fallback_commands`` and marked STATUS_FALLBACK, and the ids are logged.
+  ``fallback_commands`` and marked STATUS_FALLBACK, and the ids are logged. A vehicle
+  that fell back ``drop_after`` steps in a row is dropped from the barrier (no more
+  waiting; fallback every step; logged) until a command of it for the current step
+  re-admits it (lockstep.py, rule 4).
 - Commands for an earlier step are late (``late_commands``); for a later step, duplicates,
   NaN/inf and unknown vehicle ids are rejected (``rejected_commands`` and the per-reason
   counters); none is ever applied. Two senders commanding one vehicle id (duplicate ids
@@ -40,8 +43,8 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     steps (int): K, steps of the run; 0 = the scenario's [0].
     window (int): flow window in steps; 0 = the scenario's, capped at K [0].
     safety_layer (bool): the strategy with the safety layer [true].
-    step_timeout_s, max_resends, fallback, startup_timeout_s, startup_repeat_s: the
-        policy above [2.0, 3, brake, 60.0, 1.0].
+    step_timeout_s, max_resends, fallback, startup_timeout_s, startup_repeat_s,
+        drop_after: the policy above [2.0, 3, brake, 60.0, 1.0, 3].
     min_state_subscribers (int): WorldState readers to wait for before step 0 [0].
     v2v_reliability (str): best_effort | reliable, QoS of beacons and commands
         [best_effort]; must match the vehicles'.
@@ -82,7 +85,7 @@ from tf_core.scenario import initial_state
 from . import cdr, qos, topics
 from .arrays import f64, u8, u32
 from .lockstep import FALLBACKS, Action, DuplicateVehicleError, LockStep, Policy, \
-    fallback_command
+    Verdict, fallback_command
 from .node_params import EXIT_BAD_PARAMETER, EXIT_FAILURE, EXIT_OK, NodeParameterError, \
     accepted_after, declare, run_scenario
 from .profile import Profile
@@ -123,7 +126,9 @@ class WorldNode(Node):
             fallback=p('fallback', 'brake', 'one of ' + ', '.join(FALLBACKS),
                        check=lambda v: v in FALLBACKS),
             startup_timeout_s=p('startup_timeout_s', 60.0, '> 0 s', check=pos, kind=float),
-            startup_repeat_s=p('startup_repeat_s', 1.0, '> 0 s', check=pos, kind=float))
+            startup_repeat_s=p('startup_repeat_s', 1.0, '> 0 s', check=pos, kind=float),
+            drop_after=p('drop_after', 3, 'an integer >= 0 (0 = never)',
+                         check=lambda v: v >= 0))
         self.min_state_subscribers = p('min_state_subscribers', 0, 'an integer >= 0',
                                        check=lambda v: v >= 0)
         reliability = p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
@@ -258,10 +263,16 @@ class WorldNode(Node):
         if cmd is None:
             return
         try:
-            self.lock.offer(*cmd)
+            verdict = self.lock.offer(*cmd)
         except DuplicateVehicleError as err:
             self._fail(str(err))
             return
+        if verdict is not Verdict.ACCEPTED and not (
+                cmd[0] == 0 and verdict in (Verdict.LATE, Verdict.DUPLICATE)):  # repeats
+            self.get_logger().warning(
+                f'step {self.k}: command rejected ({verdict.value}): step {cmd[0]}, vehicle '
+                f'{cmd[1]}, ax {cmd[2]!r}, ay {cmd[3]!r}, from {cmd[4]!r} (counted; logged '
+                'at most every 2 s)', throttle_duration_sec=2.0)
         if self.prof is not None:
             self.prof.add('command_callbacks', time.thread_time() - t0)
         if self.lock.complete and self.frame0_sent:
@@ -302,6 +313,9 @@ class WorldNode(Node):
             self._discovery(now)
             return
         if self.phase not in ('startup', 'running'):
+            return
+        if self.phase == 'running' and self.lock.complete:   # every awaited one dropped
+            self._integrate()
             return
         action = self.lock.poll()
         if action is Action.WAIT:
@@ -378,13 +392,22 @@ class WorldNode(Node):
         if self.prof is not None and self.k > 0:
             self.prof.add('barrier_wait', t0 - self.frame_sent_at)   # frame k -> all commands
         s, sc = self.state, self.scenario
-        if fallback:
+        if fallback or not self.lock.got.all():      # timed out, or dropped vehicles
             fbx, fby = fallback_command(self.lock.policy.fallback, s.vx, s.vy,
                                         self.time_step, sc.strategy.ux_min,
                                         sc.strategy.uy_max)
             ax, ay, fell = self.lock.commands(fbx, fby)
         else:
             ax, ay, fell = self.lock.commands()
+        lk = self.lock
+        if lk.rejoined_now:
+            self.get_logger().warning(f'step {self.k}: vehicle ids {_ids(lk.rejoined_now)} '
+                                      'answered again: back in the barrier')
+        if lk.dropped_now:
+            self.get_logger().warning(
+                f'step {self.k}: vehicle ids {_ids(lk.dropped_now)} fell back '
+                f'{lk.policy.drop_after} steps in a row: dropped from the barrier (fallback '
+                f'every step until they answer; {int(lk.dropped.sum())} dropped now)')
         if self.record is not None:
             self._put(self.k, s, ax, ay)
         new = advance(s, ax, ay, self.time_step, self.road.length)
@@ -427,7 +450,10 @@ class WorldNode(Node):
             f'done: {self.steps} steps ({self._rate():.1f} steps/s), crashes '
             f'{self.monitor.crashes}, road exits {self.monitor.road_exits}, fallback '
             f'{c.fallback}, late {c.late}, rejected {c.rejected}, resends {c.frame_resends}, '
-            f'startup repeats answered {c.startup_repeats}')
+            f'startup repeats answered {c.startup_repeats}, dropped {c.dropped}, rejoined '
+            f'{c.rejoined} (rejected: wrong step {c.rejected_wrong_step}, duplicate '
+            f'{c.rejected_duplicate}, non-finite {c.rejected_non_finite}, unknown vehicle '
+            f'{c.rejected_unknown_vehicle})')
         if self.prof is not None:
             self.get_logger().info('profile ' + self.prof.as_json(node='world', n=self.n,
                                                                  steps=self.steps))

@@ -1,0 +1,123 @@
+"""Helpers of the fault-injection tests: real node processes, faults injected from outside.
+
+ROS_DOMAIN_IDs 100-119 belong to these tests (tests/multihost uses 120-139), one per run.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.e2e.conftest import INSTALL, LAUNCH, ROOT, processes_of  # noqa: F401
+
+_DOMAINS = itertools.cycle(range(100, 120))
+
+
+def _launch_defaults() -> list[str]:
+    """--no-markers where the script has it: the markers node reads WorldState without
+    being counted in the world's min_state_subscribers, so the world could start before
+    the metrics node is matched (step 0 missed: gap_steps 1)."""
+    try:
+        out = subprocess.run([str(LAUNCH), '--help'], capture_output=True, text=True,
+                             timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        return []
+    return ['--no-markers'] if '--no-markers' in out else []
+
+
+LAUNCH_DEFAULTS = _launch_defaults()
+
+
+def next_domain() -> int:
+    return next(_DOMAINS)
+
+
+def node_env(domain: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def exe(pkg: str, name: str) -> str:
+    path = INSTALL / pkg / 'lib' / pkg / name
+    if not path.is_file():
+        pytest.skip(f'{path} not built (scripts/setup.sh)')
+    return str(path)
+
+
+def wait_for(predicate, timeout_s: float, period_s: float = 0.1) -> bool:
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        if predicate():
+            return True
+        time.sleep(period_s)
+    return bool(predicate())
+
+
+def cmdline(pid: int) -> str:
+    try:
+        return Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode()
+    except OSError:
+        return ''
+
+
+class Launch:
+    """launch_ring.sh in a fresh domain (100-119), logs under the test's tmp folder."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        self.log_dir = tmp_path / 'logs'
+        self.domain = next_domain()
+        self.proc: subprocess.Popen | None = None
+
+    def args(self, *extra: str) -> list[str]:
+        return [str(LAUNCH), '--domain-id', str(self.domain), '--log-dir', str(self.log_dir),
+                '--quiet', *LAUNCH_DEFAULTS, *extra]
+
+    def start(self, *extra: str) -> subprocess.Popen:
+        self.proc = subprocess.Popen(self.args(*extra), stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True)
+        return self.proc
+
+    def run(self, *extra: str, timeout: float = 120) -> subprocess.CompletedProcess:
+        proc = subprocess.run(self.args(*extra), stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True, timeout=timeout)
+        assert processes_of(self.log_dir) == [], 'node processes left behind'
+        return proc
+
+    def log(self, name: str) -> str:
+        f = self.log_dir / f'{name}.log'
+        return f.read_text(errors='replace') if f.is_file() else ''
+
+    def node_pid(self, needle: str) -> int | None:
+        for pid in processes_of(self.log_dir):
+            if needle in cmdline(pid):
+                return pid
+        return None
+
+    def cleanup(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+        for pid in processes_of(self.log_dir):
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
+@pytest.fixture
+def launch(tmp_path):
+    ln = Launch(tmp_path)
+    yield ln
+    ln.cleanup()
