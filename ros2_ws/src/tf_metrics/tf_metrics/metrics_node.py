@@ -16,7 +16,10 @@ CSV row (the columns of tf_core.experiment.FD_COLUMNS, then the run's lock-step 
 to ``result`` atomically (temporary file + os.replace) and exits 0.
 
 A missing step (a gap) is never interpolated: its transition is not observed, the
-run's row gets ``complete`` False and ``gap_steps`` > 0.
+run's row gets ``complete`` False and ``gap_steps`` > 0. A node (re)started mid-run
+measures from the next WorldState it receives; the steps before count as gaps. Stopped
+before step K (SIGINT/SIGTERM), it still writes the row of what it measured (atomically;
+``complete`` False, the steps never received counted in ``gap_steps``).
 
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     result (str): CSV file for the run's FD point; '' = none [''].
@@ -247,6 +250,15 @@ class MetricsNode(Node):
         if self.exit_at_end:
             resolve(self.done, EXIT_OK)
 
+    def write_partial(self) -> dict | None:
+        """Stopped before step K: write the row of what was measured (complete False)."""
+        r = self.run
+        if not self.result or r is None or r.last is None or self.final_row is not None:
+            return None
+        row = r.row()
+        write_row(self.result, row)
+        return row
+
 
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
@@ -264,6 +276,15 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        try:
+            row = node.write_partial()
+        except Exception as err:  # noqa: BLE001 - report, still shut down cleanly
+            print(f'metrics: could not write the partial result: {err}', file=sys.stderr)
+        else:
+            if row is not None:
+                print(f'metrics: stopped at step {node.run.last_step} of {row["steps"]}: '
+                      f'partial result (complete=False, gap_steps={row["gap_steps"]}) '
+                      f'written to {node.result}', file=sys.stderr)
         node.destroy_node()
         rclpy.try_shutdown()
     return done.result() if done.done() else EXIT_OK

@@ -1,0 +1,53 @@
+"""SIGINT/SIGTERM to scripts/launch_ring.sh mid-run: every node stops within a few seconds,
+no process is left (by the run's ROS_LOG_DIR in /proc/*/environ and by its unique paths
+with pgrep -f), the bag is closed and readable up to the last step, and the metrics node
+writes the partial result (complete=False)."""
+
+from __future__ import annotations
+
+import csv
+import signal
+import subprocess
+import time
+
+import pytest
+
+from tf_metrics.replay import replay
+
+from .conftest import processes_of, wait_for
+
+pytestmark = pytest.mark.e2e
+
+STOP_WITHIN_S = 8.0       # the script's SIGTERM -> SIGKILL grace is 10 s; nodes need ~1-2 s
+
+
+@pytest.mark.parametrize('sig, status', [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_stops_every_child_and_flushes(launch, tmp_path, sig, status):
+    result, bag = tmp_path / 'out' / 'result.csv', tmp_path / 'out' / 'bag'
+    result.parent.mkdir()
+    p = launch.start('--vehicles', '20', '--steps', '100000', '--result', str(result),
+                     '--record', str(bag))
+    assert wait_for(lambda: 'answered step 0' in launch.log('world'), 60), launch.log('world')
+    time.sleep(2.0)                                  # a few hundred steps
+    pids = processes_of(launch.log_dir)
+    assert len(pids) >= 5                            # world, metrics, recorder, 2 hosts
+    t0 = time.monotonic()
+    p.send_signal(sig)
+    out, _ = p.communicate(timeout=30)
+    stopped_in = time.monotonic() - t0
+    assert p.returncode == status, out
+    assert stopped_in < STOP_WITHIN_S, (stopped_in, out)
+    assert 'SIGKILL' not in out                      # every node stopped on SIGTERM
+    assert processes_of(launch.log_dir) == []
+    pg = subprocess.run(['pgrep', '-f', str(tmp_path)], capture_output=True, text=True)
+    assert pg.stdout.strip() == '', pg.stdout
+    row = next(csv.DictReader(open(result)))
+    assert row['complete'] == 'False' and row['steps'] == '100000'
+    measured = 100000 - int(row['gap_steps'])        # steps 1..last, none missed
+    assert measured > 50, row
+    r = replay(str(bag))
+    assert not r.complete and r.first_step == 0          # no gap, only the unreached end
+    assert r.missing_steps == tuple(range(r.last_step + 1, 100001))
+    assert r.last_step >= measured - 1               # the bag holds at least as much
+    print(f'{sig.name}: stopped in {stopped_in:.2f} s; {measured} steps measured, bag up '
+          f'to step {r.last_step}')
