@@ -2,8 +2,11 @@
 veth into a bridge that lives in a "switch" namespace of its own (the machine's own network
 is never touched). Names are unique per test run (pid + counter); the namespaces, and with
 them every veth and the bridge, are removed in the fixture's finalizer, even on failure.
-Nodes run in them with `ip netns exec`, over Fast DDS with default multicast discovery
-(ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET) on a 10.213.0.0/24 subnet. ROS_DOMAIN_IDs 120-139.
+Nodes run in them with `ip netns exec`, over Fast DDS (UDP) on a 10.213.0.0/24 subnet,
+with one of three discovery modes: 'multicast' (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, the
+default), 'static_peers' (LOCALHOST + ROS_STATIC_PEERS, no multicast route at all) or
+'discovery_server' (fast-discovery-server on host a + ROS_DISCOVERY_SERVER, no multicast
+route). ROS_DOMAIN_IDs 120-139.
 
 Skipped, with the reason, where namespaces cannot be created (not root, no `ip`, or
 `ip netns add` refused, e.g. in an unprivileged container)."""
@@ -48,7 +51,8 @@ def _why_no_netns() -> str | None:
 class Hosts:
     """Namespaces `<host><tag>` joined by a bridge in `sw<tag>`; nodes started in them."""
 
-    def __init__(self, names: list[str], log_dir: Path) -> None:
+    def __init__(self, names: list[str], log_dir: Path, discovery: str = 'multicast') -> None:
+        self.discovery = discovery
         self.tag = f'{os.getpid() % 100000}x{next(_COUNTER)}'
         self.switch = f'sw{self.tag}'
         self.ns = {h: f'{h}{self.tag}' for h in names}
@@ -75,10 +79,22 @@ class Hosts:
             _ip('-n', sw, 'link', 'set', f'p{h}', 'up')
             _ip('-n', ns, 'addr', 'add', f'{self.addr[h]}/24', 'dev', 'eth0')
             _ip('-n', ns, 'link', 'set', 'eth0', 'up')
-            # multicast (SPDP discovery, 239.255.0.1) leaves through eth0: no default route
-            _ip('-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', 'eth0')
+            if self.discovery == 'multicast':
+                # SPDP discovery (239.255.0.1) leaves through eth0: there is no default route
+                _ip('-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', 'eth0')
+        if self.discovery == 'discovery_server':
+            self.server = shutil.which('fast-discovery-server')
+            if self.server is None:
+                pytest.skip('fast-discovery-server is not on PATH (Fast DDS tools)')
+            host = next(iter(self.ns))
+            log = open(self.log_dir / 'discovery_server.log', 'w')
+            self.procs['discovery_server'] = subprocess.Popen(
+                ['ip', 'netns', 'exec', self.ns[host], self.server, '-i', '0', '-l',
+                 self.addr[host], '-p', '11811'], stdout=log, stderr=subprocess.STDOUT,
+                start_new_session=True)
+            log.close()
 
-    def env(self) -> dict[str, str]:
+    def env(self, host: str) -> dict[str, str]:
         env = dict(os.environ)
         env.update(ROS_DOMAIN_ID=str(self.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
                    PYTHONUNBUFFERED='1', ROS_LOG_DIR=str(self.log_dir / 'ros'),
@@ -86,6 +102,11 @@ class Hosts:
                    FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
         env.pop('ROS_STATIC_PEERS', None)
         env.pop('ROS_DISCOVERY_SERVER', None)
+        if self.discovery == 'static_peers':
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+            env['ROS_STATIC_PEERS'] = ';'.join(a for h, a in self.addr.items() if h != host)
+        elif self.discovery == 'discovery_server':
+            env['ROS_DISCOVERY_SERVER'] = f'{next(iter(self.addr.values()))}:11811'
         return env
 
     def start(self, host: str, name: str, pkg: str, exe: str, *params: str) -> None:
@@ -97,7 +118,7 @@ class Hosts:
             args += (['-r', p[3:]] if p.startswith('-r ') else ['-p', p])
         log = open(self.log_dir / f'{name}.log', 'w')
         self.procs[name] = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
-                                            env=self.env(), start_new_session=True)
+                                            env=self.env(host), start_new_session=True)
         log.close()
 
     def log(self, name: str) -> str:
@@ -137,8 +158,8 @@ def hosts(tmp_path):
         pytest.skip(f'multi-host tests need network namespaces: {why}')
     made: list[Hosts] = []
 
-    def make(*names: str) -> Hosts:
-        h = Hosts(list(names), tmp_path)
+    def make(*names: str, discovery: str = 'multicast') -> Hosts:
+        h = Hosts(list(names), tmp_path, discovery)
         made.append(h)
         h.build()
         return h

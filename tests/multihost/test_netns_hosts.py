@@ -38,9 +38,10 @@ def wait_for(pred, timeout_s):
     return pred()
 
 
-def test_three_hosts_give_the_single_host_flow_bit_for_bit(hosts):
+@pytest.mark.parametrize('discovery', ['multicast', 'static_peers', 'discovery_server'])
+def test_three_hosts_give_the_single_host_flow_bit_for_bit(hosts, discovery):
     n, steps, seed = 40, 300, 2
-    h = hosts('a', 'b', 'c')
+    h = hosts('a', 'b', 'c', discovery=discovery)
     t0 = time.monotonic()
     start_run(h, n, steps, seed, f'dump_npz:={h.log_dir}/traj.npz')
     assert h.wait('world', 120) == 0, h.log('world')
@@ -58,8 +59,8 @@ def test_three_hosts_give_the_single_host_flow_bit_for_bit(hosts):
     world = h.log('world')
     startup = re.search(r'answered step 0 \((\d+\.\d) s after start\)', world)
     rate = re.search(r'done: \d+ steps \(([\d.]+) steps/s\)', world)
-    print(f'3 hosts, n={n} K={steps}: flow {row["flow_veh_h"]} = batch; step 0 after '
-          f'{startup[1]} s; {rate[1]} steps/s; wall {wall:.1f} s')
+    print(f'3 hosts ({discovery}), n={n} K={steps}: flow {row["flow_veh_h"]} = batch; '
+          f'step 0 after {startup[1]} s; {rate[1]} steps/s; wall {wall:.1f} s')
 
 
 def test_partition_of_a_host_is_survived_as_the_policy_declares(hosts):
@@ -94,7 +95,7 @@ def test_partition_of_a_host_is_survived_as_the_policy_declares(hosts):
     assert int(row['fallback_commands']) >= drop_after * len(c_ids)
     assert int(row['frame_resends']) >= drop_after * resends
     assert row['gap_steps'] == '0' and row['complete'] == 'True'    # metrics on host a
-    assert h.wait('vehicles_0', 30) == 0 and h.wait('vehicles_1', 30) == 0
+    assert h.wait('vehicles_0', 15) == 0 and h.wait('vehicles_1', 15) == 0   # final frame
     print(f'partition {cut_s:.0f} s of host c: fallback {row["fallback_commands"]}, resends '
           f'{row["frame_resends"]}; run ended {t_done - t_cut:.1f} s after the cut; '
           f'rejoin checked: {rejoin_checked}')

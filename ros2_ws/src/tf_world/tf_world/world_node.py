@@ -96,6 +96,7 @@ TICK_S = 0.05            # period of the policy timer (steady clock)
 DISCOVERY_SETTLE_S = 0.3  # all V2V endpoints matched for this long: send frame 0
 GRAPH_CHECK_S = 1.0      # period of the duplicate-name check of the command writers
 CAV_NAME = re.compile(r'cav_(\d+)')
+FINAL_REPEATS, FINAL_REPEAT_S = 3, 0.05   # the final BeaconFrame is sent 3 times, 50 ms apart
 
 
 def stamp(step: int, time_step_ns: int) -> Time:
@@ -440,7 +441,10 @@ class WorldNode(Node):
 
     def _finish(self) -> None:
         self.phase = 'finished'
-        self._publish_frame(final=True)
+        for i in range(FINAL_REPEATS):     # best effort: one lost final frame must not leave
+            if i:                          # the vehicles waiting for ever
+                time.sleep(FINAL_REPEAT_S)
+            self._publish_frame(final=True)
         if self.record is not None:
             nan = np.full(self.n, np.nan)
             self._put(self.k, self.state, nan, nan)
