@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+import time
 
 import numpy as np
 import pytest
@@ -19,18 +20,45 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rclpy.task import Future  # noqa: E402
 
-from tests.nodes.conftest import Harness  # noqa: E402
 from tf_core.engine import run  # noqa: E402
 from tf_core.params import load_scenario  # noqa: E402
 from tf_metrics.metrics_node import MetricsNode  # noqa: E402
 from tf_msgs.msg import AccelCommand, BeaconFrame, WorldState  # noqa: E402
 from tf_vehicle.vehicle_host import VehicleHost  # noqa: E402
 from tf_world import qos, topics  # noqa: E402
+from tf_world.runtime import make_executor  # noqa: E402
 from tf_world.world_node import WorldNode  # noqa: E402
 
 pytestmark = pytest.mark.nodes
 _DOMAINS = itertools.cycle(range(100, 120))
 N, K, SEED, SCENARIO = 20, 150, 3, 'nominal_nudging'
+
+
+class Harness:
+    """The test's nodes in one context, spun by one EventsExecutor (callbacks only record;
+    assertions run outside)."""
+
+    def __init__(self, context) -> None:
+        self.context = context
+        self.executor = make_executor('events', context)
+        self.nodes = []
+
+    def add(self, *nodes):
+        for node in nodes:
+            self.nodes.append(node)
+            self.executor.add_node(node)
+        return nodes[0] if len(nodes) == 1 else nodes
+
+    def spin_until(self, predicate, timeout_s: float) -> bool:
+        t_end = time.monotonic() + timeout_s
+        while not predicate() and time.monotonic() < t_end:
+            self.executor.spin_once(timeout_sec=0.05)
+        return bool(predicate())
+
+    def close(self) -> None:
+        for node in reversed(self.nodes):
+            self.executor.remove_node(node)
+            node.destroy_node()
 
 
 @pytest.fixture

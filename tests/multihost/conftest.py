@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.e2e.conftest import INSTALL
+INSTALL = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'install'
 
 _COUNTER = itertools.count()
 _DOMAINS = itertools.cycle(range(120, 140))
