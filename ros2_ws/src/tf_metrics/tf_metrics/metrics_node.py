@@ -38,9 +38,7 @@ import time
 from functools import partial
 
 import numpy as np
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
 from tf_msgs.msg import Metrics, WorldState
@@ -48,8 +46,8 @@ from tf_msgs.msg import Metrics, WorldState
 from tf_core.detector import FlowWindow, crossings
 from tf_core.experiment import FD_COLUMNS
 from tf_world import qos, topics
-from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_OK, NodeParameterError, declare
-from tf_world.runtime import EXECUTORS, make_executor, resolve, spin_until_done
+from tf_world.node_params import EXIT_OK, NodeParameterError, declare
+from tf_world.runtime import EXECUTORS, resolve, run_main
 
 # The row: FD_COLUMNS first (tf_core.experiment reads them), then the run's own counts.
 EXTRA_COLUMNS = ('gap_steps', 'complete', 'fallback_commands', 'rejected_commands',
@@ -260,34 +258,22 @@ class MetricsNode(Node):
         return row
 
 
+def _write_partial(node: MetricsNode) -> None:
+    """Stopped before step K (a signal): write the partial row (complete=False)."""
+    try:
+        row = node.write_partial()
+    except Exception as err:  # noqa: BLE001 - report, still shut down cleanly
+        print(f'metrics: could not write the partial result: {err}', file=sys.stderr)
+    else:
+        if row is not None:
+            print(f'metrics: stopped at step {node.run.last_step} of {row["steps"]}: '
+                  f'partial result (complete=False, gap_steps={row["gap_steps"]}) '
+                  f'written to {node.result}', file=sys.stderr)
+
+
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    done = Future()
-    try:
-        node = MetricsNode(done=done)
-    except NodeParameterError as err:
-        print(f'metrics: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return EXIT_BAD_PARAMETER
-    executor = make_executor(node.executor_kind)
-    executor.add_node(node)
-    try:
-        spin_until_done(executor, done)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        try:
-            row = node.write_partial()
-        except Exception as err:  # noqa: BLE001 - report, still shut down cleanly
-            print(f'metrics: could not write the partial result: {err}', file=sys.stderr)
-        else:
-            if row is not None:
-                print(f'metrics: stopped at step {node.run.last_step} of {row["steps"]}: '
-                      f'partial result (complete=False, gap_steps={row["gap_steps"]}) '
-                      f'written to {node.result}', file=sys.stderr)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return done.result() if done.done() else EXIT_OK
+    return run_main('metrics', lambda done: MetricsNode(done=done), args,
+                    on_stop=_write_partial)
 
 
 if __name__ == '__main__':

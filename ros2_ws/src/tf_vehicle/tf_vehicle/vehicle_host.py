@@ -34,18 +34,16 @@ import sys
 import time
 from functools import partial
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rclpy.time_source import TimeSource
 
 from tf_world import qos
-from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_OK, UINT32_MAX, \
+from tf_world.node_params import UINT32_MAX, \
     NodeParameterError, declare, run_scenario
 from tf_world.profile import Profile
-from tf_world.runtime import EXECUTORS, make_executor, spin_until_done
+from tf_world.runtime import EXECUTORS, run_main
 
 from .cav import SharedEvaluator, SoloEvaluator
 from .vehicle_node import CavNode, cav_name, decode_frame
@@ -125,38 +123,24 @@ class VehicleHost(Node):
         super().destroy_node()
 
 
+def _summary(host: VehicleHost) -> None:
+    """Log what the host's CAVs sent (also after a signal, when rosout is gone)."""
+    answered = sum(c.answered for c in host.cavs)
+    ev = host.evaluator
+    summary = f'{answered} commands sent' + (f', {ev.evaluations} shared evaluations'
+                                             if ev is not None else '')
+    if host.prof is not None:
+        summary += '; profile ' + host.prof.as_json(node=host.get_name(),
+                                                    vehicles=len(host.ids))
+    if host.context.ok():
+        host.get_logger().info(summary)
+    else:                 # stopped by a signal: rosout is gone with the context
+        print(f'[{host.get_name()}] {summary}', file=sys.stderr)
+
+
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    done = Future()
-    try:
-        host = VehicleHost(done=done)
-    except NodeParameterError as err:
-        print(f'vehicle_host: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return EXIT_BAD_PARAMETER
-    executor = make_executor(host.executor_kind)
-    executor.add_node(host)
-    for cav in host.cavs:
-        executor.add_node(cav)
-    try:
-        spin_until_done(executor, done)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        answered = sum(c.answered for c in host.cavs)
-        ev = host.evaluator
-        summary = f'{answered} commands sent' + (f', {ev.evaluations} shared evaluations'
-                                                 if ev is not None else '')
-        if host.prof is not None:
-            summary += '; profile ' + host.prof.as_json(node=host.get_name(),
-                                                        vehicles=len(host.ids))
-        if host.context.ok():
-            host.get_logger().info(summary)
-        else:                 # stopped by a signal: rosout is gone with the context
-            print(f'[{host.get_name()}] {summary}', file=sys.stderr)
-        host.destroy_node()
-        rclpy.try_shutdown()
-    return done.result() if done.done() else EXIT_OK
+    return run_main('vehicle_host', lambda done: VehicleHost(done=done), args,
+                    more_nodes=lambda host: list(host.cavs), on_stop=_summary)
 
 
 if __name__ == '__main__':

@@ -34,18 +34,16 @@ import sys
 import time
 from functools import partial
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from tf_msgs.msg import AccelCommand, BeaconFrame
 
 from tf_world import qos, topics
-from tf_world.node_params import EXIT_BAD_PARAMETER, EXIT_FAILURE, EXIT_OK, UINT32_MAX, \
-    NodeParameterError, declare, run_scenario
+from tf_world.node_params import EXIT_FAILURE, EXIT_OK, UINT32_MAX, \
+    declare, run_scenario
 from tf_world.profile import Profile
-from tf_world.runtime import EXECUTORS, make_executor, resolve, spin_until_done
+from tf_world.runtime import EXECUTORS, resolve, run_main
 
 from .cav import CavError, SharedEvaluator, SoloEvaluator
 
@@ -160,26 +158,11 @@ def _name_from_args(argv: list[str]) -> str:
 
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
-    rclpy.init(args=argv)
-    done = Future()
-    try:
-        node = CavNode(_name_from_args(argv), done=done)
-        executor_kind = declare(node, 'executor', 'events', 'one of ' + ', '.join(EXECUTORS),
-                                check=lambda v: v in EXECUTORS)
-    except NodeParameterError as err:
-        print(f'vehicle: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return EXIT_BAD_PARAMETER
-    executor = make_executor(executor_kind)
-    executor.add_node(node)
-    try:
-        spin_until_done(executor, done)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return done.result() if done.done() else EXIT_OK
+    return run_main(
+        'vehicle', lambda done: CavNode(_name_from_args(argv), done=done), argv,
+        executor_kind=lambda node: declare(node, 'executor', 'events',
+                                           'one of ' + ', '.join(EXECUTORS),
+                                           check=lambda v: v in EXECUTORS))
 
 
 if __name__ == '__main__':

@@ -5,6 +5,8 @@ was ~40x faster than ``SingleThreadedExecutor``, which rebuilds its wait set in 
 every wait and takes one message per ready subscription (O(n^2) per step; ROS2-ON-PIP.md
 and benchmarks/bench_ros2.py). ``executor:=single`` selects the stock one for comparison.
 
+:func:`run_main` is the one Jazzy-pattern ``main`` every node executable calls.
+
 Two facts about EventsExecutor in the rclpy 7.1.6 wheels, measured here, shape the loop:
 
 - ``executor.spin()`` (and ``rclpy.spin(node, executor)``) without a timeout never ran a
@@ -18,10 +20,16 @@ Two facts about EventsExecutor in the rclpy 7.1.6 wheels, measured here, shape t
 
 from __future__ import annotations
 
+import sys
+from typing import Callable
+
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.task import Future
+
+from .node_params import EXIT_BAD_PARAMETER, EXIT_OK, NodeParameterError
 
 EXECUTORS = ('events', 'single')
 
@@ -51,3 +59,46 @@ def resolve(done: Future, status: int) -> None:
     """Complete ``done`` with an exit status unless it already holds one."""
     if not done.done():
         done.set_result(status)
+
+
+def run_main(prog: str, make_node: Callable[[Future], Node], args: list[str] | None = None,
+             executor_kind: Callable[[Node], str] = lambda node: node.executor_kind,
+             more_nodes: Callable[[Node], list[Node]] = lambda node: [],
+             on_stop: Callable[[Node], None] | None = None) -> int:
+    """The ``main`` of every TrafficFluid node, in the Jazzy shutdown pattern.
+
+    ``rclpy.init``; build the node with ``make_node(done)`` (a NodeParameterError there is
+    one line on stderr and exit 2, before anything spins); spin until ``done`` completes or
+    a signal arrives (KeyboardInterrupt / ExternalShutdownException); then ``on_stop``,
+    ``destroy_node`` and ``rclpy.try_shutdown``. Returns the exit status ``done`` holds.
+
+    Args:
+        prog: the executable's name for error lines.
+        make_node: builds the node from the ``done`` future.
+        args: command-line arguments for ``rclpy.init``.
+        executor_kind: the executor the built node asks for ('events' or 'single').
+        more_nodes: further nodes to spin in the same executor (a host's CAV nodes).
+        on_stop: called before the node is destroyed, also after a signal.
+    """
+    rclpy.init(args=args)
+    done = Future()
+    try:
+        node = make_node(done)
+        kind = executor_kind(node)
+    except NodeParameterError as err:
+        print(f'{prog}: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETER
+    executor = make_executor(kind)
+    for each in (node, *more_nodes(node)):
+        executor.add_node(each)
+    try:
+        spin_until_done(executor, done)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if on_stop is not None:
+            on_stop(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return done.result() if done.done() else EXIT_OK

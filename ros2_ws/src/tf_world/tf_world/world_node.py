@@ -66,11 +66,9 @@ import time
 from functools import partial
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
@@ -86,10 +84,10 @@ from . import cdr, qos, topics
 from .arrays import f64, u8, u32
 from .lockstep import FALLBACKS, Action, DuplicateVehicleError, LockStep, Policy, \
     Verdict, fallback_command
-from .node_params import EXIT_BAD_PARAMETER, EXIT_FAILURE, EXIT_OK, NodeParameterError, \
+from .node_params import EXIT_FAILURE, EXIT_OK, NodeParameterError, \
     accepted_after, declare, run_scenario
 from .profile import Profile
-from .runtime import EXECUTORS, make_executor, resolve, spin_until_done
+from .runtime import EXECUTORS, resolve, run_main
 
 FRAME_ID = 'ring'
 TICK_S = 0.05            # period of the policy timer (steady clock)
@@ -499,24 +497,7 @@ def _ids(ids: list[int], limit: int = 20) -> str:
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    done = Future()
-    try:
-        node = WorldNode(done=done)
-    except NodeParameterError as err:
-        print(f'world: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return EXIT_BAD_PARAMETER
-    executor = make_executor(node.executor_kind)
-    executor.add_node(node)
-    try:
-        spin_until_done(executor, done)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return done.result() if done.done() else EXIT_OK
+    return run_main('world', lambda done: WorldNode(done=done), args)
 
 
 if __name__ == '__main__':
