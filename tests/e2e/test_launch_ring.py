@@ -148,5 +148,5 @@ def test_uses_ros2_run_when_ros2_is_on_path(launch, tmp_path):
     assert proc.returncode == 0, proc.stdout
     assert last_line(proc).startswith('flow_veh_h=')
     assert sorted(calls.read_text().splitlines()) == [
-        'run tf_metrics metrics', 'run tf_vehicle vehicle_host', 'run tf_vehicle vehicle_host',
-        'run tf_world world']
+        'run tf_metrics markers_node', 'run tf_metrics metrics', 'run tf_vehicle vehicle_host',
+        'run tf_vehicle vehicle_host', 'run tf_world world']
