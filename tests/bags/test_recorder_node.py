@@ -143,7 +143,9 @@ def test_real_distributed_run_replays_to_the_metrics_nodes_result(tmp_path, ros_
         run = subprocess.run(
             ['bash', str(script), '--vehicles', '30', '--steps', str(k), '--window', '40',
              '--seed', '3', '--domain-id', ros_env['ROS_DOMAIN_ID'], '--quiet',
-             '--world-param', 'min_state_subscribers:=2', '--result', str(result),
+             # readers: metrics + this recorder (the markers node would be a third one)
+             '--no-markers', '--world-param', 'min_state_subscribers:=2',
+             '--result', str(result),
              '--log-dir', str(tmp_path / 'logs')],
             env=ros_env, capture_output=True, text=True, timeout=120)
         assert run.returncode == 0, run.stderr[-3000:]
