@@ -39,9 +39,8 @@ _DOMAINS = itertools.cycle(range(100, 120))
 
 
 def _launch_defaults() -> list[str]:
-    """--no-markers where the script has it: the markers node reads WorldState without
-    being counted in the world's min_state_subscribers, so the world could start before
-    the metrics node is matched (step 0 missed: gap_steps 1)."""
+    """--no-markers where the script has it: these tests count the world's WorldState
+    readers themselves (metrics, recorder), and the markers node would be one more."""
     try:
         out = subprocess.run([str(LAUNCH), '--help'], capture_output=True, text=True,
                              timeout=10).stdout
