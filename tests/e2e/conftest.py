@@ -11,6 +11,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from proc_util import processes_of  # noqa: F401 (the tests import it from here)
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / 'scripts' / 'launch_ring.sh'
@@ -31,23 +32,6 @@ def executable(pkg: str, exe: str) -> str:
     if not path.is_file():
         pytest.skip(f'{path} not built (scripts/setup.sh)')
     return str(path)
-
-
-def processes_of(log_dir: Path) -> list[int]:
-    """Pids of live processes started for the run logging to ``log_dir`` (its nodes)."""
-    tag = f'ROS_LOG_DIR={log_dir}/ros'.encode()
-    out = []
-    for p in Path('/proc').iterdir():
-        if not p.name.isdigit():
-            continue
-        try:
-            env = (p / 'environ').read_bytes()
-            state = (p / 'stat').read_text().rsplit(')', 1)[1].split()[0]
-        except OSError:
-            continue
-        if tag in env.split(b'\0') and state != 'Z':
-            out.append(int(p.name))
-    return out
 
 
 class Launch:

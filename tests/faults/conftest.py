@@ -13,27 +13,12 @@ import time
 from pathlib import Path
 
 import pytest
+from proc_util import processes_of  # noqa: F401 (the tests import it from here)
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / 'scripts' / 'launch_ring.sh'
 INSTALL = ROOT / 'ros2_ws' / 'install'
 
-
-def processes_of(log_dir: Path) -> list[int]:
-    """Pids of live processes of the run logging to ``log_dir`` (its ROS_LOG_DIR)."""
-    tag = f'ROS_LOG_DIR={log_dir}/ros'.encode()
-    out = []
-    for p in Path('/proc').iterdir():
-        if not p.name.isdigit():
-            continue
-        try:
-            env = (p / 'environ').read_bytes()
-            state = (p / 'stat').read_text().rsplit(')', 1)[1].split()[0]
-        except OSError:
-            continue
-        if tag in env.split(b'\0') and state != 'Z':
-            out.append(int(p.name))
-    return out
 
 _DOMAINS = itertools.cycle(range(100, 120))
 
