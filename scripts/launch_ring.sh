@@ -303,8 +303,13 @@ log "n=$VEHICLES $SCENARIO ($FAMILY, safety_layer=$SAFETY) K=$STEPS seed=$SEED o
 if [ -n "$RECORD" ]; then
   # first, and counted as a WorldState reader: the bag then holds every step from 0
   mkdir -p "$(dirname "$RECORD")" || fail "cannot create the folder of --record $RECORD"
+  # it subscribes to WorldState (and so lets the world start) only once it has matched
+  # every command writer and the metrics (and markers) writer: no command is missing
+  WAIT_FOR="\"/trafficfluid/vehicles/commands=$VEHICLES\",\"/trafficfluid/metrics=1\""
+  [ "$MARKERS" = 1 ] && WAIT_FOR="$WAIT_FOR,\"/trafficfluid/markers=1\""
   start_node companion recorder tf_metrics recorder --ros-args -p "bag_path:=$RECORD" \
-    -p "storage:=$STORAGE" || fail "cannot start recorder"
+    -p "storage:=$STORAGE" -p "wait_for_publishers:=[$WAIT_FOR]" \
+    -p "wait_timeout_s:=$STARTUP_TIMEOUT.0" || fail "cannot start recorder"
   STATE_READERS=$((STATE_READERS + 1))
 fi
 if [ "$MARKERS" = 1 ]; then

@@ -132,14 +132,15 @@ def test_real_distributed_run_replays_to_the_metrics_nodes_result(tmp_path, ros_
         pytest.skip('scripts/launch_ring.sh is not there')
     bag, result = tmp_path / 'ring', tmp_path / 'fd.csv'
     k = 120
-    rec, rec_out = _start(recorder_cmd(bag, f'stop_at_step:={k}', 'stop_grace_s:=1.0'),
-                          ros_env)
+    rec, rec_out = _start(recorder_cmd(
+        bag, f'stop_at_step:={k}', 'stop_grace_s:=1.0',
+        f'wait_for_publishers:=["{bag_io.COMMANDS}=30","{bag_io.METRICS}=1"]'), ros_env)
     try:
-        # Start the recorder first (as docs/recording.md says): nodes it discovers only
-        # after a ~1 s run has ended would be missing from the bag (WorldState never is:
-        # the world waits for min_state_subscribers readers).
+        # Start the recorder first (as docs/recording.md says). It subscribes to WorldState,
+        # and so lets the world start, only once it has matched the 30 command writers and
+        # the metrics writer: on a loaded machine it may otherwise discover them only after
+        # the ~0.5 s run, and their messages would be missing from the bag.
         assert rec_out.wait_for(lambda s: 'recording' in s, 20), rec_out.text()
-        time.sleep(1.5)
         run = subprocess.run(
             ['bash', str(script), '--vehicles', '30', '--steps', str(k), '--window', '40',
              '--seed', '3', '--domain-id', ros_env['ROS_DOMAIN_ID'], '--quiet',
@@ -162,5 +163,25 @@ def test_real_distributed_run_replays_to_the_metrics_nodes_result(tmp_path, ros_
     assert r.metrics_checks and r.metrics_equal
     with bag_io.BagReader(bag) as b:
         topics = b.info().topics
+        commands = [(m.step, m.vehicle_id) for _, _, m in b.messages([bag_io.COMMANDS])]
     assert topics[bag_io.WORLD_STATE][1] == k + 1
-    assert set(bag_io.RUN_TOPICS) - {bag_io.MARKERS} <= set(topics)
+    assert set(bag_io.RUN_TOPICS) <= set(topics)   # the markers topic too, empty
+    assert topics[bag_io.MARKERS][1] == 0
+    # The recorder matched all 30 command writers before it let the world start: every
+    # vehicle's commands are there (best effort: a loaded recorder may drop a few), none
+    # twice; both Metrics messages (reliable; publish_every 100: steps 100 and 120) too.
+    assert 'publishers matched (/trafficfluid/vehicles/commands 30/30' in rec_out.text()
+    assert {v for _, v in commands} == set(range(30))
+    assert len(set(commands)) == len(commands) and all(0 <= s < k for s, _ in commands)
+    assert topics[bag_io.METRICS][1] == 2
+
+
+@pytest.mark.parametrize('entry', [f'{bag_io.METRICS}=0', f'{bag_io.WORLD_STATE}=1',
+                                   '/not/recorded=1', bag_io.COMMANDS])
+def test_bad_wait_for_publishers_is_refused_before_any_bag(tmp_path, ros_env, entry):
+    bag = tmp_path / 'never'
+    r = subprocess.run(recorder_cmd(bag, f'wait_for_publishers:=["{entry}"]'), env=ros_env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1
+    assert f"wait_for_publishers entry '{entry}' is invalid" in r.stdout + r.stderr
+    assert not bag.exists()

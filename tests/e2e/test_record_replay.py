@@ -11,6 +11,7 @@ import pytest
 
 from tf_core.engine import run
 from tf_core.params import load_scenario
+from tf_metrics import bag_io
 
 pytestmark = pytest.mark.e2e
 
@@ -36,6 +37,15 @@ def test_recorded_150_vehicle_run_replays_to_the_live_metrics(launch, tmp_path):
               150, 3)
     assert got['flow_veh_h'] == ref.flow_veh_h
     assert got['detector_crossings'] == ref.detector_crossings
+    # --record makes the recorder wait until it has matched every writer: each vehicle's
+    # commands, the Metrics and the markers are there (best-effort commands can still be
+    # dropped by a loaded recorder: 424 of 45000 once, measured in the full test run)
+    with bag_io.BagReader(bag) as b:
+        topics = b.info().topics
+        ids = {m.vehicle_id for _, _, m in b.messages([bag_io.COMMANDS])}
+    assert ids == set(range(150))
+    assert topics[bag_io.METRICS][1] == 3           # publish_every 100: 100, 200, final
+    assert topics[bag_io.MARKERS][1] > 0
 
 
 def test_record_refuses_an_existing_bag_path(launch, tmp_path):

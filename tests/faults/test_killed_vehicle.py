@@ -46,10 +46,13 @@ def test_killed_vehicle_host_falls_back_is_dropped_and_the_run_completes(launch)
     assert 'vehicles_1 was killed (status 137)' in out
     world = launch.log('world')
     first = int(re.search(r'step (\d+): no command from vehicle ids \[([0-9, ]+)\]', world)[1])
-    dropped = re.search(r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row',
-                        world)
-    assert dropped and [int(v) for v in dropped[2].split(',')] == list(range(10, 20)), world
-    assert int(dropped[1]) in (first + 1, first + 2)
+    # The host may die half-way through answering step `first`: the vehicles it answered
+    # for fall back from the next step on, and are dropped one step later.
+    drops = re.findall(r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row',
+                       world)
+    dropped = sorted(int(v) for _, ids in drops for v in ids.split(','))
+    assert dropped == list(range(10, 20)), world
+    assert all(int(step) in (first + 1, first + 2) for step, _ in drops), drops
     row = next(csv.DictReader(open(result)))
     # the 10 dead vehicles fall back in every step from `first` (some may have answered
     # step `first` before dying) to K - 1; the metrics node saw every step

@@ -27,6 +27,12 @@ Parameters (``--ros-args -p name:=value``):
     stop_grace_s (double): see stop_at_step (default 1.0).
     custom_data (string[]): "key=value" pairs stored in metadata.yaml custom_data.
     status_period_s (double): progress log interval, s (default 10; 0 = off).
+    wait_for_publishers (string[]): "topic=count" pairs (default none): the WorldState
+        subscription is made only once each topic has that many matched publishers (or
+        after wait_timeout_s, with a warning). A world that waits for this recorder as a
+        WorldState reader (min_state_subscribers) then starts only when the recorder
+        receives from every vehicle and node, so the bag holds every command from step 0.
+    wait_timeout_s (double): see wait_for_publishers (default 30.0, > 0).
 """
 
 from __future__ import annotations
@@ -99,6 +105,12 @@ class Recorder(Node):
         self.stop_grace = float(p('stop_grace_s', 1.0).value)
         custom = [str(s) for s in p('custom_data', ['']).value if str(s)]
         self.status_period = float(p('status_period_s', 10.0).value)
+        self.wait_for = self._parse_wait(
+            [str(s) for s in p('wait_for_publishers', ['']).value if str(s)])
+        self.wait_timeout = float(p('wait_timeout_s', 30.0).value)
+        if not self.wait_timeout > 0:
+            raise ValueError(f'wait_timeout_s={self.wait_timeout} is invalid: accepted '
+                             'range is > 0 s')
         if self.reliability not in ('auto', 'reliable', 'best_effort'):
             raise ValueError(f'qos_reliability={self.reliability!r} is invalid: accepted '
                              'are auto, reliable, best_effort')
@@ -124,11 +136,54 @@ class Recorder(Node):
         self._last_status = time.monotonic()
         self._t_first: float | None = None
         self._t_last = 0.0
+        self._t_wait = time.monotonic()
+        self._held = {bag_io.WORLD_STATE} if self.wait_for else set()
         for topic in self.topics:
             self._ensure_subscription(topic)
         self.timer = self.create_timer(0.1, self._tick)
+        waiting = (f'; WorldState once the publishers are matched: {self._wait_status()}'
+                   if self._held else '')
         self.get_logger().info(f'recording {len(self.topics)} topics into {bag_path} '
-                               f'({storage})')
+                               f'({storage}){waiting}')
+
+    def _parse_wait(self, pairs: list[str]) -> dict[str, int]:
+        wait: dict[str, int] = {}
+        for pair in pairs:
+            topic, _, count = pair.partition('=')
+            if (topic not in self.topics or topic == bag_io.WORLD_STATE
+                    or not count.isdigit() or int(count) < 1):
+                raise ValueError(
+                    f'wait_for_publishers entry {pair!r} is invalid: accepted is '
+                    '"topic=count", a recorded topic other than '
+                    f'{bag_io.WORLD_STATE} and a count >= 1')
+            wait[topic] = int(count)
+        if wait and bag_io.WORLD_STATE not in self.topics:
+            raise ValueError('wait_for_publishers holds back the WorldState subscription: '
+                             f'{bag_io.WORLD_STATE} must be among the topics')
+        return wait
+
+    def _matched(self, topic: str) -> int:
+        sub = self.subs.get(topic)
+        return 0 if sub is None else sub.get_publisher_count()
+
+    def _wait_status(self) -> str:
+        return ', '.join(f'{t} {self._matched(t)}/{c}' for t, c in self.wait_for.items())
+
+    def _release_world_state(self) -> None:
+        """Subscribe to WorldState once every wait_for_publishers count is met (or timed
+        out)."""
+        if all(self._matched(t) >= c for t, c in self.wait_for.items()):
+            self.get_logger().info(f'publishers matched ({self._wait_status()}): '
+                                   'subscribing to WorldState')
+        elif time.monotonic() - self._t_wait > self.wait_timeout:
+            self.get_logger().warning(
+                f'after wait_timeout_s={self.wait_timeout:g}: {self._wait_status()}; '
+                'subscribing to WorldState anyway (the missing publishers\' messages '
+                'are not recorded until they are matched)')
+        else:
+            return
+        self._held.clear()
+        self._ensure_subscription(bag_io.WORLD_STATE)
 
     # --- subscriptions ----------------------------------------------------------------------
     def _wanted_qos(self, topic: str) -> tuple[ReliabilityPolicy, DurabilityPolicy] | None:
@@ -163,6 +218,8 @@ class Recorder(Node):
         a publisher that appears later with QoS the subscription cannot match (best
         effort after reliable ones) is reported, not recorded.
         """
+        if topic in self._held:
+            return
         if topic in self.subs:
             if self.reliability == 'auto' and topic not in self._told_incompatible:
                 wanted = self._wanted_qos(topic)
@@ -189,6 +246,13 @@ class Recorder(Node):
             _msg_class(self.types[topic]), topic, self._callback(topic), qos, raw=True)
         self.sub_qos[topic] = wanted
 
+    def _register(self, topic: str) -> None:
+        """Add the topic to the bag (once), with its publishers' offered QoS as of now."""
+        if not self.bag.has_topic(topic):
+            offered = [_qos_dict(i.qos_profile)
+                       for i in self.get_publishers_info_by_topic(topic)]
+            self.bag.add_topic(topic, self.types[topic], qos=offered)
+
     def _callback(self, topic: str):
         is_world = topic == bag_io.WORLD_STATE
         is_command = topic == bag_io.COMMANDS
@@ -196,10 +260,7 @@ class Recorder(Node):
         def cb(raw: bytes) -> None:
             if self.done:
                 return
-            if not self.bag.has_topic(topic):
-                offered = [_qos_dict(i.qos_profile)
-                           for i in self.get_publishers_info_by_topic(topic)]
-                self.bag.add_topic(topic, self.types[topic], qos=offered)
+            self._register(topic)
             t_ns = (self.get_clock().now().nanoseconds if self.use_sim_time
                     else time.time_ns())
             self.bag.write_raw(topic, t_ns, raw)
@@ -225,6 +286,8 @@ class Recorder(Node):
             return
         for topic in self.topics:
             self._ensure_subscription(topic)
+        if self._held:
+            self._release_world_state()
         now = time.monotonic()
         if self.flush_period > 0 and now - self._last_flush >= self.flush_period:
             self.bag.flush()
@@ -234,6 +297,8 @@ class Recorder(Node):
             self.get_logger().info(self.status())
 
     def status(self) -> str:
+        if self._held:
+            return f'waiting for publishers before WorldState: {self._wait_status()}'
         total = sum(self.bag.counts.values())
         rate = ''
         if self._t_first is not None and self._t_last > self._t_first:
@@ -244,6 +309,8 @@ class Recorder(Node):
     def close(self) -> None:
         """Close the bag (idempotent); later messages are dropped."""
         self.done = True
+        for topic in self.subs:  # listed even when empty, as ros2 bag record lists them
+            self._register(topic)
         self.bag.close()
         short = self.short_command_steps()
         if short:
@@ -296,7 +363,7 @@ def main(args: list[str] | None = None) -> int:
         print(f'recorder: closed {node.bag.path}: {node.status()}', flush=True)
     except Exception as err:  # still try to leave a readable bag behind
         rc = 1
-        print(f'recorder: error: {err!r}', file=sys.stderr, flush=True)
+        print(f'recorder: error: {type(err).__name__}: {err}', file=sys.stderr, flush=True)
         if node is not None:
             try:
                 node.close()
