@@ -34,6 +34,7 @@ services:
       ros2 run tf_metrics recorder --ros-args
       -p bag_path:=/opt/trafficfluid/results/bags/${TF_BAG:-compose_run}
       -p storage:=mcap -p stop_at_step:=${TF_STEPS:-6000}
+      -p 'wait_for_publishers:=["/trafficfluid/vehicles/commands=${TF_VEHICLES:-150}","/trafficfluid/metrics=1"]'
     volumes:
       - ../results:/opt/trafficfluid/results
 

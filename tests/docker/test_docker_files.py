@@ -167,6 +167,9 @@ def test_compose_vehicle_hosts_cover_the_vehicles(compose):
     assert len(ranges) == 2
     ids = [i for first, count in ranges for i in range(first, first + count)]
     assert ids == list(range(n))
+    # the recorder lets the world start only once it has matched all n command writers
+    wait = yaml.safe_load(param(runs['recorder'][2], 'wait_for_publishers'))
+    assert '/trafficfluid/vehicles/commands=${TF_VEHICLES:-%d}' % n in wait
 
 
 def test_compose_commands_name_declared_executables(compose):
