@@ -260,12 +260,17 @@ def _presets() -> dict[str, Any]:
     return yaml.safe_load(text)
 
 
+def family_names() -> list[str]:
+    """Names of the preset families, in the order of ``presets/scenarios.yaml``."""
+    return list(_presets()['families'])
+
+
 def scenario_names(family: str = 'paper') -> list[str]:
-    """Names of the scenarios in one preset family (``paper`` or ``common_cx``)."""
+    """Names of the scenarios in one preset family (see :func:`family_names`)."""
     presets = _presets()
     if family not in presets['families']:
         raise ParameterError(f'unknown preset family {family!r}: accepted are '
-                             + ', '.join(sorted(presets['families'])))
+                             + ', '.join(presets['families']))
     return list(presets['families'][family])
 
 
