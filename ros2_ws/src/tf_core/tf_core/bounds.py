@@ -74,7 +74,8 @@ def bound_longitudinal(fx: np.ndarray, vx: np.ndarray, vd: np.ndarray, leader: n
 def bound_lateral(fy: np.ndarray, y: np.ndarray, vy: np.ndarray, vx: np.ndarray,
                   width: np.ndarray, road_width: float, uy_max: float, beta: float,
                   time_step: float, side_lower: np.ndarray | None = None,
-                  side_upper: np.ndarray | None = None) -> np.ndarray:
+                  side_upper: np.ndarray | None = None, speed_factor: float = 1.0,
+                  order: str = 'safety_first') -> np.ndarray:
     """Lateral acceleration after the bounds of 4.F, m/s^2.
 
     Args:
@@ -84,15 +85,24 @@ def bound_lateral(fy: np.ndarray, y: np.ndarray, vy: np.ndarray, vx: np.ndarray,
         uy_max: u_y^b. beta: eq. (14). time_step: T.
         side_lower, side_upper: (n,) optional safety bounds from side-by-side neighbours
             (the safety layer); they rank below the road bounds, above all others.
+        speed_factor: the road bounds of eq. (10) take this multiple of the speed towards
+            the boundary (1 in the text; 1.05 in the authors' code).
+        order: ``safety_first`` (module doc) or ``authors2019``: the road bounds first,
+            then the technical range, then eq. (14), each overriding the one before (the
+            authors' code; no side bounds).
     """
     t = time_step
-    f = np.clip(fy, -(beta * vx + vy) / t, (beta * vx - vy) / t)      # eq. (14), fixed sign
-    f = np.clip(f, -uy_max, uy_max)                                   # technical
     half = 0.5 * width
     d_left = road_width - (y + half) - EDGE_MARGIN
     d_right = y - half - EDGE_MARGIN
-    upper = boundary_accel_limit(d_left, vy, uy_max, t)                  # left, eq. (10)
-    lower = -boundary_accel_limit(d_right, -vy, uy_max, t)               # right, eq. (10)
+    upper = boundary_accel_limit(d_left, speed_factor * vy, uy_max, t)    # left, eq. (10)
+    lower = -boundary_accel_limit(d_right, -speed_factor * vy, uy_max, t)  # right, (10)
+    if order == 'authors2019':
+        f = np.clip(fy, lower, upper)
+        f = np.clip(f, -uy_max, uy_max)
+        return np.clip(f, -(beta * vx + vy) / t, (beta * vx - vy) / t)  # eq. (14)
+    f = np.clip(fy, -(beta * vx + vy) / t, (beta * vx - vy) / t)      # eq. (14), fixed sign
+    f = np.clip(f, -uy_max, uy_max)                                   # technical
     side_lower = np.full_like(f, -np.inf) if side_lower is None else side_lower
     side_upper = np.full_like(f, np.inf) if side_upper is None else side_upper
     # The road wins over the side bounds: clip them into the road's interval first.

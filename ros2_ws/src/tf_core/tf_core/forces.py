@@ -15,7 +15,7 @@ from scipy.special import erf
 
 from .neighbours import RingOrder, Window, strongest, window
 from .params import Strategy
-from .potential import aura, aura_reach
+from .potential import aura, aura_reach, nudging_aura_authors2019
 from .state import VehicleState
 
 
@@ -85,35 +85,51 @@ def repulsion(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: S
     s = strategy
     e = ego
     reach = aura_reach(state.vx[e], state.vx.min(), state.length[e], state.length.max(),
-                       s.time_gap_x, s.omega, s.c_x_ca)
+                       s.time_gap_x, s.omega, s.c_x_ca, s.aura_margin_x)
     win = window(ring, state.x, road_length, e, reach, s.interaction_range, forward=True)
     j = win.index
     ei = e[:, None]
     dy = state.y[ei] - state.y[j]                    # y_i - y_j
     mag = aura(-win.distance, dy, state.vx[ei], state.vx[j], state.vy[ei], state.vy[j],
                state.length[ei], state.length[j], state.width[ei], state.width[j],
-               s.time_gap_x, s.time_gap_y, s.omega, s.c_x_ca)
+               s.time_gap_x, s.time_gap_y, s.omega, s.c_x_ca, *_margins(s))
     return _choose(win, mag, dy, state.vehicle_id, s.n_rp, sign_x=-1.0)
+
+
+def _margins(s: Strategy) -> tuple[float, float, float]:
+    return s.aura_margin_x, s.aura_margin_y, s.aura_ramp_margin_y
 
 
 def nudging(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: Strategy,
             road_length: float) -> Interaction:
     """The nudging on each ego vehicle j from its n^ng strongest upstream i (4.C, 4.E).
 
-    The magnitude equals the repulsion j exerts on i (i's perspective, eq. 9); the force
-    points from i's centre to j's centre.
+    With ``nudging_aura='text'`` the magnitude equals the repulsion j exerts on i (i's
+    perspective, eq. 9); with ``'authors2019'`` it is the authors' code's form
+    (:func:`tf_core.potential.nudging_aura_authors2019`). The force points from i's centre
+    to j's centre.
     """
     s = strategy
     e = ego
-    reach = aura_reach(state.vx.max(), state.vx[e], state.length.max(), state.length[e],
-                       s.time_gap_x, s.omega, s.c_x_ca)
+    ej = e[:, None]
+    if s.nudging_aura == 'text':
+        reach = aura_reach(state.vx.max(), state.vx[e], state.length.max(), state.length[e],
+                           s.time_gap_x, s.omega, s.c_x_ca, s.aura_margin_x)
+    else:
+        # the support |dx| < L_x + D_x + margin_x, with the fastest nudger's D_x
+        reach = (state.vx[e] * s.time_gap_x + 0.5 * state.vx.max() ** 2 / s.c_x_ca
+                 + 0.5 * (state.length[e] + state.length.max()) + s.aura_margin_x)
     win = window(ring, state.x, road_length, e, reach, s.interaction_range, forward=False)
     i = win.index
-    ej = e[:, None]
     dy = state.y[ej] - state.y[i]                    # y_j - y_i (on the nudged ego j)
-    mag = aura(-win.distance, -dy, state.vx[i], state.vx[ej], state.vy[i], state.vy[ej],
-               state.length[i], state.length[ej], state.width[i], state.width[ej],
-               s.time_gap_x, s.time_gap_y, s.omega, s.c_x_ca)
+    if s.nudging_aura == 'text':
+        mag = aura(-win.distance, -dy, state.vx[i], state.vx[ej], state.vy[i], state.vy[ej],
+                   state.length[i], state.length[ej], state.width[i], state.width[ej],
+                   s.time_gap_x, s.time_gap_y, s.omega, s.c_x_ca, *_margins(s))
+    else:
+        mag = nudging_aura_authors2019(win.distance, dy, state.vx[ej], state.vx[i],
+                                       state.length[ej], state.length[i], state.width[ej],
+                                       state.width[i], s.time_gap_x, s.c_x_ca, *_margins(s))
     return _choose(win, mag, dy, state.vehicle_id, s.n_ng, sign_x=+1.0)
 
 
@@ -121,26 +137,35 @@ def leader_bound(state: VehicleState, ego: np.ndarray, rep: Interaction, strateg
                  time_step: float) -> tuple[np.ndarray, np.ndarray]:
     """Car-following bound zeta_j* of eqs. (11)-(12) and the leader j*, over S^rp.
 
-    lambda = |f_{j;x}^rp|^eta (SPEC slip 5); v_hat = min(dx / T^x, v_{j;x}) with dx the
-    bumper-to-bumper gap to j (the paper's "longitudinal distance"); the leader is the j
-    with the tightest (smallest) bound.
+    lambda = |f_{j;x}^rp|^eta (the x component points back: its magnitude);
+    v_hat = min(dx / gap_t, v_{j;x} - margin) with dx the bumper-to-bumper gap to j (the
+    paper's "longitudinal distance"), gap_t = ``Strategy.eq12_time_gap`` (T^x in the text)
+    and margin = ``leader_speed_margin`` (0 in the text). The leader is chosen by
+    ``Strategy.leader_rule``: the j with the tightest (smallest) bound, or the j with the
+    largest lambda (the first of equal ones in the strongest-first order; none when every
+    lambda is 0).
 
     Returns:
-        bound: (E,) zeta_j*, m/s^2, +inf where S^rp is empty.
-        leader: (E,) state position of j*, -1 where S^rp is empty.
+        bound: (E,) zeta_j*, m/s^2, +inf where there is no leader.
+        leader: (E,) state position of j*, -1 where there is none.
     """
+    s = strategy
     e = ego[:, None]
     t = time_step
     j = rep.index
-    lam = np.abs(rep.fx) ** strategy.eta
+    lam = np.abs(np.clip(rep.fx, -1.0, 1.0)) ** s.eta
     gap = rep.distance - 0.5 * (state.length[e] + state.length[j])
-    v_hat = np.minimum(gap / strategy.time_gap_x, state.vx[j])             # eq. (12)
+    v_hat = np.minimum(gap / s.eq12_time_gap, state.vx[j] - s.leader_speed_margin)  # (12)
     vx = state.vx[e]
     zeta = (1.0 - lam) * (state.desired_speed[e] - vx) / t + lam * (v_hat - vx) / t  # (11)
-    zeta = np.where(rep.chosen, zeta, np.inf)
     if zeta.shape[1] == 0:
         return np.full(ego.size, np.inf), np.full(ego.size, -1)
-    col = np.argmin(zeta, axis=1)
+    if s.leader_rule == 'tightest':
+        zeta = np.where(rep.chosen, zeta, np.inf)
+        col = np.argmin(zeta, axis=1)
+    else:
+        zeta = np.where(rep.chosen & (lam > 0.0), zeta, np.inf)
+        col = np.argmax(np.where(np.isfinite(zeta), lam, -1.0), axis=1)
     bound = np.take_along_axis(zeta, col[:, None], axis=1)[:, 0]
     leader = np.where(np.isfinite(bound), np.take_along_axis(j, col[:, None], axis=1)[:, 0],
                       -1)

@@ -10,7 +10,9 @@ accepted range.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any, Mapping
@@ -39,6 +41,17 @@ def _unit_interval(name: str, value: float, open_low: bool = False) -> None:
     low = '(0' if open_low else '[0'
     ok = math.isfinite(value) and (value > 0 if open_low else value >= 0) and value <= 1
     _require(ok, name, value, f'{low}, 1]')
+
+
+def _one_of(name: str, value: Any, accepted: tuple[str, ...]) -> None:
+    _require(value in accepted, name, value, 'one of ' + ', '.join(accepted))
+
+
+NUDGING_AURAS = ('text', 'authors2019')
+LEADER_RULES = ('tightest', 'largest_lambda')
+BOUND_ORDERS = ('safety_first', 'authors2019')
+LAYOUTS = ('uniform', 'authors2019')
+DESIRED_SPEED_RULES = ('linear_y', 'zone_quadratic')
 
 
 @dataclass(frozen=True)
@@ -85,9 +98,35 @@ class Strategy:
             authors' code. Must be < L/2 so that no vehicle is both ahead and behind.
         safety_layer: False runs the strategy exactly as the paper writes it (with the
             slips of SPEC resolved); True adds the documented safety layer of
-            :mod:`tf_core.safety_layer` (see README).
+            :mod:`tf_core.safety_layer` (see README). With the layer on, the road bound is
+            always the text's (``boundary_speed_factor`` 1, ``bound_order``
+            ``safety_first``): the layer's argument needs the exact bound of eq. (10) and
+            the road and side bounds winning over the rest.
         guard_horizon: s; the safety layer guards pairs that could come to overlap
             laterally (longitudinally) within this time. Ours; 1.0 s (README, "Safety").
+        The fields below mirror what the authors' 2019 code does where it differs from
+        the text (docs/model.md, "The authors' 2019 code"); each default is the text's.
+        aura_margin_x: m added to the aura's flat longitudinal half-length
+            (0.5 L_x + D_x). Text 0; the code 2.5 m.
+        aura_margin_y: m added to the aura's flat lateral half-width D_y. Text 0; code 0.5.
+        aura_ramp_margin_y: m added to the lateral ramp L_y. Text 0; code 0.5.
+        nudging_aura: the aura that sizes the nudging force on a downstream ego from an
+            upstream vehicle. ``text``: the upstream vehicle's repulsion aura (4.C);
+            ``authors2019``: L_x from the nudged ego's own speed, D_x from the upstream
+            speed alone (as if omega = 0 and the ego stood still), no lateral ramp but the
+            margins.
+        leader_rule: the leader j* of eq. (11). ``tightest``: the j in S^rp with the
+            smallest zeta_j (the text); ``largest_lambda``: the j with the largest lambda,
+            ties to the stronger repulsion (the code; no leader when every lambda is 0).
+        leader_time_gap: s, the time gap of v_hat = min(dx / gap, v_j) in eq. (12); None
+            means T^x (the text); the code 0.25 s.
+        leader_speed_margin: m/s taken off v_j in eq. (12). Text 0; code 0.1 m/s.
+        boundary_speed_factor: the road-boundary bound of eq. (10) is computed for this
+            multiple of the lateral speed towards the boundary. Text 1; code 1.05.
+        bound_order: ``safety_first`` (ours: the road bound of eq. (10) wins over the
+            technical range and eq. (14)) or ``authors2019`` (the code's order: road
+            bound, then the technical range, then the lateral-speed cap of eq. (14), each
+            overriding the one before). Only without the safety layer.
     """
 
     c_x_ca: float = 5.0
@@ -108,6 +147,15 @@ class Strategy:
     interaction_range: float = 450.0
     safety_layer: bool = True
     guard_horizon: float = 1.0
+    aura_margin_x: float = 0.0
+    aura_margin_y: float = 0.0
+    aura_ramp_margin_y: float = 0.0
+    nudging_aura: str = 'text'
+    leader_rule: str = 'tightest'
+    leader_time_gap: float | None = None
+    leader_speed_margin: float = 0.0
+    boundary_speed_factor: float = 1.0
+    bound_order: str = 'safety_first'
 
     def __post_init__(self) -> None:
         _positive('strategy.c_x_ca', self.c_x_ca)
@@ -130,6 +178,22 @@ class Strategy:
         _positive('strategy.uy_max', self.uy_max)
         _positive('strategy.interaction_range', self.interaction_range)
         _positive('strategy.guard_horizon', self.guard_horizon)
+        _non_negative('strategy.aura_margin_x', self.aura_margin_x)
+        _non_negative('strategy.aura_margin_y', self.aura_margin_y)
+        _non_negative('strategy.aura_ramp_margin_y', self.aura_ramp_margin_y)
+        _one_of('strategy.nudging_aura', self.nudging_aura, NUDGING_AURAS)
+        _one_of('strategy.leader_rule', self.leader_rule, LEADER_RULES)
+        if self.leader_time_gap is not None:
+            _positive('strategy.leader_time_gap', self.leader_time_gap)
+        _non_negative('strategy.leader_speed_margin', self.leader_speed_margin)
+        _require(math.isfinite(self.boundary_speed_factor) and self.boundary_speed_factor >= 1,
+                 'strategy.boundary_speed_factor', self.boundary_speed_factor, '>= 1 (finite)')
+        _one_of('strategy.bound_order', self.bound_order, BOUND_ORDERS)
+
+    @property
+    def eq12_time_gap(self) -> float:
+        """The time gap of eq. (12) in s: ``leader_time_gap``, or T^x when it is None."""
+        return self.time_gap_x if self.leader_time_gap is None else self.leader_time_gap
 
 
 # Table 1 of the paper: (length, width) in m of the six dimension classes.
@@ -154,6 +218,17 @@ class Placement:
         vd_max: desired speed at y(0) = W, m/s. Paper: 35. v_d = vd_min + (vd_max - vd_min)
             y(0) / W keeps the paper's [25, 35] m/s range on the widened road too.
         classes: the (length, width) classes drawn uniformly (Table 1).
+        layout: ``uniform`` (ours, above: uniform placement without overlaps, lateral
+            jitter) or ``authors2019`` (the authors' code: round(W / zone_width) zones,
+            vehicle i in zone i mod z at y = zone_edge_offset + zone_width l + w / 2 without
+            jitter, packed along its zone behind ``min_gap`` buffers and the rest of the
+            ring shared out in normalised uniform weights); see :mod:`tf_core.scenario`.
+        zone_edge_offset: m, the authors' layout: gap between a zone's lower edge and its
+            vehicles' right sides. The code: 0.5 m.
+        desired_speed_rule: ``linear_y`` (the text, above) or ``zone_quadratic`` (the code:
+            v_d = ceil(vd_min + (vd_max - vd_min) ((l + 1) / z)^2) + U[0, vd_spread] for
+            zone l = 0..z-1 of z).
+        vd_spread: m/s, the width of the uniform draw of ``zone_quadratic``. The code: 2.
     """
 
     zone_width: float = 3.4
@@ -162,8 +237,16 @@ class Placement:
     vd_min: float = 25.0
     vd_max: float = 35.0
     classes: tuple[tuple[float, float], ...] = VEHICLE_CLASSES
+    layout: str = 'uniform'
+    zone_edge_offset: float = 0.5
+    desired_speed_rule: str = 'linear_y'
+    vd_spread: float = 2.0
 
     def __post_init__(self) -> None:
+        _one_of('placement.layout', self.layout, LAYOUTS)
+        _non_negative('placement.zone_edge_offset', self.zone_edge_offset)
+        _one_of('placement.desired_speed_rule', self.desired_speed_rule, DESIRED_SPEED_RULES)
+        _non_negative('placement.vd_spread', self.vd_spread)
         _positive('placement.zone_width', self.zone_width)
         _non_negative('placement.jitter', self.jitter)
         _non_negative('placement.min_gap', self.min_gap)
@@ -255,31 +338,90 @@ def _replace_fields(obj: Any, group: str, values: Mapping[str, Any]) -> Any:
     return dataclasses.replace(obj, **values)
 
 
+@functools.lru_cache(maxsize=1)
 def _presets() -> dict[str, Any]:
     text = resources.files('tf_core').joinpath('presets/scenarios.yaml').read_text()
     return yaml.safe_load(text)
 
 
 def family_names() -> list[str]:
-    """Names of the preset families, in the order of ``presets/scenarios.yaml``."""
+    """Names of the preset families, in the order of ``presets/scenarios.yaml``.
+
+    Variant families (``F+D``, ``F-D_text``; :func:`family_overrides`) are accepted too.
+    """
     return list(_presets()['families'])
 
 
-def scenario_names(family: str = 'paper') -> list[str]:
-    """Names of the scenarios in one preset family (see :func:`family_names`)."""
+def difference_names() -> list[str]:
+    """The known differences between the authors' 2019 code and the text, in order."""
+    return list(_presets()['differences'])
+
+
+_VARIANT = re.compile(r'([+-])([a-z0-9_]+)')
+
+
+def family_overrides(family: str) -> dict[str, dict[str, Any]]:
+    """Scenario name -> group overrides of the defaults that make up ``family``.
+
+    A family is a preset family, optionally followed by variants: ``+D`` adds difference
+    (or modifier) D, ``-D_text`` sets the fields of difference D back to the text's values
+    (those of family ``paper``), applied left to right, e.g. ``authors2019-omega_text`` or
+    ``paper+omega+aura_margins``.
+    """
     presets = _presets()
-    if family not in presets['families']:
-        raise ParameterError(f'unknown preset family {family!r}: accepted are '
-                             + ', '.join(presets['families']))
-    return list(presets['families'][family])
+    families, diffs = presets['families'], presets['differences']
+    changes = {**diffs, **presets['modifiers']}
+    head = re.match(r'[a-z0-9_]+', family)
+    base = head.group(0) if head else ''
+    rest = family[len(base):]
+    if base not in families or _VARIANT.sub('', rest):
+        raise ParameterError(
+            f'unknown preset family {family!r}: accepted are ' + ', '.join(families)
+            + ', each optionally followed by +D or -D_text with D one of '
+            + ', '.join(changes))
+    entry = families[base]
+    if 'from' in entry:
+        out = family_overrides(entry['from'] + ''.join(f'+{d}' for d in entry['with']))
+    else:
+        out = {name: _merge({}, groups) for name, groups in entry.items()}
+    for sign, name in _VARIANT.findall(rest):
+        key = name[:-len('_text')] if sign == '-' else name
+        if key not in (changes if sign == '+' else diffs) or (
+                sign == '-' and not name.endswith('_text')):
+            raise ParameterError(f'unknown variant {sign}{name} of family {base!r}: accepted '
+                                 'are ' + ', '.join([f'+{d}' for d in changes]
+                                                    + [f'-{d}_text' for d in diffs]))
+        for scenario in out:
+            groups = changes[key].get(scenario, changes[key].get('*', {}))
+            if sign == '-':
+                groups = _text_values(scenario, groups)
+            out[scenario] = _merge(out[scenario], groups)
+    return out
+
+
+def _merge(into: dict[str, Any], groups: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    out = {g: dict(v) for g, v in into.items()}
+    for group, values in groups.items():
+        out.setdefault(group, {}).update(values)
+    return out
+
+
+def _text_values(scenario: str, groups: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """The text's (family paper's) values of the fields named in ``groups``."""
+    text = load_scenario(scenario, 'paper')
+    return {group: {f: getattr(getattr(text, group), f) for f in values}
+            for group, values in groups.items()}
+
+
+def scenario_names(family: str = 'paper') -> list[str]:
+    """Names of the scenarios in one preset family (see :func:`family_overrides`)."""
+    return list(family_overrides(family))
 
 
 def load_scenario(name: str, family: str = 'paper', **overrides: Any) -> Scenario:
     """The preset scenario ``name`` of ``family``, with optional group overrides."""
-    presets = _presets()
-    names = scenario_names(family)
-    if name not in names:
-        raise ParameterError(f'unknown scenario {name!r}: accepted are ' + ', '.join(names))
-    base = Scenario(name=name)
-    scenario = base.replace(**presets['families'][family][name])
+    groups = family_overrides(family)
+    if name not in groups:
+        raise ParameterError(f'unknown scenario {name!r}: accepted are ' + ', '.join(groups))
+    scenario = Scenario(name=name).replace(**groups[name])
     return scenario.replace(**overrides) if overrides else scenario

@@ -42,6 +42,9 @@ def zone_layout(scenario: Scenario, n: int) -> tuple[int, float]:
 def initial_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
     """The n vehicles at t = 0 (all at rest), drawn from ``seed``.
 
+    ``Placement.layout`` picks the rule: ``uniform`` (module doc) or ``authors2019``
+    (:func:`_authors2019_state`).
+
     Args:
         scenario: the scenario (road, placement).
         n: number of vehicles, >= 1.
@@ -51,6 +54,8 @@ def initial_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
         raise ParameterError(f'n={n!r} is invalid: accepted range is an integer >= 1')
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError(f'seed={seed!r} is invalid: accepted range is an integer >= 0')
+    if scenario.placement.layout == 'authors2019':
+        return _authors2019_state(scenario, int(n), np.random.default_rng(int(seed)))
     road, place = scenario.road, scenario.placement
     z, jitter = zone_layout(scenario, int(n))
     rng = np.random.default_rng(int(seed))
@@ -64,7 +69,7 @@ def initial_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
     for lane in range(z):
         members = np.flatnonzero(zone == lane)
         x[members] = _place_on_ring(rng, length[members], road.length, place.min_gap)
-    vd = place.vd_min + (place.vd_max - place.vd_min) * y / road.width
+    vd = desired_speeds(scenario, y, zone, z, rng)
     return VehicleState(vehicle_id=np.arange(n, dtype=np.int64), x=x, y=y,
                         vx=np.zeros(n), vy=np.zeros(n), length=length, width=width,
                         desired_speed=vd)
@@ -92,3 +97,89 @@ def _place_on_ring(rng: np.random.Generator, lengths: np.ndarray, ring: float,
     centres = np.empty(m)
     centres[order] = np.mod(rear + 0.5 * ordered_len, ring)
     return centres
+
+
+def _c_round(value: float) -> int:
+    """C's round(): halves away from zero (Python's round() takes halves to even)."""
+    return math.floor(value + 0.5)
+
+
+def authors2019_zones(scenario: Scenario, length: np.ndarray) -> tuple[int, float]:
+    """(number of zones z, lateral pitch in m) of the authors' layout for these lengths.
+
+    The code takes z = round(W / zone_width) zones of pitch zone_width. Where the last zone
+    would not lie fully on the road (11.9 / 3.4 rounds to 4, whose top zone reaches
+    12.5 m), z is lowered until it does. Where a zone cannot hold its vehicles (i mod z)
+    with their ``min_gap`` buffers, the code overfills the ring; we raise z instead, with
+    the zones spread evenly: pitch (W - 2 offset - w_max) / (z - 1) >= w_max, so zones
+    never overlap laterally. Raises ParameterError if even the most zones cannot hold them.
+    """
+    road, place = scenario.road, scenario.placement
+    widest = max(width for _, width in place.classes)
+    room = road.width - place.zone_edge_offset - widest      # top zone's highest lower edge
+    spread = room - place.zone_edge_offset                   # the same, offset on both sides
+    z = max(1, _c_round(road.width / place.zone_width))
+    while z > 1 and place.zone_width * (z - 1) > room:
+        z -= 1
+    z_max = max(z, 1 + math.floor(spread / widest + 1e-9))
+    pitch = place.zone_width
+    while not _zones_hold(length, z, place.min_gap, road.length):
+        if z >= z_max:
+            raise ParameterError(f'n={length.size} is invalid: the authors\' layout cannot '
+                                 f'hold these vehicles on a {road.length} m x {road.width} m '
+                                 f'road in at most {z_max} zones')
+        z += 1
+        pitch = spread / (z - 1)
+    return z, pitch
+
+
+def _zones_hold(length: np.ndarray, z: int, min_gap: float, ring: float) -> bool:
+    return all(length[lane::z].sum() + length[lane::z].size * min_gap <= ring
+               for lane in range(z))
+
+
+def _authors2019_state(scenario: Scenario, n: int, rng: np.random.Generator) -> VehicleState:
+    """The initial state as the authors' code draws it (``Placement.layout='authors2019'``).
+
+    Vehicle i goes to zone l = i mod z (:func:`authors2019_zones`) at
+    y = zone_edge_offset + l pitch + w / 2, no jitter. Along its zone, vehicles are packed
+    in index order, each ``min_gap`` behind the one before, from x = 0; the rest of the
+    ring (up to the last one's front) is shared out with weights u_k / sum(u), u_k ~ U[0, 1]
+    drawn per vehicle, vehicle k moving by the cumulative share up to and including its
+    own. Desired speeds follow ``Placement.desired_speed_rule``.
+    """
+    road, place = scenario.road, scenario.placement
+    classes = np.asarray(place.classes, dtype=float)
+    kind = rng.integers(0, classes.shape[0], size=n)
+    length, width = classes[kind, 0], classes[kind, 1]
+    z, pitch = authors2019_zones(scenario, length)
+    zone = np.arange(n) % z
+    y = place.zone_edge_offset + pitch * zone + 0.5 * width
+    x = np.empty(n)
+    for lane in range(z):
+        members = np.flatnonzero(zone == lane)
+        lengths = length[members]
+        front = np.cumsum(place.min_gap + lengths)               # packed fronts
+        weights = rng.uniform(0.0, 1.0, size=members.size)
+        share = np.cumsum(weights / weights.sum()) * (road.length - front[-1])
+        x[members] = np.mod(front - 0.5 * lengths + share, road.length)
+    vd = desired_speeds(scenario, y, zone, z, rng)
+    return VehicleState(vehicle_id=np.arange(n, dtype=np.int64), x=x, y=y,
+                        vx=np.zeros(n), vy=np.zeros(n), length=length, width=width,
+                        desired_speed=vd)
+
+
+def desired_speeds(scenario: Scenario, y: np.ndarray, zone: np.ndarray, zones: int,
+                   rng: np.random.Generator) -> np.ndarray:
+    """(n,) desired speeds v_d in m/s by ``Placement.desired_speed_rule``.
+
+    ``linear_y`` (the text): vd_min + (vd_max - vd_min) y / W. ``zone_quadratic`` (the
+    authors' code): ceil(vd_min + (vd_max - vd_min) ((l + 1) / z)^2) + U[0, vd_spread] for
+    zone l of z (27-29, 30-32 and 35-37 m/s on three zones).
+    """
+    place = scenario.placement
+    span = place.vd_max - place.vd_min
+    if place.desired_speed_rule == 'linear_y':
+        return place.vd_min + span * y / scenario.road.width
+    base = np.ceil(place.vd_min + span * ((zone + 1.0) / zones) ** 2)
+    return base + rng.uniform(0.0, place.vd_spread, size=y.size)

@@ -53,6 +53,13 @@ def accelerations(state: VehicleState, strategy: Strategy, road: Road, time_step
                                                              time_step)
     fx = bounds.bound_longitudinal(fx, vx, vd, leader, s.ux_min, s.ux_max, s.alpha,
                                    time_step)
+    # The safety layer's argument needs the exact road bound of eq. (10) winning over the
+    # rest: the code's 1.05 v_y loosens the bound for a vehicle moving away from the edge
+    # (vehicles then graze it by up to 76 um, measured), and its order lets eq. (14) win.
+    if s.safety_layer:
+        speed_factor, order = 1.0, 'safety_first'
+    else:
+        speed_factor, order = s.boundary_speed_factor, s.bound_order
     fy = bounds.bound_lateral(fy, state.y[e], vy, vx, state.width[e], road.width, s.uy_max,
-                              s.beta, time_step, side_lower, side_upper)
+                              s.beta, time_step, side_lower, side_upper, speed_factor, order)
     return fx, fy
