@@ -12,6 +12,7 @@ help:
 	@echo "make quick  - smoke run of the FD sweep (under a minute; results/quick/)"
 	@echo "make test   - the test suite (setup included)"
 	@echo "make bench  - benchmarks (batch engine speed, full sweep wall time)"
+	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/)"
 
 setup:
 	@bash scripts/setup.sh
@@ -32,3 +33,7 @@ test: setup
 
 bench: setup
 	@$(ENV) && $(PY) benchmarks/bench_engine.py
+
+.PHONY: baseline
+baseline: setup
+	@$(ENV) && $(PY) -m tf_core.baseline --out results/baseline --seeds $(SEEDS) --jobs $(JOBS)
