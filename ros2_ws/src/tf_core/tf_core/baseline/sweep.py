@@ -1,0 +1,277 @@
+"""The baseline sweep: every SUMO model over our n grid, refined around its peak.
+
+For each model it runs the n grid (50..450 step 50, the n that fit three lanes), then, round
+after round, every n within ``--refine-span`` of the current peak on a ``--refine-step``
+grid (10 veh/km: lane-based capacities lie at 100-150 veh/km, between two points of the
+coarse grid), and extends the grid while flow has not returned to ~0 and the vehicles still
+fit. Every point runs for every seed. It writes into ``--out``: ``fd.csv`` and
+``fd_summary.csv`` (the columns of our own sweep's), ``sublane_lateral.csv`` and
+``sublane_lateral_hist.csv`` (how lane-free the sublane model is, see
+:mod:`tf_core.baseline.lateral`), ``sweep.json`` (SUMO version, wall time, machine load)
+and ``fd_compare.png`` (see :mod:`tf_core.baseline.plot`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Callable
+
+from ..experiment import FD_COLUMNS, SUMMARY_COLUMNS, mean_flow, summarise, write_csv
+from ..params import Measurement
+from . import SumoMissing, require_sumo
+from .lateral import lateral_spread
+from .models import model_by_name, model_names
+from .sumo_run import LATERAL_BIN, fits, run_sumo
+
+FAMILY = 'sumo_baseline'
+LATERAL_COLUMNS = ('scenario', 'n', 'seed', 'density_veh_km', 'flow_veh_h', 'lateral_std_m',
+                   'near_centre_share', 'mean_vehicle_range_m')
+HIST_COLUMNS = ('scenario', 'n', 'seed', 'y_low_m', 'y_high_m', 'share')
+
+
+@dataclass(frozen=True)
+class Job:
+    """One SUMO run of the sweep (steps of Measurement.time_step s)."""
+
+    model: str
+    n: int
+    seed: int
+    steps: int
+    window: int
+
+
+@dataclass(frozen=True)
+class Plan:
+    """How the n grid of one model grows.
+
+    Attributes:
+        grid: the first numbers of vehicles (on the 1 km ring, n = density in veh/km).
+        grid_step: step of the extension past the grid's end, vehicles.
+        refine_step: step of the grid around the peak, vehicles.
+        refine_span: the refined grid reaches this many vehicles either side of the peak.
+        jam_fraction: flow <= this fraction of the capacity counts as back to ~0.
+        refine: whether to refine around the peak.
+        extend: whether to extend past the grid's end until flow is ~0.
+    """
+
+    grid: tuple[int, ...]
+    grid_step: int = 50
+    refine_step: int = 10
+    refine_span: int = 40
+    jam_fraction: float = 0.02
+    refine: bool = True
+    extend: bool = True
+
+
+def next_points(flows: dict[int, float], plan: Plan, fits_n: Callable[[int], bool]) -> list[int]:
+    """The n still to simulate for one model, given its mean flow at every n done so far."""
+    if not flows:
+        return [n for n in plan.grid if fits_n(n)]
+    peak = max(flows, key=flows.get)
+    wanted: set[int] = set()
+    if plan.refine:
+        wanted |= set(range(peak - plan.refine_span, peak + plan.refine_span + 1,
+                            plan.refine_step))
+    last = max(flows)
+    back_to_zero = any(n > peak and f <= plan.jam_fraction * flows[peak]
+                       for n, f in flows.items())
+    if plan.extend and not back_to_zero:
+        # The largest n up to one grid step further that still fits (the ring fills up).
+        further = [n for n in range(last + plan.grid_step, last, -plan.refine_step)
+                   if fits_n(n)]
+        wanted |= set(further[:1])
+    return sorted(n for n in wanted if n >= 1 and n not in flows and fits_n(n))
+
+
+def run_job(job: Job) -> tuple[dict, dict | None]:
+    """One run: its fd.csv row and, for the sublane model, its lateral spread."""
+    model = model_by_name(job.model)
+    r = run_sumo(model, job.n, job.seed, job.steps, job.window,
+                 Measurement.time_step)
+    row = {'scenario': job.model, 'family': FAMILY, 'safety_layer': False,
+           'engine': f'sumo-{require_sumo().version}', 'n': job.n, 'seed': job.seed,
+           'steps': job.steps, 'density_veh_km': r.density_veh_km, 'flow_veh_h': r.flow_veh_h,
+           'space_mean_flow_veh_h': r.space_mean_flow_veh_h,
+           'mean_speed_m_s': r.mean_speed_m_s, 'detector_crossings': r.detector_crossings,
+           'crashes': r.crashes, 'road_exits': 0, 'wall_time_s': round(r.wall_time_s, 3)}
+    if r.lateral_y is None:
+        return row, None
+    spread = lateral_spread(r.lateral_y, model.ring.width, LATERAL_BIN)
+    return row, {**{k: row[k] for k in ('scenario', 'n', 'seed', 'density_veh_km',
+                                         'flow_veh_h')}, **spread}
+
+
+def sweep(models: list[str], plan: Plan, seeds: list[int], steps: int, window: int,
+          jobs: int) -> tuple[list[dict], list[dict]]:
+    """Run the adaptive grid of every model; (fd rows, lateral rows), sorted."""
+    rows: list[dict] = []
+    lateral: list[dict] = []
+    start = time.perf_counter()
+    submitted = rounds = 0
+
+    @lru_cache(maxsize=None)
+    def fits_n(name: str, n: int) -> bool:
+        return fits(model_by_name(name), n)
+
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        while True:
+            batch = [Job(m, n, s, steps, window) for m in models
+                     for n in next_points({n: mean_flow(rows, m, n)
+                                           for n in {r['n'] for r in rows
+                                                     if r['scenario'] == m}},
+                                          plan, lambda n, m=m: fits_n(m, n))
+                     for s in seeds]
+            if not batch:
+                break
+            rounds += 1
+            submitted += len(batch)
+            print(f'round {rounds}: {len(batch)} runs '
+                  f'({", ".join(sorted({f"{j.model} n={j.n}" for j in batch}))})', flush=True)
+            futures = [pool.submit(run_job, j) for j in batch]
+            for fut in as_completed(futures):
+                row, spread = fut.result()
+                rows.append(row)
+                if spread is not None:
+                    lateral.append(spread)
+                _progress(row, len(rows), submitted, time.perf_counter() - start)
+    order = {m: k for k, m in enumerate(models)}
+
+    def key(r: dict) -> tuple:
+        return order[r['scenario']], r['n'], r['seed']
+
+    return sorted(rows, key=key), sorted(lateral, key=key)
+
+
+def _progress(row: dict, done: int, submitted: int, elapsed: float) -> None:
+    flag = '' if row['crashes'] == 0 else '  COLLISIONS'
+    print(f'[{done:3d}/{submitted:3d}] {row["scenario"]:<21} n={row["n"]:4d} '
+          f'seed={row["seed"]} flow={row["flow_veh_h"]:7.0f} veh/h '
+          f'v={row["mean_speed_m_s"]:5.2f} m/s collisions={row["crashes"]} '
+          f'({row["wall_time_s"]:.1f} s; elapsed {elapsed:.0f} s){flag}', flush=True)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(
+        prog='python -m tf_core.baseline',
+        description='Claim 2 against SUMO: the fundamental diagrams of conventional '
+                    'lane-based traffic (and SUMO\'s sublane model) on our 1 km ring, '
+                    'with our vehicles, our detector and K = 6000 steps of 0.2 s.')
+    ap.add_argument('--models', nargs='+', default=model_names(), choices=model_names(),
+                    metavar='MODEL', help='baselines to run: ' + ', '.join(model_names())
+                    + ' [all]')
+    ap.add_argument('--seeds', nargs='+', type=int, default=[1],
+                    help='seeds per point (initial state and SUMO --seed) [%(default)s]')
+    ap.add_argument('--steps', type=int, default=None,
+                    help=f'K, steps per run [{Measurement.steps}; 600 with --quick]')
+    ap.add_argument('--window', type=int, default=None,
+                    help=f'flow over the last WINDOW steps [{Measurement.window}; 300 with '
+                         '--quick]')
+    ap.add_argument('--grid', nargs='+', type=int, default=None,
+                    help='first numbers of vehicles (default: 50 100 ... 450; those that do '
+                         'not fit three lanes are left out)')
+    ap.add_argument('--grid-step', type=int, default=50,
+                    help='step of the extension past the grid\'s end [%(default)s]')
+    ap.add_argument('--refine-step', type=int, default=10,
+                    help='step of the refined grid around each peak [%(default)s]')
+    ap.add_argument('--refine-span', type=int, default=40,
+                    help='the refined grid spans the peak +- this many vehicles '
+                         '[%(default)s]')
+    ap.add_argument('--no-refine', dest='refine', action='store_false',
+                    help='do not refine around the peak')
+    ap.add_argument('--no-extend', dest='extend', action='store_false',
+                    help='do not extend the grid until flow is back to ~0')
+    ap.add_argument('--jam-fraction', type=float, default=0.02,
+                    help='flow <= this fraction of capacity counts as "back to ~0" '
+                         '[%(default)s]')
+    ap.add_argument('--jobs', type=int, default=1,
+                    help='parallel SUMO processes (libsumo runs one simulation per process) '
+                         '[%(default)s]')
+    ap.add_argument('--out', default='results/baseline', help='output folder [%(default)s]')
+    ap.add_argument('--ours', default='results/fd.csv',
+                    help='our own fd.csv, drawn beside the baselines when it exists '
+                         '[%(default)s]')
+    ap.add_argument('--quick', action='store_true',
+                    help='smoke run: n = 50 150 250, K = 600, window 300 (unless given), one '
+                         'seed, no refinement, no extension')
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.grid = args.grid or [50, 150, 250]
+        args.steps = 600 if args.steps is None else args.steps
+        args.window = 300 if args.window is None else args.window
+        args.seeds = args.seeds[:1]
+        args.refine = args.extend = False
+    args.steps = Measurement.steps if args.steps is None else args.steps
+    args.window = Measurement.window if args.window is None else args.window
+    args.grid = sorted(set(args.grid or range(50, 451, 50)))
+    if not 0 < args.window < args.steps:
+        ap.error(f'--window={args.window} is invalid: accepted range is [1, {args.steps - 1}]')
+    if args.jobs < 1:
+        ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    if any(n < 1 for n in args.grid) or args.grid_step < 1 or args.refine_step < 1:
+        ap.error('--grid values, --grid-step and --refine-step must be >= 1')
+    if args.refine_span < 0:
+        ap.error(f'--refine-span={args.refine_span} is invalid: accepted range is >= 0')
+    if not 0 <= args.jam_fraction < 1:
+        ap.error(f'--jam-fraction={args.jam_fraction} is invalid: accepted range is [0, 1)')
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        sumo = require_sumo()
+    except SumoMissing as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    plan = Plan(tuple(args.grid), args.grid_step, args.refine_step, args.refine_span,
+                args.jam_fraction, args.refine, args.extend)
+    print(f'baseline: SUMO {sumo.version}, models={" ".join(args.models)}, grid={args.grid} '
+          f'(refined by {args.refine_step if args.refine else "-"}), seeds={args.seeds}, '
+          f'K={args.steps}, window={args.window}, jobs={args.jobs}', flush=True)
+    load_before = os.getloadavg()
+    start = time.perf_counter()
+    rows, lateral = sweep(args.models, plan, args.seeds, args.steps, args.window, args.jobs)
+    wall = time.perf_counter() - start
+    summary = summarise(rows, args.models, args.jam_fraction)
+    paths = {name: os.path.join(args.out, name) for name in
+             ('fd.csv', 'fd_summary.csv', 'sublane_lateral.csv', 'sublane_lateral_hist.csv',
+              'sweep.json', 'fd_compare.png')}
+    write_csv(paths['fd.csv'], FD_COLUMNS, rows)
+    write_csv(paths['fd_summary.csv'], SUMMARY_COLUMNS, summary)
+    write_csv(paths['sublane_lateral.csv'], LATERAL_COLUMNS, lateral)
+    write_csv(paths['sublane_lateral_hist.csv'], HIST_COLUMNS,
+              [{**{k: s[k] for k in ('scenario', 'n', 'seed')}, 'y_low_m': lo,
+                'y_high_m': hi, 'share': share} for s in lateral for lo, hi, share in s['hist']])
+    info = {'sumo_version': sumo.version, 'models': args.models, 'seeds': args.seeds,
+            'steps': args.steps, 'window': args.window, 'jobs': args.jobs,
+            'runs': len(rows), 'wall_time_s': round(wall, 1),
+            'run_time_sum_s': round(sum(r['wall_time_s'] for r in rows), 1),
+            'cpu_count': os.cpu_count(), 'loadavg_start': load_before,
+            'loadavg_end': os.getloadavg()}
+    with open(paths['sweep.json'], 'w') as fh:
+        json.dump(info, fh, indent=1)
+    from .plot import plot_compare
+    plot_compare(rows, lateral, args.ours if os.path.exists(args.ours) else None,
+                 paths['fd_compare.png'])
+    print(f'\n{"baseline":<22} {"capacity":>9} {"crit. dens.":>12} {"max dens.":>10} '
+          f'{"collisions":>10}')
+    for s in summary:
+        mark = '' if s['max_density_observed'] else '>='
+        print(f'{s["scenario"]:<22} {s["capacity_veh_h"]:>9.0f} '
+              f'{s["critical_density_veh_km"]:>12.0f} {mark:>2}{s["max_density_veh_km"]:>8.0f} '
+              f'{s["crashes"]:>10}')
+    print(f'\nwrote {", ".join(paths.values())} ({len(rows)} runs, wall {wall:.1f} s, load '
+          f'average {load_before[0]:.2f} at the start, {info["loadavg_end"][0]:.2f} at the end)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
