@@ -33,7 +33,7 @@ services:
     command: >-
       ros2 run tf_metrics recorder --ros-args
       -p bag_path:=/opt/trafficfluid/results/bags/${TF_BAG:-compose_run}
-      -p storage:=mcap -p stop_at_step:=${TF_STEPS:-6000}
+      -p storage:=mcap -p stop_at_end:=true
       -p 'wait_for_publishers:=["/trafficfluid/vehicles/commands=${TF_VEHICLES:-150}","/trafficfluid/metrics=1"]'
     volumes:
       - ../results:/opt/trafficfluid/results
@@ -69,15 +69,15 @@ services:
 
   world:
     <<: *ros
-    # min_state_subscribers: the world starts once the metrics node and the recorder read
-    # WorldState, so both get step 0.
+    # required_state_readers: the world starts once the nodes named metrics and recorder
+    # read WorldState (checked by name in the ROS graph), so both get step 0.
     command: >-
       ros2 run tf_world world --ros-args
       -p scenario:=${TF_SCENARIO:-nominal_nudging} -p family:=${TF_FAMILY:-paper}
       -p vehicles:=${TF_VEHICLES:-150} -p seed:=${TF_SEED:-1}
       -p steps:=${TF_STEPS:-6000} -p window:=${TF_WINDOW:-0}
       -p v2v_reliability:=${TF_V2V:-best_effort}
-      -p min_state_subscribers:=2 -p startup_timeout_s:=120.0
+      -p 'required_state_readers:=[metrics,recorder]' -p startup_timeout_s:=120.0
     depends_on: [recorder, metrics, vehicles_a, vehicles_b]
 
 networks:

@@ -17,15 +17,24 @@
 # "nodes" section below. ROLE decides how the run treats it:
 #   world      its exit ends the run (exactly one).
 #   metrics    must exit 0 by itself after the world (waited for up to END_WAIT_S).
-#   vehicle    must not fail; exits on the final frame, else stopped with SIGTERM at the end.
+#   vehicle    must not fail; exits on the world's end-of-run event (reliable), else
+#              stopped with SIGTERM at the end.
 #   companion  must not fail; stopped with SIGTERM after the run (must then exit 0).
 #   optional   stopped at the end; its exit status is ignored.
-# A node that reads WorldState and must see step 0 adds 1 to STATE_READERS before the
-# world starts (the world waits for that many WorldState readers).
+# A node that reads WorldState and must see step 0 adds its node name to STATE_READERS
+# before the world starts (the world waits for those readers, by name).
 set -uo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=launch_ring
+
+families() {  # the preset families, as tf_core.params.family_names() lists them
+  local py=python3
+  [ -x "$ROOT/.venv/bin/python" ] && py="$ROOT/.venv/bin/python"
+  PYTHONPATH="$ROOT/ros2_ws/src/tf_core${PYTHONPATH:+:$PYTHONPATH}" "$py" -c \
+    'from tf_core.params import family_names; print(" | ".join(family_names()))' \
+    2>/dev/null || echo "see tf_core/presets/scenarios.yaml"
+}
 
 usage() {
   cat <<EOF
@@ -36,7 +45,7 @@ host processes). Prints the FD point; the last line is exactly flow_veh_h=<value
 
   --vehicles N          number of vehicles n [150]
   --scenario NAME       preset scenario [nominal_nudging]
-  --family F            preset family: paper | common_cx [paper]
+  --family F            preset family: $(families) [paper]
   --steps K             steps of the run; 0 = the scenario's (6000) [0]
   --window W            flow window in steps; 0 = the scenario's, capped at K [0]
   --seed S              seed of the initial state [1]
@@ -48,6 +57,8 @@ host processes). Prints the FD point; the last line is exactly flow_veh_h=<value
   --dump-npz FILE       the world writes the trajectories (x,y,vx,vy,fx,fy) to FILE
   --record DIR          record every topic of the run to the rosbag2 bag DIR (the
                         project's recorder node; must not exist yet)
+  --state-reader NAME   the world also waits for this WorldState reader, by node name,
+                        before step 0 (repeatable; e.g. a recorder started by hand)
   --storage S           bag storage: mcap | sqlite3 [mcap]
   --no-markers          do not publish /trafficfluid/markers (RViz2/Foxglove)
   --markers-rate HZ     MarkerArray rate, Hz [5]
@@ -82,7 +93,7 @@ VEHICLES=150 SCENARIO=nominal_nudging FAMILY=paper STEPS=0 WINDOW=0 SEED=1 PROCE
 DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" RAW=0 QUIET=0
 RECORD="" STORAGE=mcap MARKERS=1 MARKERS_RATE=5
 V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
-EXTRA_VEHICLES=() WORLD_PARAMS=()
+EXTRA_VEHICLES=() WORLD_PARAMS=() STATE_READERS=(metrics)
 while [ $# -gt 0 ]; do
   opt=$1
   case "$opt" in
@@ -96,7 +107,7 @@ while [ $# -gt 0 ]; do
   case "${opt%%=*}" in
     --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\
     --result|--log-dir|--dump-npz|--v2v-reliability|--executor|--extra-vehicle|\
-    --world-param|--startup-timeout|--record|--storage|--markers-rate) ;;
+    --world-param|--startup-timeout|--record|--storage|--markers-rate|--state-reader) ;;
     *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
   val=""
@@ -126,6 +137,7 @@ while [ $# -gt 0 ]; do
     --record) RECORD=$val ;;
     --storage) STORAGE=$val ;;
     --markers-rate) MARKERS_RATE=$val ;;
+    --state-reader) STATE_READERS+=("$val") ;;
     *) die_usage "unknown option '$opt'" ;;
   esac
 done
@@ -186,8 +198,8 @@ fi
 # --- process bookkeeping ---------------------------------------------------------------
 NODE_PIDS=() NODE_NAMES=() NODE_ROLES=()
 declare -A NODE_RC=() LOST_VEHICLES=()
-STATE_READERS=0
-END_WAIT_S=30        # metrics nodes: time to exit after the world
+END_WAIT_S=120       # metrics and recorder: time to exit after the world (a loaded
+                     # recorder drains its backlog first)
 VEHICLE_GRACE_S=5    # vehicles: time to exit on the final frame
 STOP_GRACE_S=10      # SIGTERM -> SIGKILL
 
@@ -295,38 +307,39 @@ fail() {  # a node failed: report, stop everything, exit 1
 }
 
 # --- nodes -----------------------------------------------------------------------------
+# vehicles give up without frames only after the world's own startup timeout
+FRAME_TIMEOUT=$((STARTUP_TIMEOUT + 60))
 COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety_layer:=$SAFETY"
         -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR")
 log "n=$VEHICLES $SCENARIO ($FAMILY, safety_layer=$SAFETY) K=$STEPS seed=$SEED over" \
     "$PROCESSES vehicle process(es), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOG_DIR"
 
 if [ -n "$RECORD" ]; then
-  # first, and counted as a WorldState reader: the bag then holds every step from 0
+  # a required WorldState reader (by name): the bag then holds every step from 0
   mkdir -p "$(dirname "$RECORD")" || fail "cannot create the folder of --record $RECORD"
   # it subscribes to WorldState (and so lets the world start) only once it has matched
-  # every command writer and the metrics (and markers) writer: no command is missing
+  # every command writer and the metrics (and markers) writer: no command is missing; it
+  # ends by itself after the world's end-of-run event, with everything sent before it
   WAIT_FOR="\"/trafficfluid/vehicles/commands=$VEHICLES\",\"/trafficfluid/metrics=1\""
   [ "$MARKERS" = 1 ] && WAIT_FOR="$WAIT_FOR,\"/trafficfluid/markers=1\""
-  start_node companion recorder tf_metrics recorder --ros-args -p "bag_path:=$RECORD" \
+  start_node metrics recorder tf_metrics recorder --ros-args -p "bag_path:=$RECORD" \
     -p "storage:=$STORAGE" -p "wait_for_publishers:=[$WAIT_FOR]" \
-    -p "wait_timeout_s:=$STARTUP_TIMEOUT.0" || fail "cannot start recorder"
-  STATE_READERS=$((STATE_READERS + 1))
+    -p "wait_timeout_s:=$STARTUP_TIMEOUT" -p stop_at_end:=true \
+    -p "executor:=$EXECUTOR" || fail "cannot start recorder"
+  STATE_READERS+=(recorder)
 fi
 if [ "$MARKERS" = 1 ]; then
-  [[ "$MARKERS_RATE" == *.* ]] || MARKERS_RATE="$MARKERS_RATE.0"  # a DOUBLE parameter
+  # not waited for: it shows the newest step only
   start_node optional markers tf_metrics markers_node --ros-args \
     -p "rate_hz:=$MARKERS_RATE" -p style:=cube_lists || fail "cannot start markers"
-  # counted too: the world waits for a number of WorldState readers, so an uncounted one
-  # could stand in for the metrics node and step 0 would reach only the others
-  STATE_READERS=$((STATE_READERS + 1))
 fi
 start_node metrics metrics tf_metrics metrics --ros-args -p "result:=$RESULT" \
   -p "executor:=$EXECUTOR" || fail "cannot start metrics"
-STATE_READERS=$((STATE_READERS + 1))
 
+READERS=$(IFS=,; echo "${STATE_READERS[*]}")
 WORLD_ARGS=(-p "vehicles:=$VEHICLES" -p "seed:=$SEED" -p "steps:=$STEPS"
-            -p "window:=$WINDOW" -p "min_state_subscribers:=$STATE_READERS"
-            -p "startup_timeout_s:=$STARTUP_TIMEOUT.0" -p "profile:=$PROFILE")
+            -p "window:=$WINDOW" -p "required_state_readers:=[$READERS]"
+            -p "startup_timeout_s:=$STARTUP_TIMEOUT" -p "profile:=$PROFILE")
 [ -n "$DUMP_NPZ" ] && WORLD_ARGS+=(-p "dump_npz:=$DUMP_NPZ")
 for wp in "${WORLD_PARAMS[@]}"; do WORLD_ARGS+=(-p "$wp"); done
 start_node world world tf_world world --ros-args "${COMMON[@]}" "${WORLD_ARGS[@]}" \
@@ -338,13 +351,13 @@ for ((h = 0; h < PROCESSES; h++)); do
   start_node vehicle "vehicles_$h" tf_vehicle vehicle_host --ros-args \
     -r "__node:=vehicle_host_$h" -p "first_id:=$first" -p "count:=$count" \
     -p "shared_evaluation:=$SHARED" -p "profile:=$PROFILE" -p use_sim_time:=true \
-    "${COMMON[@]}" \
+    -p "frame_timeout_s:=$FRAME_TIMEOUT" "${COMMON[@]}" \
     || fail "cannot start vehicle host $h"
   first=$((first + count))
 done
 for v in "${EXTRA_VEHICLES[@]}"; do
   start_node vehicle "vehicle_$v" tf_vehicle vehicle --ros-args -p "vehicle_id:=$v" \
-    -p use_sim_time:=true "${COMMON[@]}" || fail "cannot start vehicle $v"
+    -p use_sim_time:=true -p "frame_timeout_s:=$FRAME_TIMEOUT" "${COMMON[@]}" || fail "cannot start vehicle $v"
 done
 
 # --- wait for the run ------------------------------------------------------------------
@@ -369,7 +382,8 @@ while [ -z "$WORLD_RC" ]; do
   esac
 done
 
-# The world ended the run: metrics nodes finish by themselves, vehicles on the final frame.
+# The world ended the run: metrics and recorder finish by themselves, vehicles on the
+# world's end-of-run event.
 wait_role() {  # ROLE SECONDS: wait for every live node of ROLE to exit
   local role=$1 t_end=$((SECONDS + $2)) i left
   while [ $SECONDS -lt $t_end ]; do
@@ -382,7 +396,7 @@ wait_role() {  # ROLE SECONDS: wait for every live node of ROLE to exit
   done
   return 1
 }
-wait_role metrics "$END_WAIT_S" || fail "metrics did not finish within ${END_WAIT_S} s"
+wait_role metrics "$END_WAIT_S" || fail "metrics or recorder did not finish within ${END_WAIT_S} s"
 wait_role vehicle "$VEHICLE_GRACE_S" || true
 stop_nodes
 for i in "${!NODE_PIDS[@]}"; do

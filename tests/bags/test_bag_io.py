@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from tf_core.scenario import initial_state
+from tf_common.status import STATUS_LIVE
 from tf_metrics import bag_io
 
 from .conftest import SMALL
@@ -92,7 +93,7 @@ def test_trajectory_reads_back_exactly(small_bag):
     assert np.array_equal(tr.length, init.length)
     assert np.array_equal(tr.desired_speed, init.desired_speed)
     assert tr.scenario == 'nominal_nudging' and tr.seed == SMALL['seed']
-    assert (tr.status == bag_io.STATUS_LIVE).all()
+    assert (tr.status == STATUS_LIVE).all()
 
 
 def test_sqlite3_storage_and_thinned_reading(tmp_path):
@@ -157,7 +158,7 @@ def test_cdr_bytes_are_rclpys():
     from rclpy.serialization import deserialize_message, serialize_message
     from tf_msgs.msg import WorldState
 
-    from tf_metrics.recorder_node import world_step
+    from tf_common.cdr import header_step
     for frame_id, step in (('ring', 7), ('', 123456789), ('a-longer-frame', 2**40 + 3)):
         m = WorldState()
         m.header.frame_id = frame_id
@@ -167,7 +168,7 @@ def test_cdr_bytes_are_rclpys():
         m.vehicle_id = [4, 9]
         m.status = [0, 2]
         raw = serialize_message(m)
-        assert world_step(raw) == step
+        assert header_step(raw) == step
         mine = bag_io.world_state_msg(
             step, 0.0, 1000.0, 0.0, 'nominal_nudging', 0, np.array([4, 9]),
             np.array([1.0, 2.5]), *([np.zeros(0)] * 8), status=np.array([0, 2]))
@@ -177,7 +178,7 @@ def test_cdr_bytes_are_rclpys():
         assert len(raw) >= len(b)
         prefix = bag_io.deserialize(raw[:len(b)], 'tf_msgs/msg/WorldState')
         assert bag_io.serialize(prefix, 'tf_msgs/msg/WorldState') == b
-        assert world_step(b) == step
+        assert header_step(b) == step
         assert deserialize_message(b, WorldState) == m
         back = bag_io.deserialize(b, 'tf_msgs/msg/WorldState')
         assert back.step == step and back.x.tolist() == [1.0, 2.5]

@@ -144,8 +144,8 @@ def test_real_distributed_run_replays_to_the_metrics_nodes_result(tmp_path, ros_
         run = subprocess.run(
             ['bash', str(script), '--vehicles', '30', '--steps', str(k), '--window', '40',
              '--seed', '3', '--domain-id', ros_env['ROS_DOMAIN_ID'], '--quiet',
-             # readers: metrics + this recorder (the markers node would be a third one)
-             '--no-markers', '--world-param', 'min_state_subscribers:=2',
+             # the world waits for this recorder too, by name
+             '--no-markers', '--state-reader', 'recorder',
              '--result', str(result),
              '--log-dir', str(tmp_path / 'logs')],
             env=ros_env, capture_output=True, text=True, timeout=120)
@@ -182,6 +182,6 @@ def test_bad_wait_for_publishers_is_refused_before_any_bag(tmp_path, ros_env, en
     bag = tmp_path / 'never'
     r = subprocess.run(recorder_cmd(bag, f'wait_for_publishers:=["{entry}"]'), env=ros_env,
                        capture_output=True, text=True, timeout=60)
-    assert r.returncode == 1
+    assert r.returncode == 2            # a bad parameter, before spinning
     assert f"wait_for_publishers entry '{entry}' is invalid" in r.stdout + r.stderr
     assert not bag.exists()

@@ -19,8 +19,8 @@ pytestmark = pytest.mark.e2e
      'world: vehicles=0 is invalid: accepted range is an integer >= 1'),
     ('tf_world', 'world', ['scenario:=nope'], "world: scenario='nope' is invalid"),
     ('tf_vehicle', 'vehicle_host', ['first_id:=0'], 'vehicle_host: count=0 is invalid'),
-    ('tf_vehicle', 'vehicle', [], 'vehicle: vehicle_id=-1 is invalid: accepted range is an '
-                                  'integer in [0, 4294967295] (required)'),
+    ('tf_vehicle', 'vehicle', [], 'vehicle: parameter vehicle_id is required: give it with '
+                                  '--ros-args -p vehicle_id:=VALUE'),
     ('tf_metrics', 'metrics', ['publish_every:=0'], 'metrics: publish_every=0 is invalid'),
 ])
 def test_bad_parameter_one_line_exit_2(pkg, exe, params, message):

@@ -67,7 +67,7 @@ def test_a_150_vehicle_ring_end_to_end(launch):
 @pytest.mark.parametrize('args, message', [
     (['--scenario', 'nope'], "scenario='nope' is invalid: accepted are no_nudging"),
     (['--vehicles', '2000'], 'vehicles=2000 is invalid: accepted range is [1, '),
-    (['--family', 'other'], "family='other' is invalid: accepted are common_cx, paper"),
+    (['--family', 'other'], "family='other' is invalid: accepted are "),
 ])
 def test_bad_parameters_fail_with_a_clear_error(launch, args, message):
     proc = launch('--steps', '50', '--processes', '1', *args, timeout=60)

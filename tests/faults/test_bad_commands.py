@@ -25,8 +25,8 @@ from tf_core.params import load_scenario  # noqa: E402
 from tf_metrics.metrics_node import MetricsNode  # noqa: E402
 from tf_msgs.msg import AccelCommand, BeaconFrame, WorldState  # noqa: E402
 from tf_vehicle.vehicle_host import VehicleHost  # noqa: E402
-from tf_world import qos, topics  # noqa: E402
-from tf_world.runtime import make_executor  # noqa: E402
+from tf_common import qos, topics  # noqa: E402
+from tf_common.runtime import make_executor  # noqa: E402
 from tf_world.world_node import WorldNode  # noqa: E402
 
 pytestmark = pytest.mark.nodes
@@ -113,7 +113,7 @@ class Injector(Node):
 
     def _on_frame(self, f: BeaconFrame) -> None:
         k = f.step
-        if f.final or k < 2:
+        if k < 2:
             return
         v = k % N
         s = self.sender.get(v)
@@ -144,7 +144,7 @@ def test_bad_commands_change_nothing_and_are_counted(harness, tmp_path):
     world = harness.add(WorldNode(done=world_done, context=harness.context,
                                   parameter_overrides=params(
                                       vehicles=N, steps=K, seed=SEED, scenario=SCENARIO,
-                                      min_state_subscribers=2, startup_repeat_s=0.3)))
+                                      required_state_readers=['test_states', 'metrics'], startup_repeat_s=0.3)))
     hosts = [VehicleHost(context=harness.context,
                          cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
                          parameter_overrides=params(first_id=10 * h, count=10,

@@ -35,8 +35,10 @@ CASES = [
     ('tf_world', 'world', ['fallback:=stop'], "fallback='stop' is invalid: accepted range is "
                                               'one of brake, coast'),
     ('tf_world', 'world', ['startup_timeout_s:=0'], 'startup_timeout_s=0 is invalid'),
-    ('tf_vehicle', 'vehicle', [], 'vehicle_id=-1 is invalid: accepted range is an integer in '
-                                  '[0, 4294967295] (required)'),
+    ('tf_vehicle', 'vehicle', [], 'parameter vehicle_id is required: give it with --ros-args '
+                                  '-p vehicle_id:=VALUE (an integer in [0, 4294967295])'),
+    ('tf_vehicle', 'vehicle', ['vehicle_id:=-1'], 'vehicle_id=-1 is invalid: accepted range '
+                                                  'is an integer in [0, 4294967295]'),
     ('tf_vehicle', 'vehicle_host', [], 'count=0 is invalid: accepted range is an integer in '
                                        '[1, '),
     ('tf_vehicle', 'vehicle_host', ['vehicle_ids:=[1,1]'], 'vehicle_ids=[1, 1] is invalid: '

@@ -67,7 +67,7 @@ def test_metrics_and_recorder_restart_mid_run_mark_the_gap(nodes):
     nodes.start('metrics1', 'tf_metrics', 'metrics', f'result:={result}')
     nodes.start('recorder1', 'tf_metrics', 'recorder', f'bag_path:={d}/bag1')
     nodes.start('world', 'tf_world', 'world', f'vehicles:={N}', f'steps:={K}',
-                'min_state_subscribers:=2', 'log_every:=100')
+                'required_state_readers:=[metrics,recorder]', 'log_every:=100')
     for h in range(2):
         nodes.start(f'host{h}', 'tf_vehicle', 'vehicle_host', f'-r __node:=vehicle_host_{h}',
                     f'first_id:={10 * h}', 'count:=10')

@@ -23,7 +23,7 @@ pytestmark = pytest.mark.e2e
 def start_run(h, n, steps, seed, *world_params):
     h.start('a', 'metrics', 'tf_metrics', 'metrics', f'result:={h.log_dir}/result.csv')
     h.start('a', 'world', 'tf_world', 'world', f'vehicles:={n}', f'steps:={steps}',
-            f'seed:={seed}', 'min_state_subscribers:=1', *world_params)
+            f'seed:={seed}', *world_params)
     half = n // 2
     for i, (host, first, count) in enumerate([('b', 0, half), ('c', half, n - half)]):
         h.start(host, f'vehicles_{i}', 'tf_vehicle', 'vehicle_host',
@@ -95,7 +95,7 @@ def test_partition_of_a_host_is_survived_as_the_policy_declares(hosts):
     assert int(row['fallback_commands']) >= drop_after * len(c_ids)
     assert int(row['frame_resends']) >= drop_after * resends
     assert row['gap_steps'] == '0' and row['complete'] == 'True'    # metrics on host a
-    assert h.wait('vehicles_0', 15) == 0 and h.wait('vehicles_1', 15) == 0   # final frame
+    assert h.wait('vehicles_0', 15) == 0 and h.wait('vehicles_1', 15) == 0   # the RunEvent
     print(f'partition {cut_s:.0f} s of host c: fallback {row["fallback_commands"]}, resends '
           f'{row["frame_resends"]}; run ended {t_done - t_cut:.1f} s after the cut; '
           f'rejoin checked: {rejoin_checked}')

@@ -17,7 +17,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 rclpy = pytest.importorskip('rclpy')
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
-from tf_world.runtime import make_executor  # noqa: E402
+from tf_common.runtime import make_executor  # noqa: E402
 
 _DOMAINS = itertools.cycle(range(40, 60))
 

@@ -11,7 +11,7 @@ from tf_core.engine import run
 from tf_core.params import load_scenario
 from tf_msgs.msg import BeaconFrame
 from tf_vehicle.cav import CavError, SharedEvaluator, SoloEvaluator, frame_state
-from tf_world.arrays import f64, u32
+from tf_common.arrays import f64, u32
 
 
 def frame(step, ids, x, y, vx, vy, length, width, vd, road=(1000.0, 10.2)) -> BeaconFrame:

@@ -1,4 +1,4 @@
-"""tf_world.cdr reads serialized AccelCommands exactly as rclpy's deserialize_message."""
+"""tf_common.cdr reads serialized AccelCommands exactly as rclpy's deserialize_message."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from tf_msgs.msg import AccelCommand
-from tf_world.cdr import DecodeError, decode_accel_command, self_check
+from tf_common.cdr import DecodeError, decode_accel_command, self_check
 
 
 def test_self_check_passes():

@@ -12,14 +12,14 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from tf_core.engine import run
-from tf_core.experiment import FD_COLUMNS
+from tf_core.fd_table import FD_COLUMNS
 from tf_core.params import load_scenario
 from tf_core.scenario import initial_state
 from tf_metrics.metrics_node import RESULT_COLUMNS, MetricsNode, RunMeasurement
 from tf_msgs.msg import Metrics, WorldState
 from tf_vehicle.vehicle_host import VehicleHost
-from tf_world import qos, topics
-from tf_world.arrays import f64, u32
+from tf_common import qos, topics
+from tf_common.arrays import f64, u32
 from tf_world.world_node import WorldNode
 
 N, K, W, SEED = 40, 150, 100, 2
@@ -95,7 +95,7 @@ def test_metrics_node_writes_the_batch_fd_point(harness, tmp_path, batch):
     harness.add(MetricsNode(done=metrics_done, context=harness.context, parameter_overrides=[
         Parameter('result', value=str(result)), Parameter('publish_every', value=50)]))
     ov = {'scenario': 'moderate_nudging', 'vehicles': N, 'steps': K, 'window': W,
-          'seed': SEED, 'min_state_subscribers': 1}
+          'seed': SEED}
     harness.add(WorldNode(done=world_done, context=harness.context,
                           parameter_overrides=[Parameter(k, value=v) for k, v in ov.items()]))
     host = VehicleHost(context=harness.context, parameter_overrides=[

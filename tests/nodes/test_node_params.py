@@ -9,7 +9,7 @@ from rclpy.parameter import Parameter
 from tf_metrics.metrics_node import MetricsNode
 from tf_vehicle.vehicle_host import VehicleHost
 from tf_vehicle.vehicle_node import CavNode, _name_from_args
-from tf_world.node_params import NodeParameterError
+from tf_common.node_params import NodeParameterError, undeclared_overrides
 from tf_world.world_node import WorldNode
 
 pytestmark = pytest.mark.nodes
@@ -22,7 +22,7 @@ def build(cls, ctx, **kw):
 @pytest.mark.parametrize('kw, message', [
     ({'scenario': 'nope'}, "scenario='nope' is invalid: accepted are no_nudging, "
                            "moderate_nudging, nominal_nudging, nominal_widened"),
-    ({'family': 'x'}, "family='x' is invalid: accepted are common_cx, paper"),
+    ({'family': 'x'}, "family='x' is invalid: accepted are "),
     ({'vehicles': 0}, 'vehicles=0 is invalid: accepted range is an integer >= 1'),
     ({'vehicles': 5000}, 'vehicles=5000 is invalid: accepted range is [1, '),
     ({'vehicles': 'ten'}, "vehicles='ten' is invalid: accepted range is an integer >= 1"),
@@ -69,9 +69,12 @@ def test_vehicle_host_builds_named_lean_cav_nodes(ros_context):
 
 
 def test_cav_parameters_and_name(ros_context):
+    with pytest.raises(NodeParameterError, match=r'parameter vehicle_id is required: give it '
+                                                 r'with --ros-args -p vehicle_id:=VALUE'):
+        build(CavNode, ros_context)
     with pytest.raises(NodeParameterError, match=r'vehicle_id=-1 is invalid: accepted range '
                                                  r'is an integer in \[0, 4294967295\]'):
-        build(CavNode, ros_context)
+        build(CavNode, ros_context, vehicle_id=-1)
     assert _name_from_args(['x', '--ros-args', '-p', 'vehicle_id:=7']) == 'cav_007'
     assert _name_from_args(['x', '--ros-args', '-p', 'vehicle_id:=oops']) == 'cav'
 
@@ -81,3 +84,11 @@ def test_metrics_parameters(ros_context, tmp_path):
         build(MetricsNode, ros_context, publish_every=0)
     with pytest.raises(NodeParameterError, match="result='/nonexistent/dir/r.csv' is invalid"):
         build(MetricsNode, ros_context, result='/nonexistent/dir/r.csv')
+
+
+def test_a_misspelt_override_is_named_with_the_accepted_names(ros_context):
+    node = build(WorldNode, ros_context, vehicels=3, vehicles=4)
+    unknown, declared = undeclared_overrides(node)
+    assert unknown == ['vehicels']
+    assert {'vehicles', 'scenario', 'family', 'required_state_readers'} <= set(declared)
+    node.destroy_node()

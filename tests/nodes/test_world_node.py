@@ -15,9 +15,9 @@ from rclpy.task import Future
 
 from tf_core.engine import run
 from tf_core.params import load_scenario
-from tf_msgs.msg import AccelCommand, BeaconFrame, WorldState
+from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent, WorldState
 from tf_vehicle.vehicle_host import VehicleHost
-from tf_world import qos, topics
+from tf_common import qos, topics
 from tf_world.world_node import WorldNode
 
 pytestmark = pytest.mark.nodes
@@ -65,11 +65,13 @@ class FakeVehicles(Node):
         self.pub = self.create_publisher(AccelCommand, topics.COMMANDS, qos.command_writer())
         self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on,
                                             qos.beacon_reader())
+        self.sub_end = self.create_subscription(RunEvent, topics.RUN_EVENTS, self._on_end,
+                                                qos.RUN_EVENTS)
+
+    def _on_end(self, m: RunEvent) -> None:
+        self.final = m.event == RunEvent.EVENT_FINISHED
 
     def _on(self, m: BeaconFrame) -> None:
-        if m.final:
-            self.final = True
-            return
         self.frames.append(m.step)
         for v in self.ids:
             for step, vid, ax, ay in self.script(m.step, v):
@@ -87,7 +89,7 @@ def test_lock_step_run_equals_the_batch_engine(harness):
     done = Future()
     rec = harness.add(Recorder(harness.context))
     world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
-        vehicles=n, steps=steps, seed=seed, min_state_subscribers=1)))
+        vehicles=n, steps=steps, seed=seed, required_state_readers=['test_recorder'])))
     hosts = [VehicleHost(context=harness.context,
                          cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
                          parameter_overrides=params(first_id=10 * h, count=10))
@@ -97,7 +99,7 @@ def test_lock_step_run_equals_the_batch_engine(harness):
     assert harness.spin_until(lambda: done.done() and len(rec.states) == steps + 1
                               and all(h.done.done() for h in hosts), 60)
     assert done.result() == 0 and world.failure is None
-    assert [h.done.result() for h in hosts] == [0, 0]      # ended by the final frame
+    assert [h.done.result() for h in hosts] == [0, 0]      # ended by the RunEvent
     ref = run(load_scenario('nominal_nudging'), n, seed, steps=steps, record=True).trajectory
     assert [s['step'] for s in rec.states] == list(range(steps + 1))
     for s in rec.states:
@@ -120,7 +122,7 @@ def test_bad_commands_are_rejected_counted_and_not_applied(harness):
     done = Future()
     rec = harness.add(Recorder(harness.context))
     world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
-        vehicles=3, steps=2, min_state_subscribers=1, startup_repeat_s=0.2)))
+        vehicles=3, steps=2, required_state_readers=['test_recorder'], startup_repeat_s=0.2)))
 
     def script(k, v):
         out = [(k, v, 0.0, 0.0)]
@@ -144,7 +146,7 @@ def test_timeout_resends_the_frame_then_applies_the_fallback(harness):
     done = Future()
     rec = harness.add(Recorder(harness.context))
     world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
-        vehicles=2, steps=4, min_state_subscribers=1, startup_repeat_s=0.2,
+        vehicles=2, steps=4, required_state_readers=['test_recorder'], startup_repeat_s=0.2,
         step_timeout_s=0.2, max_resends=1, fallback='brake')))
     # vehicle 1 is silent at step 2; vehicle 0 answers every frame (the re-sent one too)
     harness.add(FakeVehicles(harness.context, [0, 1],
@@ -162,7 +164,8 @@ def test_timeout_resends_the_frame_then_applies_the_fallback(harness):
 def test_startup_timeout_lists_the_missing_vehicles(harness):
     done = Future()
     world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
-        vehicles=4, steps=5, startup_repeat_s=0.2, startup_timeout_s=1.5)))
+        vehicles=4, steps=5, required_state_readers=[''], startup_repeat_s=0.2,
+        startup_timeout_s=1.5)))
     harness.add(FakeVehicles(harness.context, [0, 2]))
     assert harness.spin_until(done.done, 20)
     assert done.result() == 1
@@ -172,7 +175,7 @@ def test_startup_timeout_lists_the_missing_vehicles(harness):
 def test_two_senders_for_one_vehicle_id_fail_the_run(harness):
     done = Future()
     world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
-        vehicles=2, steps=50, startup_repeat_s=0.2)))
+        vehicles=2, steps=50, required_state_readers=[''], startup_repeat_s=0.2)))
     fake = harness.add(FakeVehicles(harness.context, [0, 1], sender='/cav@a:1'))
     assert harness.spin_until(lambda: len(fake.frames) >= 2, 20)
     fake.send(fake.frames[-1], 1, 0.0, 0.0, sender='/cav_001@b:2')

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tf_core.pictures import colors
+from tf_common.status import STATUS_REMOVED
 from tf_metrics import bag_io, markers
 
 
@@ -22,7 +23,7 @@ def frame(tmp_path_factory):
     with bag_io.BagReader(path) as r:
         fr = [f for f in r.world_frames()][-1]
     fr.status = fr.status.copy()
-    fr.status[[4, 17]] = bag_io.STATUS_REMOVED
+    fr.status[[4, 17]] = STATUS_REMOVED
     return fr
 
 
@@ -70,7 +71,7 @@ def test_cube_lists_hold_every_live_vehicle_to_scale(frame):
     ms = markers.world_markers(frame, style='cube_lists')
     lists = _by(ms, 'vehicle_classes')
     assert all(m['type'] == 'CUBE_LIST' for m in lists)
-    live = frame.status != bag_io.STATUS_REMOVED
+    live = frame.status != STATUS_REMOVED
     assert sum(len(m['points']) for m in lists) == int(live.sum())
     classes = set(zip(frame.length[live].tolist(), frame.width[live].tolist()))
     assert {m['scale'][:2] for m in lists} == classes

@@ -14,7 +14,9 @@ from PIL import Image
 from tf_core.pictures import cli, colors
 from tf_core.pictures.animation import animate, gif_frames
 from tf_core.pictures.snapshot import draw_snapshot, place_in_stretch, vehicle_patches
-from tf_core.pictures.source import from_bag, from_batch
+from tf_core.pictures.source import from_batch
+from tf_metrics import pictures_bag
+from tf_metrics.pictures_bag import from_bag
 from tf_core.pictures.spacetime import draw_spacetime, spacetime_segments
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -127,10 +129,10 @@ def test_bag_source_equals_batch(run, bag):
 
 
 def test_cli_from_bag_and_batch(bag, tmp_path):
-    assert cli.main(['snapshot', '--source', 'bag', '--bag', str(bag), '--step', '30',
-                     '--out', str(tmp_path / 's.png'), '--dpi', '40']) == 0
-    assert cli.main(['spacetime', '--source', 'bag', '--bag', str(bag), '--every', '3',
-                     '--out', str(tmp_path / 't.png'), '--dpi', '40']) == 0
+    assert pictures_bag.main(['snapshot', '--source', 'bag', '--bag', str(bag), '--step',
+                              '30', '--out', str(tmp_path / 's.png'), '--dpi', '40']) == 0
+    assert pictures_bag.main(['spacetime', '--source', 'bag', '--bag', str(bag), '--every',
+                              '3', '--out', str(tmp_path / 't.png'), '--dpi', '40']) == 0
     assert cli.main(['animate', '--source', 'batch', '--n', '20', '--steps', '6',
                      '--start', '3', '--out', str(tmp_path / 'a.gif'), '--dpi', '30']) == 0
     assert gif_frames(str(tmp_path / 'a.gif')) == 4
@@ -138,13 +140,15 @@ def test_cli_from_bag_and_batch(bag, tmp_path):
         with Image.open(tmp_path / f) as im:
             im.verify()
     with pytest.raises(SystemExit):
-        cli.main(['snapshot', '--source', 'bag'])
+        pictures_bag.main(['snapshot', '--source', 'bag'])
+    with pytest.raises(SystemExit):              # the core's command line has no bags
+        cli.main(['snapshot', '--source', 'bag', '--bag', str(bag)])
 
 
 def test_pictures_do_not_import_rclpy(bag, tmp_path):
     code = ('import sys\n'
-            'from tf_core.pictures import cli\n'
-            f'cli.main(["snapshot", "--source", "bag", "--bag", {str(bag)!r}, '
+            'from tf_metrics import pictures_bag\n'
+            f'pictures_bag.main(["snapshot", "--source", "bag", "--bag", {str(bag)!r}, '
             f'"--out", {str(tmp_path / "x.png")!r}, "--dpi", "30"])\n'
             'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "tf_msgs")]\n'
             'assert not bad, bad\n')

@@ -4,17 +4,19 @@
 <package format="3">
   <name>tf_metrics</name>
   <version>0.1.0</version>
-  <description>TrafficFluid metrics node: density, flow and speed from WorldState.</description>
+  <description>TrafficFluid metrics node, recorder, replay, export, markers, bag pictures and the ros2 engine of the FD sweep.</description>
   <maintainer email="dev@trafficfluid.invalid">TrafficFluid developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>tf_msgs</exec_depend>
-  <exec_depend>tf_core</exec_depend>
-  <exec_depend>tf_world</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>tf_core</exec_depend>
+  <exec_depend>tf_common</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

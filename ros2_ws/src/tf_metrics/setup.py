@@ -19,14 +19,19 @@ setup(
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
-        # Nodes will be added here as 'name = tf_metrics.module:main'; colcon installs
-        # them in install/tf_metrics/lib/tf_metrics/, where 'ros2 run tf_metrics name' looks.
+        # colcon installs them in install/tf_metrics/lib/tf_metrics/, where
+        # 'ros2 run tf_metrics name' looks.
         'console_scripts': [
             'metrics = tf_metrics.metrics_node:main',
             'recorder = tf_metrics.recorder_node:main',
             'markers_node = tf_metrics.markers_node:main',
             'tf_replay = tf_metrics.replay:main',
             'tf_export = tf_metrics.export:main',
+            'tf_pictures = tf_metrics.pictures_bag:main',
+        ],
+        # tf_core.experiment --engine ros2 (tf_core.engines finds it here).
+        'tf_core.engines': [
+            'ros2 = tf_metrics.ros2_engine:run_point_ros2',
         ],
     },
 )

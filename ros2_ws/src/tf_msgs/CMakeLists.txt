@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AccelCommand.msg"
   "msg/WorldState.msg"
   "msg/Metrics.msg"
+  "msg/RunEvent.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

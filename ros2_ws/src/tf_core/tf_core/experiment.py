@@ -11,23 +11,18 @@ into ``--out``.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 
+from . import engines
 from .engine import run
+from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, write_csv
 from .params import ParameterError, load_scenario, scenario_names
 from .scenario import zone_layout
 
-FD_COLUMNS = ('scenario', 'family', 'safety_layer', 'engine', 'n', 'seed', 'steps',
-              'density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
-              'detector_crossings', 'crashes', 'road_exits', 'wall_time_s')
-SUMMARY_COLUMNS = ('scenario', 'capacity_veh_h', 'critical_density_veh_km',
-                   'max_density_veh_km', 'max_density_observed', 'plateau_min_veh_km',
-                   'plateau_max_veh_km', 'points', 'seeds', 'crashes', 'road_exits')
 # Densities whose mean flow is within this fraction of the capacity form the FD's plateau
 # (the critical density alone is noisy on a flat top).
 PLATEAU_FRACTION = 0.95
@@ -49,9 +44,8 @@ class Point:
 
 def run_point(p: Point) -> dict:
     """Simulate one point with the chosen engine; returns its CSV row."""
-    if p.engine == 'ros2':
-        from .ros2_engine import run_point_ros2
-        return run_point_ros2(p)
+    if p.engine != engines.BATCH:
+        return engines.load(p.engine)(p)
     scenario = load_scenario(p.scenario, p.family,
                              strategy={'safety_layer': p.safety_layer},
                              measurement={'steps': p.steps, 'window': p.window})
@@ -186,16 +180,6 @@ def summarise(rows: list[dict], scenarios: list[str], jam_fraction: float) -> li
     return out
 
 
-def write_csv(path: str, columns: tuple[str, ...], rows: list[dict]) -> None:
-    """Write rows atomically (a temporary file renamed into place: never half a CSV)."""
-    tmp = f'{path}.tmp{os.getpid()}'
-    with open(tmp, 'w', newline='') as fh:
-        w = csv.DictWriter(fh, fieldnames=columns, extrasaction='ignore')
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
-
-
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(
         prog='fd_sweep',
@@ -228,9 +212,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          '[%(default)s]')
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes [%(default)s]')
-    ap.add_argument('--engine', default='batch', choices=('batch', 'ros2'),
-                    help='batch: in-process engine; ros2: every point through the ROS 2 '
-                         'runtime (scripts/launch_ring.sh) [%(default)s]')
+    ap.add_argument('--engine', default=engines.BATCH, choices=engines.names(),
+                    help='batch: in-process engine; ros2 (registered by tf_metrics): every '
+                         'point through the ROS 2 runtime (scripts/launch_ring.sh) '
+                         '[%(default)s]')
     ap.add_argument('--out', default='results', help='output folder [%(default)s]')
     ap.add_argument('--title', default=None, help='plot title')
     ap.add_argument('--quick', action='store_true',

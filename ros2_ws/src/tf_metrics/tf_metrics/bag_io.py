@@ -1,9 +1,11 @@
 """Reading and writing TrafficFluid rosbag2 bags with ``rosbags`` only (no rclpy).
 
-Shared by the recorder node (writing), ``tf_replay``/``tf_export`` (reading) and
-``tf_core.pictures`` (reading). Bags are rosbag2 version 9 (the Jazzy format), MCAP storage by
-default or sqlite3, with every message definition and its Jazzy type hash (RIHS01) stored,
-so ``ros2 bag info``/``ros2 bag play`` of a normal ROS 2 Jazzy install read them.
+Shared by the recorder node (writing), ``tf_replay``/``tf_export`` and the pictures of bags
+(:mod:`tf_metrics.pictures_bag`) (reading). Bags are rosbag2 version 9 (the Jazzy format),
+MCAP storage by default or sqlite3, with every message definition and its Jazzy type hash
+(RIHS01) stored and ``ros_distro: jazzy`` in metadata.yaml, so ``ros2 bag info``/``ros2 bag
+play`` of a normal ROS 2 Jazzy install read them (tests/e2e reads every message of a
+recorded bag with a second, independent reader: the ``mcap`` packages).
 
 The tf_msgs types are registered from their ``.msg`` text, found in the ament index
 (``AMENT_PREFIX_PATH``/share/tf_msgs/msg) or, failing that, in the source tree next to this
@@ -20,29 +22,18 @@ from typing import Any
 
 import numpy as np
 
-# Topics of one TrafficFluid run and their types (rosbag2 spelling: pkg/msg/Type).
-BEACONS = '/trafficfluid/v2v/beacons'
-COMMANDS = '/trafficfluid/vehicles/commands'
-WORLD_STATE = '/trafficfluid/world/state'
-METRICS = '/trafficfluid/metrics'
-MARKERS = '/trafficfluid/markers'
-CLOCK = '/clock'
+from tf_common import topics
 
-TOPIC_TYPES: dict[str, str] = {
-    BEACONS: 'tf_msgs/msg/BeaconFrame',
-    COMMANDS: 'tf_msgs/msg/AccelCommand',
-    WORLD_STATE: 'tf_msgs/msg/WorldState',
-    METRICS: 'tf_msgs/msg/Metrics',
-    MARKERS: 'visualization_msgs/msg/MarkerArray',
-    CLOCK: 'rosgraph_msgs/msg/Clock',
-}
-RUN_TOPICS: tuple[str, ...] = tuple(TOPIC_TYPES)
-TF_MSGS = ('AccelCommand', 'BeaconFrame', 'Metrics', 'WorldState')
+# The run's topics and types, re-exported for the bag tools.
+BEACONS, COMMANDS, WORLD_STATE, METRICS = (topics.BEACONS, topics.COMMANDS,
+                                           topics.WORLD_STATE, topics.METRICS)
+MARKERS, CLOCK, RUN_EVENTS = topics.MARKERS, topics.CLOCK, topics.RUN_EVENTS
+TOPIC_TYPES, RUN_TOPICS = topics.TOPIC_TYPES, topics.RUN_TOPICS
+TF_MSGS = ('AccelCommand', 'BeaconFrame', 'Metrics', 'RunEvent', 'WorldState')
 STORAGES = ('mcap', 'sqlite3')
+ROS_DISTRO = 'jazzy'
 COMPRESSIONS = ('none', 'zstd')
 
-# WorldState.status values.
-STATUS_LIVE, STATUS_FALLBACK, STATUS_REMOVED = 0, 1, 2
 
 
 class BagError(RuntimeError):
@@ -188,11 +179,19 @@ class BagWriter:
             storage.conn.commit()
 
     def close(self) -> None:
-        """Finish the bag: storage summary/index and metadata.yaml (idempotent)."""
+        """Finish the bag: storage summary/index and metadata.yaml (idempotent).
+
+        metadata.yaml names the ROS distribution as ``ros2 bag record`` does (rosbags
+        writes its own name there): $ROS_DISTRO, else jazzy, the format's distribution.
+        """
         if self.closed:
             return
         self.closed = True
         self._writer.close()
+        meta = self.path / 'metadata.yaml'
+        distro = os.environ.get('ROS_DISTRO') or ROS_DISTRO
+        meta.write_text(meta.read_text().replace('ros_distro: rosbags',
+                                                 f'ros_distro: {distro}', 1))
 
     def __enter__(self) -> 'BagWriter':
         return self

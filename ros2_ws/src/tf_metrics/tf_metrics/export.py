@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from tf_common.status import STATUS_FALLBACK, STATUS_REMOVED
+
 from . import bag_io
 
 VEHICLE_COLUMNS = ('step', 'time_s', 'vehicle_id', 'x_m', 'y_m', 'vx_m_s', 'vy_m_s',
@@ -127,10 +129,10 @@ def export(path: str | Path, out: str | Path | None = None, fmt: str = 'csv',
                           ay_m_s2=fr.ay, length_m=fr.length, width_m=fr.width,
                           desired_speed_m_s=fr.desired_speed, speed_pct=pct,
                           status=fr.status.astype(np.int64))
-            live = fr.status != bag_io.STATUS_REMOVED
+            live = fr.status != STATUS_REMOVED
             steps.add_row(step=fr.step, time_s=t, bag_time_ns=fr.bag_time_ns,
                           n_vehicles=fr.n, n_live=int(live.sum()),
-                          n_fallback=int((fr.status == bag_io.STATUS_FALLBACK).sum()),
+                          n_fallback=int((fr.status == STATUS_FALLBACK).sum()),
                           mean_vx_m_s=float(np.mean(fr.vx)),
                           mean_vy_m_s=float(np.mean(fr.vy)),
                           mean_speed_pct=float(np.mean(pct)),

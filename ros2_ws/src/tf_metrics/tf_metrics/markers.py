@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from tf_common.status import STATUS_REMOVED
 from tf_core.pictures.colors import DETECTOR_RGB, ROAD_EDGE_RGB, speed_pct, speed_rgb
 
 FRAME_ID = 'ring'
 LAYOUTS = ('straight', 'circle')
-STATUS_REMOVED = 2
 
 # visualization_msgs/Marker constants (numbers as in Marker.msg).
 TYPES = {'CUBE': 1, 'LINE_STRIP': 4, 'CUBE_LIST': 6, 'TEXT_VIEW_FACING': 9}

@@ -3,35 +3,36 @@
 Keeps the latest WorldState and publishes its markers (see :mod:`tf_metrics.markers`) at
 most ``rate_hz`` times per second, only when a new step arrived. Frame: ``ring``.
 
-Parameters (``--ros-args -p name:=value``):
-    rate_hz (double): most MarkerArrays per second (default 10).
-    layout (string): straight (default) or circle.
-    frame_id (string): default ring.
-    height (double): vehicle cube height, m (default 1.5).
-    labels (bool): also a speed-% text per vehicle (default false).
-    style (string): cubes (default: one CUBE per vehicle) or cube_lists (one CUBE_LIST per
-        vehicle size class, ~10x cheaper for hundreds of vehicles; straight layout only).
-    detector_x (double): detector position, m; < 0 (default): the scenario preset's, else
-        L/2.
+Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
+    rate_hz (float): most MarkerArrays per second [10.0].
+    layout (str): straight or circle [straight].
+    frame_id (str): [ring].
+    height (float): vehicle cube height, m [1.5].
+    labels (bool): also a speed-% text per vehicle [false].
+    style (str): cubes (one CUBE per vehicle) or cube_lists (one CUBE_LIST per vehicle
+        size class, ~10x cheaper for hundreds of vehicles; straight layout only) [cubes].
+    detector_x (float): detector position, m; < 0: the scenario preset's, else L/2 [-1.0].
+    executor (str): events | single [events].
 """
 
 from __future__ import annotations
 
 import sys
+from functools import partial
 from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-
+from rclpy.task import Future
 from tf_msgs.msg import WorldState
 from visualization_msgs.msg import MarkerArray
 
+from tf_common import qos, topics
+from tf_common.node_params import declare
+from tf_common.runtime import EXECUTORS, run_main
+
 from . import markers
 
-WORLD_STATE = '/trafficfluid/world/state'
-MARKERS = '/trafficfluid/markers'
+STYLES = ('cubes', 'cube_lists')
 
 
 def preset_detector_x(scenario: str, road_length: float) -> float:
@@ -45,38 +46,29 @@ def preset_detector_x(scenario: str, road_length: float) -> float:
 
 
 class MarkersNode(Node):
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, done: Future | None = None, **kwargs: Any) -> None:
         super().__init__('markers', **kwargs)
-        p = self.declare_parameter
-        rate = float(p('rate_hz', 10.0).value)
-        self.layout = str(p('layout', 'straight').value)
-        self.frame_id = str(p('frame_id', markers.FRAME_ID).value)
-        self.height = float(p('height', 1.5).value)
-        self.labels = bool(p('labels', False).value)
-        self.style = str(p('style', 'cubes').value)
-        self.detector_x = float(p('detector_x', -1.0).value)
-        if self.layout not in markers.LAYOUTS:
-            raise ValueError(f'layout={self.layout!r} is invalid: accepted are '
-                             + ', '.join(markers.LAYOUTS))
-        if self.style not in ('cubes', 'cube_lists') or (
-                self.style == 'cube_lists' and self.layout != 'straight'):
-            raise ValueError(f'style={self.style!r} is invalid: accepted are cubes, and '
-                             'cube_lists with layout straight')
-        if not rate > 0:
-            raise ValueError(f'rate_hz={rate} is invalid: accepted range is > 0')
+        self.done = done if done is not None else Future()
+        p = partial(declare, self)
+        rate = p('rate_hz', 10.0, '> 0', check=lambda v: v > 0, kind=float)
+        self.layout = p('layout', 'straight', 'one of ' + ', '.join(markers.LAYOUTS),
+                        check=lambda v: v in markers.LAYOUTS)
+        self.frame_id = p('frame_id', markers.FRAME_ID, 'a frame name')
+        self.height = p('height', 1.5, '> 0 m', check=lambda v: v > 0, kind=float)
+        self.labels = p('labels', False, 'true or false')
+        self.style = p('style', 'cubes', 'cubes, and cube_lists with layout straight',
+                       check=lambda v: v in STYLES and (v == 'cubes'
+                                                        or self.layout == 'straight'))
+        self.detector_x = p('detector_x', -1.0, 'a number (< 0: the preset\'s)', kind=float)
+        self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
+                               check=lambda v: v in EXECUTORS)
         self.latest: WorldState | None = None
         self.sent_step = -1
         self.published = 0
         self._det_cache: dict[tuple[str, float], float] = {}
-        # Only the latest state matters: best effort (matches any publisher), depth 1.
-        self.sub = self.create_subscription(
-            WorldState, WORLD_STATE, self._on_state,
-            QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.pub = self.create_publisher(
-            MarkerArray, MARKERS,
-            QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.RELIABLE))
+        self.sub = self.create_subscription(WorldState, topics.WORLD_STATE, self._on_state,
+                                            qos.MARKERS_STATE_READER)
+        self.pub = self.create_publisher(MarkerArray, topics.MARKERS, qos.MARKERS_WRITER)
         self.timer = self.create_timer(1.0 / rate, self._tick)
 
     def _on_state(self, msg: WorldState) -> None:
@@ -104,19 +96,7 @@ class MarkersNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MarkersNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_main('markers_node', lambda done: MarkersNode(done=done), args)
 
 
 if __name__ == '__main__':

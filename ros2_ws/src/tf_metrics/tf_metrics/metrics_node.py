@@ -12,7 +12,7 @@ and whenever a step of it was not received; ``gap_steps`` counts those). Each is
 like ``FlowWindow.observe`` would for a run ending at that step (the same additions in
 the same order), so ``tf_replay`` reproduces it bit for bit; the one at step K is the
 run's FD point. After step K it publishes that final Metrics, writes the FD point as one
-CSV row (the columns of tf_core.experiment.FD_COLUMNS, then the run's lock-step counters)
+CSV row (the columns of tf_core.fd_table.FD_COLUMNS, then the run's lock-step counters)
 to ``result`` atomically (temporary file + os.replace) and exits 0.
 
 A missing step (a gap) is never interpolated: its transition is not observed, the
@@ -43,13 +43,14 @@ from rclpy.node import Node
 from rclpy.task import Future
 from tf_msgs.msg import Metrics, WorldState
 
+from tf_common import qos, topics
+from tf_common.node_params import NodeParameterError, declare
+from tf_common.runtime import EXECUTORS, resolve, run_main
+from tf_common.status import EXIT_FAILURE, EXIT_OK
 from tf_core.detector import FlowWindow, crossings
-from tf_core.experiment import FD_COLUMNS
-from tf_world import qos, topics
-from tf_world.node_params import EXIT_OK, NodeParameterError, declare
-from tf_world.runtime import EXECUTORS, resolve, run_main
+from tf_core.fd_table import FD_COLUMNS
 
-# The row: FD_COLUMNS first (tf_core.experiment reads them), then the run's own counts.
+# The row: FD_COLUMNS first (the sweep reads them), then the run's own counts.
 EXTRA_COLUMNS = ('gap_steps', 'complete', 'fallback_commands', 'rejected_commands',
                  'late_commands', 'frame_resends', 'steps_per_s')
 RESULT_COLUMNS = tuple(FD_COLUMNS) + EXTRA_COLUMNS
@@ -213,7 +214,7 @@ class MetricsNode(Node):
             self._take(msg)
         except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
             self.get_logger().error(f'{type(err).__name__}: {err}')
-            resolve(self.done, 1)
+            resolve(self.done, EXIT_FAILURE)
 
     def _take(self, msg: WorldState) -> None:
         if self.run is None:

@@ -4,15 +4,18 @@ The stand-in for ``ros2 bag record`` where rosbag2 is not installed (ROS 2 from 
 CDR bytes are written as received (no deserialisation), with each topic's message
 definition and type hash, so the bag reads in ``ros2 bag info``/``ros2 bag play``.
 
-Stopping: SIGINT (Ctrl-C) and SIGTERM only set a flag (no exception can tear a write in
-two); the main loop then takes what is already queued, closes the bag (MCAP summary or
+Stopping: SIGINT (Ctrl-C) and SIGTERM end the spin between two callbacks (rclpy's
+handlers: no write is torn in two); the recorder then closes the bag (MCAP summary or
 sqlite3 commit, metadata.yaml) and exits 0. Every ``flush_period_s`` what was written is
 flushed to disk, so even a SIGKILL loses at most that much (the bag then needs
-``ros2 bag reindex``, or ``mcap recover`` for MCAP). ``stop_at_step`` >= 0 makes the
-recorder finish by itself once it has recorded that WorldState step.
+``ros2 bag reindex``, or ``mcap recover`` for MCAP). ``stop_at_end`` makes the recorder
+finish by itself after the world's end-of-run RunEvent, ``stop_at_step`` >= 0 once it has
+recorded that WorldState step: what was sent before is in the bag, however far behind the
+recorder ran (a signal instead closes the bag with what it has taken so far).
 
-Parameters (``--ros-args -p name:=value``):
-    topics (string[]): topics to record; default: the run's six topics (bag_io.RUN_TOPICS).
+Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
+    topics (string[]): topics to record; default: every topic of a run
+        (tf_common.topics.RUN_TOPICS).
     bag_path (string): the bag directory to create; default results/bags/run_<time>.
     storage (string): mcap (default) or sqlite3.
     compression (string): none (default) or zstd (MCAP chunk compression).
@@ -24,53 +27,46 @@ Parameters (``--ros-args -p name:=value``):
     flush_period_s (double): flush interval, s (default 1.0; 0 = only at close).
     stop_at_step (int): finish stop_grace_s after recording this WorldState step (default
         -1: never), so that the Metrics and markers of the last step get in too.
+    stop_at_end (bool): finish stop_grace_s after recording the world's RunEvent (the
+        end of the run, finished or failed) (default false).
     stop_grace_s (double): see stop_at_step (default 1.0).
     custom_data (string[]): "key=value" pairs stored in metadata.yaml custom_data.
     status_period_s (double): progress log interval, s (default 10; 0 = off).
     wait_for_publishers (string[]): "topic=count" pairs (default none): the WorldState
         subscription is made only once each topic has that many matched publishers (or
         after wait_timeout_s, with a warning). A world that waits for this recorder as a
-        WorldState reader (min_state_subscribers) then starts only when the recorder
+        WorldState reader (required_state_readers) then starts only when the recorder
         receives from every vehicle and node, so the bag holds every command from step 0.
+    executor (string): events | single (default events).
     wait_timeout_s (double): see wait_for_publishers (default 30.0, > 0).
 """
 
 from __future__ import annotations
 
 import importlib
-import signal
-from collections import Counter
-import struct
 import sys
 import time
+from collections import Counter
+from functools import partial
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+from tf_common import qos, topics
+from tf_common.cdr import header_step
+from tf_common.node_params import NodeParameterError, declare
+from tf_common.runtime import EXECUTORS, resolve, run_main
+from tf_common.status import EXIT_FAILURE, EXIT_OK
 
 from . import bag_io
 
-_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+RELIABILITIES = ('auto', 'reliable', 'best_effort')
 # In auto mode, the V2V topics are read best effort: that matches their writers whether the
 # run's v2v_reliability is best_effort (the default) or reliable.
-AUTO_BEST_EFFORT = (bag_io.BEACONS, bag_io.COMMANDS)
-
-
-def world_step(raw: bytes) -> int:
-    """The ``step`` of a serialized WorldState, read from the CDR bytes without decoding.
-
-    Layout (after the 4-byte encapsulation header): stamp.sec int32, stamp.nanosec uint32,
-    frame_id (uint32 length incl. NUL + bytes), padding to 8, step uint64.
-    """
-    little = raw[1] == 1
-    (flen,) = struct.unpack_from('<I' if little else '>I', raw, 4 + 8)
-    off = 8 + 4 + flen
-    off += (-off) % 8
-    (step,) = struct.unpack_from('<Q' if little else '>Q', raw, 4 + off)
-    return int(step)
+AUTO_BEST_EFFORT = (topics.BEACONS, topics.COMMANDS)
 
 
 def _msg_class(msgtype: str) -> Any:
@@ -91,53 +87,63 @@ def _qos_dict(q: QoSProfile) -> dict[str, Any]:
 class Recorder(Node):
     """Subscribes to the configured topics (raw) and writes them into one bag."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, done: Future | None = None, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
-        p = self.declare_parameter
-        self.topics = list(p('topics', list(bag_io.RUN_TOPICS)).value)
-        bag_path = str(p('bag_path', '').value)
-        storage = str(p('storage', 'mcap').value)
-        compression = str(p('compression', 'none').value)
-        self.reliability = str(p('qos_reliability', 'auto').value)
-        self.depth = int(p('qos_depth', 0).value)
-        self.flush_period = float(p('flush_period_s', 1.0).value)
-        self.stop_at_step = int(p('stop_at_step', -1).value)
-        self.stop_grace = float(p('stop_grace_s', 1.0).value)
-        custom = [str(s) for s in p('custom_data', ['']).value if str(s)]
-        self.status_period = float(p('status_period_s', 10.0).value)
+        self.done_future = done if done is not None else Future()
+        p = partial(declare, self)
+        self.topics = p('topics', list(topics.RUN_TOPICS), 'topic names', kind=tuple)
+        bag_path = p('bag_path', '', 'a path that does not exist yet ("" = results/bags/...)')
+        storage = p('storage', 'mcap', 'one of ' + ', '.join(bag_io.STORAGES),
+                    check=lambda v: v in bag_io.STORAGES)
+        compression = p('compression', 'none', 'none, and zstd with mcap storage',
+                        check=lambda v: v == 'none' or (v == 'zstd' and storage == 'mcap'))
+        self.reliability = p('qos_reliability', 'auto', 'one of ' + ', '.join(RELIABILITIES),
+                             check=lambda v: v in RELIABILITIES)
+        self.depth = p('qos_depth', 0, 'an integer >= 0 (0 = keep all)',
+                       check=lambda v: v >= 0)
+        self.flush_period = p('flush_period_s', 1.0, '>= 0 s (0 = only at close)',
+                              check=lambda v: v >= 0, kind=float)
+        self.stop_at_step = p('stop_at_step', -1, 'an integer >= -1 (-1 = never)',
+                              check=lambda v: v >= -1)
+        self.stop_at_end = p('stop_at_end', False, 'true or false')
+        self.stop_grace = p('stop_grace_s', 1.0, '>= 0 s', check=lambda v: v >= 0,
+                            kind=float)
+        custom = p('custom_data', [''], '"key=value" strings', kind=tuple)
+        self.status_period = p('status_period_s', 10.0, '>= 0 s (0 = off)',
+                               check=lambda v: v >= 0, kind=float)
         self.wait_for = self._parse_wait(
-            [str(s) for s in p('wait_for_publishers', ['']).value if str(s)])
-        self.wait_timeout = float(p('wait_timeout_s', 30.0).value)
-        if not self.wait_timeout > 0:
-            raise ValueError(f'wait_timeout_s={self.wait_timeout} is invalid: accepted '
-                             'range is > 0 s')
-        if self.reliability not in ('auto', 'reliable', 'best_effort'):
-            raise ValueError(f'qos_reliability={self.reliability!r} is invalid: accepted '
-                             'are auto, reliable, best_effort')
+            p('wait_for_publishers', [''], '"topic=count" strings', kind=tuple))
+        self.wait_timeout = p('wait_timeout_s', 30.0, '> 0 s', check=lambda v: v > 0,
+                              kind=float)
+        self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
+                               check=lambda v: v in EXECUTORS)
         if not bag_path:
             bag_path = str(Path('results', 'bags', time.strftime('run_%Y%m%d_%H%M%S')))
         Path(bag_path).parent.mkdir(parents=True, exist_ok=True)
         data = dict(kv.split('=', 1) for kv in custom if '=' in kv)
         data.setdefault('trafficfluid.recorder', 'tf_metrics recorder')
-        self.bag = bag_io.BagWriter(bag_path, storage=storage, custom_data=data,
-                                    compression=compression)
+        try:
+            self.bag = bag_io.BagWriter(bag_path, storage=storage, custom_data=data,
+                                        compression=compression)
+        except bag_io.BagError as err:
+            raise NodeParameterError(f'bag_path={bag_path!r} is invalid: {err}') from None
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self.subs: dict[str, Any] = {}
         self._told_incompatible: set[str] = set()
         self.sub_qos: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}
-        self.types: dict[str, str] = {t: bag_io.TOPIC_TYPES[t] for t in self.topics
-                                      if t in bag_io.TOPIC_TYPES}
+        self.types: dict[str, str] = {t: topics.TOPIC_TYPES[t] for t in self.topics
+                                      if t in topics.TOPIC_TYPES}
         self.last_step = -1
         self.command_steps: Counter = Counter()   # commands recorded per step
         self.world_count = 0
-        self.done = False
+        self.closed = False
         self.finish_at: float | None = None
         self._last_flush = time.monotonic()
         self._last_status = time.monotonic()
         self._t_first: float | None = None
         self._t_last = 0.0
         self._t_wait = time.monotonic()
-        self._held = {bag_io.WORLD_STATE} if self.wait_for else set()
+        self._held = {topics.WORLD_STATE} if self.wait_for else set()
         for topic in self.topics:
             self._ensure_subscription(topic)
         self.timer = self.create_timer(0.1, self._tick)
@@ -150,16 +156,17 @@ class Recorder(Node):
         wait: dict[str, int] = {}
         for pair in pairs:
             topic, _, count = pair.partition('=')
-            if (topic not in self.topics or topic == bag_io.WORLD_STATE
+            if (topic not in self.topics or topic == topics.WORLD_STATE
                     or not count.isdigit() or int(count) < 1):
-                raise ValueError(
+                raise NodeParameterError(
                     f'wait_for_publishers entry {pair!r} is invalid: accepted is '
                     '"topic=count", a recorded topic other than '
-                    f'{bag_io.WORLD_STATE} and a count >= 1')
+                    f'{topics.WORLD_STATE} and a count >= 1')
             wait[topic] = int(count)
-        if wait and bag_io.WORLD_STATE not in self.topics:
-            raise ValueError('wait_for_publishers holds back the WorldState subscription: '
-                             f'{bag_io.WORLD_STATE} must be among the topics')
+        if wait and topics.WORLD_STATE not in self.topics:
+            raise NodeParameterError(
+                'wait_for_publishers holds back the WorldState subscription: '
+                f'{topics.WORLD_STATE} must be among the topics')
         return wait
 
     def _matched(self, topic: str) -> int:
@@ -183,7 +190,7 @@ class Recorder(Node):
         else:
             return
         self._held.clear()
-        self._ensure_subscription(bag_io.WORLD_STATE)
+        self._ensure_subscription(topics.WORLD_STATE)
 
     # --- subscriptions ----------------------------------------------------------------------
     def _wanted_qos(self, topic: str) -> tuple[ReliabilityPolicy, DurabilityPolicy] | None:
@@ -195,7 +202,7 @@ class Recorder(Node):
             return ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE
         if topic in AUTO_BEST_EFFORT:
             return ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE
-        if topic in bag_io.TOPIC_TYPES:
+        if topic in topics.TOPIC_TYPES:
             return ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
         infos = self.get_publishers_info_by_topic(topic)
         if not infos:
@@ -239,27 +246,35 @@ class Recorder(Node):
         if wanted is None:
             return
         rel, dur = wanted
-        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL if self.depth <= 0
-                         else HistoryPolicy.KEEP_LAST,
-                         depth=max(self.depth, 1), reliability=rel, durability=dur)
         self.subs[topic] = self.create_subscription(
-            _msg_class(self.types[topic]), topic, self._callback(topic), qos, raw=True)
+            _msg_class(self.types[topic]), topic, self._callback(topic),
+            qos.recorder_reader(rel, dur, self.depth), raw=True)
         self.sub_qos[topic] = wanted
 
     def _register(self, topic: str) -> None:
-        """Add the topic to the bag (once), with its publishers' offered QoS as of now."""
+        """Add the topic to the bag (once), with its publishers' offered QoS as of now (none
+        known once a signal has shut the context down)."""
         if not self.bag.has_topic(topic):
-            offered = [_qos_dict(i.qos_profile)
-                       for i in self.get_publishers_info_by_topic(topic)]
+            offered = ([_qos_dict(i.qos_profile)
+                        for i in self.get_publishers_info_by_topic(topic)]
+                       if self.context.ok() else [])
             self.bag.add_topic(topic, self.types[topic], qos=offered)
 
     def _callback(self, topic: str):
-        is_world = topic == bag_io.WORLD_STATE
-        is_command = topic == bag_io.COMMANDS
+        is_world = topic == topics.WORLD_STATE
+        is_command = topic == topics.COMMANDS
+        is_end = topic == topics.RUN_EVENTS and self.stop_at_end
 
         def cb(raw: bytes) -> None:
-            if self.done:
+            if self.closed:
                 return
+            try:
+                take(raw)
+            except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime)
+                self.get_logger().error(f'{topic}: {type(err).__name__}: {err}')
+                resolve(self.done_future, EXIT_FAILURE)
+
+        def take(raw: bytes) -> None:
             self._register(topic)
             t_ns = (self.get_clock().now().nanoseconds if self.use_sim_time
                     else time.time_ns())
@@ -267,13 +282,15 @@ class Recorder(Node):
             self._t_last = time.monotonic()
             if self._t_first is None:
                 self._t_first = self._t_last
-            if is_command:  # AccelCommand starts like WorldState: header, then step
-                self.command_steps[world_step(raw)] += 1
+            if is_command:
+                self.command_steps[header_step(raw)] += 1
             elif is_world:
                 self.world_count += 1
-                self.last_step = world_step(raw)
+                self.last_step = header_step(raw)
                 if 0 <= self.stop_at_step <= self.last_step and self.finish_at is None:
                     self.finish_at = time.monotonic() + self.stop_grace
+            elif is_end and self.finish_at is None:
+                self.finish_at = time.monotonic() + self.stop_grace
         return cb
 
     def finished(self) -> bool:
@@ -282,7 +299,10 @@ class Recorder(Node):
 
     # --- housekeeping -----------------------------------------------------------------------
     def _tick(self) -> None:
-        if self.done:
+        if self.closed:
+            return
+        if self.finished():
+            resolve(self.done_future, EXIT_OK)
             return
         for topic in self.topics:
             self._ensure_subscription(topic)
@@ -308,14 +328,14 @@ class Recorder(Node):
 
     def close(self) -> None:
         """Close the bag (idempotent); later messages are dropped."""
-        self.done = True
+        self.closed = True
         for topic in self.subs:  # listed even when empty, as ros2 bag record lists them
             self._register(topic)
         self.bag.close()
         short = self.short_command_steps()
         if short:
             self.get_logger().warning(
-                f'{bag_io.COMMANDS}: {len(short)} step(s) have fewer commands than the '
+                f'{topics.COMMANDS}: {len(short)} step(s) have fewer commands than the '
                 f'most recorded for a step (steps {short[0]}..{short[-1]}): a vehicle host '
                 'discovered after the run started is missing there (WorldState is '
                 'complete; the world waits for its state readers)')
@@ -328,57 +348,17 @@ class Recorder(Node):
         return sorted(k for k, c in self.command_steps.items() if c < full)
 
 
+def _close(node: Recorder) -> None:
+    """Close the bag and say what it holds (also after a signal)."""
+    why = (f'step {node.last_step} reached' if node.finished() else 'stopped')
+    node.close()
+    if node.context.ok():
+        node.get_logger().info(f'{why}; bag closed: {node.status()}')
+    print(f'recorder: closed {node.bag.path}: {node.status()}', flush=True)
+
+
 def main(args: list[str] | None = None) -> int:
-    stop = {'signal': None}
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        stop['signal'] = signum
-
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {s: signal.signal(s, on_signal) for s in _STOP_SIGNALS}
-    try:
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor()
-    except ImportError:  # older rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        executor = SingleThreadedExecutor()
-    node = None
-    rc = 0
-    try:
-        node = Recorder()
-        executor.add_node(node)
-        while stop['signal'] is None and not node.finished() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        # Take what is already queued (a short, bounded drain), then close.
-        if not node.finished():
-            deadline = time.monotonic() + 0.3
-            while time.monotonic() < deadline and rclpy.ok():
-                executor.spin_once(timeout_sec=0.02)
-        why = ('signal ' + signal.Signals(stop['signal']).name if stop['signal']
-               else f'step {node.last_step} reached' if node.finished() else 'shutdown')
-        for s in _STOP_SIGNALS:  # a second Ctrl-C must not interrupt the close
-            signal.signal(s, signal.SIG_IGN)
-        node.close()
-        node.get_logger().info(f'stopped ({why}); bag closed: {node.status()}')
-        print(f'recorder: closed {node.bag.path}: {node.status()}', flush=True)
-    except Exception as err:  # still try to leave a readable bag behind
-        rc = 1
-        print(f'recorder: error: {type(err).__name__}: {err}', file=sys.stderr, flush=True)
-        if node is not None:
-            try:
-                node.close()
-            except Exception as err2:  # noqa: BLE001
-                print(f'recorder: close failed: {err2!r}', file=sys.stderr)
-    finally:
-        if node is not None:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        if rclpy.ok():
-            rclpy.shutdown()
-        for s, h in previous.items():
-            signal.signal(s, h)
-    return rc
+    return run_main('recorder', lambda done: Recorder(done=done), args, on_stop=_close)
 
 
 if __name__ == '__main__':

@@ -27,7 +27,3 @@ float64[] length
 float64[] width
 # Desired (free-flow) speed of the vehicle (m/s).
 float64[] desired_speed
-
-# True on the run's last frame (the state at the final step): vehicles do not answer it
-# and shut down (unitless).
-bool final

@@ -20,12 +20,15 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     first_id (int), count (int): the vehicles first_id .. first_id + count - 1 [0, 0].
     vehicle_ids (int[]): an explicit list instead of first_id/count [[]].
     scenario, family, safety_layer, v2v_reliability: as the world's.
+    frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0].
     shared_evaluation (bool): one evaluation per frame for all of the host's CAVs [true].
     lean (bool): lean CAV nodes (no rosout, no parameter services) [true].
     executor (str): events | single [events].
     profile (bool): time the CAVs' compute and publish; logged at the end [false].
-The host exits 0 when the final frame arrives or on SIGINT/SIGTERM, 1 when a CAV fails
-(e.g. its id is not in the world's frame).
+The host exits 0 when the world says the run finished (a RunEvent on the reliable events
+topic; :class:`tf_vehicle.vehicle_node.RunWatch`) or on SIGINT/SIGTERM, 1 when a CAV fails
+(e.g. its id is not in the world's frame), the world fails the run, or no frame arrives
+for ``frame_timeout_s``.
 """
 
 from __future__ import annotations
@@ -39,14 +42,13 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rclpy.time_source import TimeSource
 
-from tf_world import qos
-from tf_world.node_params import UINT32_MAX, \
-    NodeParameterError, declare, run_scenario
-from tf_world.profile import Profile
-from tf_world.runtime import EXECUTORS, run_main
+from tf_common.node_params import UINT32_MAX, NodeParameterError, declare, declare_run, \
+    scenario_of
+from tf_common.profile import Profile
+from tf_common.runtime import EXECUTORS, run_main
 
 from .cav import SharedEvaluator, SoloEvaluator
-from .vehicle_node import CavNode, cav_name, decode_frame
+from .vehicle_node import CavNode, RunWatch, cav_name, decode_frame, declare_frame_timeout
 
 
 def host_ids(first_id: int, count: int, vehicle_ids: list[int]) -> list[int]:
@@ -81,39 +83,33 @@ class VehicleHost(Node):
         count = p('count', 0, 'an integer >= 1 (or 0 with vehicle_ids)',
                   check=lambda v: v >= 0)
         listed = p('vehicle_ids', [], 'a list of distinct integer ids', kind=list)
-        family = p('family', 'paper', 'a preset family (paper, common_cx)')
-        scenario = p('scenario', 'nominal_nudging', 'a scenario name of the family')
-        safety = p('safety_layer', True, 'true or false')
-        reliability = p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
-                        'one of ' + ', '.join(qos.V2V_RELIABILITY),
-                        check=lambda v: v in qos.V2V_RELIABILITY)
+        run = declare_run(self)
+        timeout = declare_frame_timeout(self)
         shared = p('shared_evaluation', True, 'true or false')
         lean = p('lean', True, 'true or false')
         self.prof = Profile() if p('profile', False, 'true or false') else None
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                check=lambda v: v in EXECUTORS)
         self.ids = host_ids(first, count, listed)
-        sc, _, _ = run_scenario(scenario, family, safety)
+        sc, _, _ = scenario_of(run)
         self.evaluator = SharedEvaluator(sc, self.ids, decode_frame) if shared else None
-        common = [Parameter('scenario', value=scenario), Parameter('family', value=family),
-                  Parameter('safety_layer', value=safety),
-                  Parameter('v2v_reliability', value=reliability)]
+        self.watch = RunWatch(self, self.done, timeout)
         t0 = time.monotonic()
         self.cavs: list[CavNode] = []
         for v in self.ids:
             self.cavs.append(CavNode(
                 cav_name(v), evaluator=self.evaluator or SoloEvaluator(sc, decode_frame),
-                done=self.done, profile=self.prof, context=self.context,
+                done=self.done, profile=self.prof, watch=self.watch, context=self.context,
                 use_global_arguments=False, enable_rosout=not lean,
                 start_parameter_services=not lean,
-                parameter_overrides=[Parameter('vehicle_id', value=v)] + common))
+                parameter_overrides=[Parameter('vehicle_id', value=v)] + run.overrides()))
         # One /clock subscription (when use_sim_time) for all the CAV nodes' clocks.
         self.time_source = TimeSource(node=self)
         for cav in self.cavs:
             self.time_source.attach_clock(cav.get_clock())
         self.get_logger().info(
             f'{len(self.ids)} CAV nodes (ids {self.ids[0]}..{self.ids[-1]}, {sc.name}, '
-            f'{"shared" if shared else "per-vehicle"} evaluation, V2V {reliability}) in '
+            f'{"shared" if shared else "per-vehicle"} evaluation, V2V {run.v2v_reliability}) in '
             f'{time.monotonic() - t0:.1f} s')
 
     def destroy_node(self) -> None:

@@ -5,9 +5,12 @@ acceleration from the frame with ``tf_core.strategy.accelerations(..., ego=[own 
 (through an evaluator of :mod:`tf_vehicle.cav`; it has no other input) and publishes one
 AccelCommand for the frame's step on ``/trafficfluid/vehicles/commands``, stamped with the
 frame's simulation time. A re-sent frame is answered again (the world counts the repeat as
-a duplicate). A frame with ``final=True`` ends the node (exit 0). A frame that does not
-carry the node's vehicle id, or carries another road than the scenario's, is an error
-(logged, exit 1).
+a duplicate). The end of the run comes on the reliable /trafficfluid/world/events (a
+RunEvent; :class:`RunWatch`): FINISHED ends the node with exit 0, FAILED with exit 1. A
+frame that does not carry the node's vehicle id, or carries another road than the
+scenario's, is an error (logged, exit 1); so is ``frame_timeout_s`` without any frame
+(no world, or another ROS_DOMAIN_ID or V2V reliability). One INFO line says when the node
+joins a run (its first frame) and one when the run ends.
 
 Executable ``vehicle``: one CAV per process, e.g.
 
@@ -21,6 +24,8 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     scenario (str), family (str), safety_layer (bool): the strategy, as the world's
         [nominal_nudging, paper, true].
     v2v_reliability (str): best_effort | reliable, as the world's [best_effort].
+    frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0]
+        (the ``vehicle`` executable; a host declares it for all of its CAVs).
     executor (str): events | single [events] (the ``vehicle`` executable only).
     use_sim_time (bool): the node's clock follows /clock [false]. Commands carry the
         frame's stamp either way.
@@ -34,20 +39,22 @@ import sys
 import time
 from functools import partial
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
-from tf_msgs.msg import AccelCommand, BeaconFrame
+from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent
 
-from tf_world import qos, topics
-from tf_world.node_params import EXIT_FAILURE, EXIT_OK, UINT32_MAX, \
-    declare, run_scenario
-from tf_world.profile import Profile
-from tf_world.runtime import EXECUTORS, resolve, run_main
+from tf_common import qos, topics
+from tf_common.node_params import UINT32_MAX, declare, declare_run, scenario_of
+from tf_common.profile import Profile
+from tf_common.runtime import EXECUTORS, resolve, run_main
+from tf_common.status import EXIT_FAILURE, EXIT_OK
 
 from .cav import CavError, SharedEvaluator, SoloEvaluator
 
 FRAME_ID = 'ring'
+WATCH_PERIOD_S = 1.0     # period of the frame-timeout check (steady clock)
 
 
 def decode_frame(raw: bytes) -> BeaconFrame:
@@ -60,6 +67,60 @@ def cav_name(vehicle_id: int) -> str:
     return f'cav_{vehicle_id:03d}'
 
 
+def declare_frame_timeout(node: Node) -> float:
+    """Declare ``frame_timeout_s`` (see the module docstring)."""
+    return declare(node, 'frame_timeout_s', 120.0, '> 0 s',
+                   'Exit 1 after this long without a BeaconFrame.',
+                   check=lambda v: v > 0, kind=float)
+
+
+class RunWatch:
+    """The run as a vehicle process sees it: joined (first frame), ended (a RunEvent on the
+    reliable events topic), or silent for ``timeout_s`` (no frame: the process gives up).
+
+    One per process: the ``vehicle`` node's own, or the host's for all of its CAV nodes,
+    which report every frame with :meth:`frame`.
+    """
+
+    def __init__(self, node: Node, done: Future, timeout_s: float) -> None:
+        self.node, self.done, self.timeout_s = node, done, timeout_s
+        self.joined_at: int | None = None
+        self.last_frame = time.monotonic()
+        self.sub = node.create_subscription(RunEvent, topics.RUN_EVENTS, self._on_event,
+                                            qos.RUN_EVENTS)
+        self.timer = node.create_timer(WATCH_PERIOD_S, self._tick,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def frame(self, step: int) -> None:
+        """A BeaconFrame of ``step`` arrived."""
+        self.last_frame = time.monotonic()
+        if self.joined_at is None:
+            self.joined_at = step
+            self.node.get_logger().info(f'joined the run at step {step}')
+
+    def _on_event(self, msg: RunEvent) -> None:
+        if self.done.done():
+            return
+        if msg.event == RunEvent.EVENT_FINISHED:
+            self.node.get_logger().info(f'the run finished at step {msg.step}: exiting')
+            resolve(self.done, EXIT_OK)
+        elif msg.event == RunEvent.EVENT_FAILED:
+            self.node.get_logger().error(f'the world failed the run at step {msg.step}: '
+                                         f'{msg.reason}')
+            resolve(self.done, EXIT_FAILURE)
+
+    def _tick(self) -> None:
+        silent = time.monotonic() - self.last_frame
+        if self.done.done() or silent < self.timeout_s:
+            return
+        where = ('since the first frame arrived' if self.joined_at is None
+                 else 'since the last one')
+        self.node.get_logger().error(
+            f'no BeaconFrame for {self.timeout_s:g} s {where} (frame_timeout_s): is the world '
+            'running, with the same ROS_DOMAIN_ID and v2v_reliability? Exiting')
+        resolve(self.done, EXIT_FAILURE)
+
+
 class CavNode(Node):
     """One connected automated vehicle (see the module docstring).
 
@@ -67,25 +128,28 @@ class CavNode(Node):
         name: node name (default ``cav``).
         evaluator: a SharedEvaluator of the host; None = a SoloEvaluator of its own.
         done: future completed with the exit status when the node must stop.
+        watch: the host's RunWatch; None = the node is a process of its own (the
+            ``vehicle`` executable): it declares ``executor`` and ``frame_timeout_s`` and
+            watches the run itself.
         node_kwargs: rclpy Node arguments (context, parameter_overrides, ...).
     """
 
     def __init__(self, name: str = 'cav', *, evaluator: SharedEvaluator | None = None,
                  done: Future | None = None, profile: Profile | None = None,
-                 **node_kwargs) -> None:
+                 watch: RunWatch | None = None, **node_kwargs) -> None:
         super().__init__(name, **node_kwargs)
         self.done = done if done is not None else Future()
         self.prof = profile
         p = partial(declare, self)
-        self.vehicle_id = p('vehicle_id', -1, f'an integer in [0, {UINT32_MAX}] (required)',
-                            check=lambda v: 0 <= v <= UINT32_MAX)
-        family = p('family', 'paper', 'a preset family (paper, common_cx)')
-        name_ = p('scenario', 'nominal_nudging', 'a scenario name of the family')
-        safety = p('safety_layer', True, 'true or false')
-        reliability = p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
-                        'one of ' + ', '.join(qos.V2V_RELIABILITY),
-                        check=lambda v: v in qos.V2V_RELIABILITY)
-        self.scenario, _, _ = run_scenario(name_, family, safety)
+        self.vehicle_id = p('vehicle_id', None, f'an integer in [0, {UINT32_MAX}]',
+                            'The vehicle id.', check=lambda v: 0 <= v <= UINT32_MAX, kind=int)
+        run = declare_run(self)
+        self.scenario, _, _ = scenario_of(run)
+        if watch is None:
+            self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
+                                   check=lambda v: v in EXECUTORS)
+            watch = RunWatch(self, self.done, declare_frame_timeout(self))
+        self.watch = watch
         self.evaluator = (evaluator if evaluator is not None
                           else SoloEvaluator(self.scenario, decode_frame))
         self.sender = (f'{self.get_fully_qualified_name()}@{socket.gethostname()}:'
@@ -97,10 +161,10 @@ class CavNode(Node):
         self.answered = 0
         self.failure: str | None = None
         self.pub = self.create_publisher(AccelCommand, topics.COMMANDS,
-                                         qos.command_writer(reliability))
+                                         qos.command_writer(run.v2v_reliability))
         # raw=True: the frame arrives serialized; the evaluator decodes it (once per host).
         self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on_frame,
-                                            qos.beacon_reader(reliability), raw=True)
+                                            qos.beacon_reader(run.v2v_reliability), raw=True)
 
     def _on_frame(self, raw: bytes) -> None:
         if self.done.done():
@@ -108,9 +172,7 @@ class CavNode(Node):
         t0 = time.thread_time() if self.prof is not None else 0.0
         try:
             msg = self.evaluator.decode(raw)
-            if msg.final:
-                resolve(self.done, EXIT_OK)
-                return
+            self.watch.frame(msg.step)
             ax, ay = self.evaluator.command(msg, self.vehicle_id)
         except CavError as err:
             self._fail(str(err))
@@ -158,11 +220,7 @@ def _name_from_args(argv: list[str]) -> str:
 
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
-    return run_main(
-        'vehicle', lambda done: CavNode(_name_from_args(argv), done=done), argv,
-        executor_kind=lambda node: declare(node, 'executor', 'events',
-                                           'one of ' + ', '.join(EXECUTORS),
-                                           check=lambda v: v in EXECUTORS))
+    return run_main('vehicle', lambda done: CavNode(_name_from_args(argv), done=done), argv)
 
 
 if __name__ == '__main__':

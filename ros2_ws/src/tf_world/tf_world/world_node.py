@@ -12,8 +12,12 @@ for bit.
 
 Lock-step policy (declared; counters in every WorldState):
 
-- Startup: the world waits (``startup_timeout_s``) for ``min_state_subscribers`` WorldState
-  readers (the metrics node), publishes the WorldState of step 0, then the frame of step 0
+- Startup: the world waits (``startup_timeout_s``) for the WorldState readers it was told
+  to wait for, by node name (``required_state_readers``, e.g. ``[metrics, recorder]``,
+  checked in the ROS graph: each named node must have a WorldState subscription, and the
+  world's writer must have matched at least that many readers; any other reader, a
+  ``ros2 topic echo`` say, cannot stand in for them), publishes the WorldState of step 0,
+  then the frame of step 0
   once the V2V endpoints of all vehicles are discovered (or after ``startup_repeat_s``),
   repeating it every ``startup_repeat_s`` until every vehicle answered. After
   ``startup_timeout_s`` it fails, listing the missing vehicle ids.
@@ -31,9 +35,11 @@ Lock-step policy (declared; counters in every WorldState):
   across hosts) stop the run with an error naming both; so do two command writers of
   nodes of one name ``cav_<id>`` in the ROS graph (checked every second, so a duplicate
   is found even before it commands).
-- End: after step ``steps`` it publishes the final WorldState, a BeaconFrame with
-  ``final=True`` (vehicles shut down), waits for the WorldState readers' acknowledgements
-  and exits 0.
+- End: after step ``steps`` it publishes the final WorldState and a RunEvent FINISHED on
+  the reliable /trafficfluid/world/events (vehicles exit 0 on it), waits for every
+  reader's acknowledgement of both and exits 0. A failed run publishes RunEvent FAILED
+  (vehicles exit 1) and exits 1. The V2V channel is best effort, so the end of a run never
+  travels on it.
 
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     scenario (str): preset scenario name [nominal_nudging].
@@ -45,7 +51,8 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     safety_layer (bool): the strategy with the safety layer [true].
     step_timeout_s, max_resends, fallback, startup_timeout_s, startup_repeat_s,
         drop_after: the policy above [2.0, 3, brake, 60.0, 1.0, 3].
-    min_state_subscribers (int): WorldState readers to wait for before step 0 [0].
+    required_state_readers (str[]): node names (or /ns/name) of the WorldState readers
+        to wait for before step 0; [''] = none [[metrics]].
     v2v_reliability (str): best_effort | reliable, QoS of beacons and commands
         [best_effort]; must match the vehicles'.
     dump_npz (str): write the trajectories (x, y, vx, vy, fx, fy; arrays (K+1, n), row k =
@@ -73,28 +80,30 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
-from tf_msgs.msg import AccelCommand, BeaconFrame, WorldState
+from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent, WorldState
 
 from tf_core.kinematics import advance
 from tf_core.params import ParameterError
 from tf_core.safety import SafetyMonitor
 from tf_core.scenario import initial_state
 
-from . import cdr, qos, topics
-from .arrays import f64, u8, u32
+from tf_common import cdr, qos, topics
+from tf_common.arrays import f64, u8, u32
+from tf_common.node_params import NodeParameterError, accepted_after, declare, \
+    declare_run, scenario_of
+from tf_common.profile import Profile
+from tf_common.runtime import EXECUTORS, resolve, run_main
+from tf_common.status import EXIT_FAILURE, EXIT_OK
+
 from .lockstep import FALLBACKS, Action, DuplicateVehicleError, LockStep, Policy, \
     Verdict, fallback_command
-from .node_params import EXIT_FAILURE, EXIT_OK, NodeParameterError, \
-    accepted_after, declare, run_scenario
-from .profile import Profile
-from .runtime import EXECUTORS, resolve, run_main
 
 FRAME_ID = 'ring'
 TICK_S = 0.05            # period of the policy timer (steady clock)
 DISCOVERY_SETTLE_S = 0.3  # all V2V endpoints matched for this long: send frame 0
 GRAPH_CHECK_S = 1.0      # period of the duplicate-name check of the command writers
 CAV_NAME = re.compile(r'cav_(\d+)')
-FINAL_REPEATS, FINAL_REPEAT_S = 3, 0.05   # the final BeaconFrame is sent 3 times, 50 ms apart
+END_ACK_S = 10.0         # the longest wait for the readers' acknowledgement of the end
 
 
 def stamp(step: int, time_step_ns: int) -> Time:
@@ -109,15 +118,13 @@ class WorldNode(Node):
         super().__init__('world', **node_kwargs)
         self.done = done if done is not None else Future()
         p = partial(declare, self)
-        family = p('family', 'paper', 'a preset family (paper, common_cx)')
-        name = p('scenario', 'nominal_nudging', 'a scenario name of the family')
+        run = declare_run(self)
         n = p('vehicles', 150, 'an integer >= 1 that fits the road', check=lambda v: v >= 1)
         seed = p('seed', 1, 'an integer >= 0', check=lambda v: v >= 0)
         steps = p('steps', 0, 'an integer >= 0 (0 = the scenario\'s K)',
                   check=lambda v: v >= 0)
         window = p('window', 0, 'an integer >= 0 (0 = the scenario\'s)',
                    check=lambda v: v >= 0)
-        safety = p('safety_layer', True, 'true or false')
         pos = (lambda v: v > 0)
         policy = dict(
             step_timeout_s=p('step_timeout_s', 2.0, '> 0 s', check=pos, kind=float),
@@ -128,25 +135,23 @@ class WorldNode(Node):
             startup_repeat_s=p('startup_repeat_s', 1.0, '> 0 s', check=pos, kind=float),
             drop_after=p('drop_after', 3, 'an integer >= 0 (0 = never)',
                          check=lambda v: v >= 0))
-        self.min_state_subscribers = p('min_state_subscribers', 0, 'an integer >= 0',
-                                       check=lambda v: v >= 0)
-        reliability = p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
-                        'one of ' + ', '.join(qos.V2V_RELIABILITY),
-                        check=lambda v: v in qos.V2V_RELIABILITY)
+        self.required_readers = p(
+            'required_state_readers', ['metrics'], "node names, e.g. [metrics, recorder] "
+            "([''] = none)", 'WorldState readers to wait for before step 0, by node name.',
+            kind=tuple)
         self.dump_npz = p('dump_npz', '', 'a writable file path, or empty for none')
         log_every = p('log_every', 0, 'an integer >= 0 (0 = every K/10 steps)',
                       check=lambda v: v >= 0)
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                check=lambda v: v in EXECUTORS)
         self.prof = Profile() if p('profile', False, 'true or false') else None
-        self.scenario, self.steps, self.window = run_scenario(name, family, safety, steps,
-                                                              window)
+        self.scenario, self.steps, self.window = scenario_of(run, steps, window)
         try:
             self.state = initial_state(self.scenario, n, seed)
         except ParameterError as err:
             raise NodeParameterError(f'vehicles={n} is invalid: '
                                      + accepted_after(err)) from None
-        self.family, self.seed, self.n = family, seed, n
+        self.family, self.seed, self.n = run.family, seed, n
         self.log_every = log_every or max(1, self.steps // 10)
         sc = self.scenario
         self.time_step = sc.measurement.time_step
@@ -156,7 +161,8 @@ class WorldNode(Node):
         self.monitor.observe(self.state)
         self.lock = LockStep(self.state.vehicle_id, Policy(**policy))
         self.k = 0
-        self.phase = 'subscribers'   # -> startup -> running -> finished | failed
+        self.phase = 'readers'   # -> startup -> running -> finished | failed
+        self.readers_seen = 0.0
         self.failure: str | None = None
         self.frame0_sent = False
         self.graph_checked = 0.0
@@ -168,7 +174,8 @@ class WorldNode(Node):
         self.record = self._new_record() if self.dump_npz else None
 
         self.pub_frame = self.create_publisher(BeaconFrame, topics.BEACONS,
-                                               qos.beacon_writer(reliability))
+                                               qos.beacon_writer(run.v2v_reliability))
+        self.pub_event = self.create_publisher(RunEvent, topics.RUN_EVENTS, qos.RUN_EVENTS)
         self.pub_state = self.create_publisher(WorldState, topics.WORLD_STATE,
                                                qos.WORLD_STATE_WRITER)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK_WRITER)
@@ -177,16 +184,18 @@ class WorldNode(Node):
         self.fast_decode = cdr.self_check()
         self.sub_cmd = self.create_subscription(AccelCommand, topics.COMMANDS,
                                                 self._on_command,
-                                                qos.command_reader(reliability), raw=True)
+                                                qos.command_reader(run.v2v_reliability),
+                                                raw=True)
         self.timer = self.create_timer(TICK_S, self._tick,
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._frame = self._frame_template()
         self._world = self._state_template()
         self._clock = ClockMsg()
+        readers = ', '.join(self.required_readers) or 'none'
         self.get_logger().info(
-            f'{sc.name} ({family}, safety_layer={safety}): n={n} seed={seed} K={self.steps} '
-            f'window={self.window}; V2V {reliability}; waiting for '
-            f'{self.min_state_subscribers} WorldState reader(s) and {n} vehicles')
+            f'{sc.name} ({run.family}, safety_layer={run.safety_layer}): n={n} seed={seed} '
+            f'K={self.steps} window={self.window}; V2V {run.v2v_reliability}; waiting for '
+            f'the WorldState readers [{readers}] and {n} vehicles')
 
     # --- messages ------------------------------------------------------------------------
     def _frame_template(self) -> BeaconFrame:
@@ -212,13 +221,19 @@ class WorldNode(Node):
         m.detector_x = float(self.scenario.detector_x)
         return m
 
-    def _publish_frame(self, final: bool = False) -> None:
+    def _publish_frame(self) -> None:
         m, s = self._frame, self.state
         m.header.stamp = stamp(self.k, self.time_step_ns)
         m.step = self.k
         m.x, m.y, m.vx, m.vy = f64(s.x), f64(s.y), f64(s.vx), f64(s.vy)
-        m.final = final
         self.pub_frame.publish(m)
+
+    def _publish_event(self, event: int, reason: str = '') -> None:
+        m = RunEvent()
+        m.header.frame_id = FRAME_ID
+        m.header.stamp = stamp(self.k, self.time_step_ns)
+        m.event, m.step, m.reason = event, self.k, reason
+        self.pub_event.publish(m)
 
     def _publish_state(self, ax: np.ndarray, ay: np.ndarray, status: np.ndarray) -> None:
         t = stamp(self.k, self.time_step_ns)
@@ -296,17 +311,19 @@ class WorldNode(Node):
             self._check_graph()
             if self.phase == 'failed':
                 return
-        if self.phase == 'subscribers':
-            have = self.pub_state.get_subscription_count()
-            if have >= self.min_state_subscribers:
+        if self.phase == 'readers':
+            missing = self._missing_readers()
+            if not missing:
                 self.phase = 'startup'
+                self.get_logger().info('WorldState readers present: '
+                                       + (', '.join(self.required_readers) or 'none required'))
                 nan = np.full(self.n, np.nan)
                 self._publish_state(nan, nan, np.zeros(self.n, dtype=np.uint8))
                 self.lock.begin(0)
             elif now - self.t_start > self.lock.policy.startup_timeout_s:
-                self._fail(f'startup: {have}/{self.min_state_subscribers} WorldState '
-                           f'reader(s) after {self.lock.policy.startup_timeout_s:g} s (is the '
-                           'metrics node running, with the same ROS_DOMAIN_ID?)')
+                self._fail(f'startup: no WorldState reader {", ".join(missing)} after '
+                           f'{self.lock.policy.startup_timeout_s:g} s (is it running, with the '
+                           'same ROS_DOMAIN_ID?)')
             return
         if self.phase == 'startup' and not self.frame0_sent:
             self._discovery(now)
@@ -345,6 +362,18 @@ class WorldNode(Node):
                    f'{self.lock.policy.startup_timeout_s:g} s ({self.lock.received}/{self.n} '
                    f'answered; V2V readers matched {self.pub_frame.get_subscription_count()}, '
                    f'command writers matched {self.sub_cmd.get_publisher_count()})')
+
+    def _missing_readers(self) -> list[str]:
+        """The required WorldState readers not yet in the graph (all of them while the
+        writer has matched fewer readers than are required)."""
+        present: set[str] = set()
+        for info in self.get_subscriptions_info_by_topic(topics.WORLD_STATE):
+            present.add(info.node_name)
+            present.add(f'{info.node_namespace.rstrip("/")}/{info.node_name}')
+        missing = [r for r in self.required_readers if r not in present]
+        if not missing and self.pub_state.get_subscription_count() < len(self.required_readers):
+            return list(self.required_readers)
+        return missing
 
     def _check_graph(self) -> None:
         """Fail on two command writers of nodes with one name cav_<id> (the same vehicle id
@@ -439,10 +468,7 @@ class WorldNode(Node):
 
     def _finish(self) -> None:
         self.phase = 'finished'
-        for i in range(FINAL_REPEATS):     # best effort: one lost final frame must not leave
-            if i:                          # the vehicles waiting for ever
-                time.sleep(FINAL_REPEAT_S)
-            self._publish_frame(final=True)
+        self._publish_event(RunEvent.EVENT_FINISHED)
         if self.record is not None:
             nan = np.full(self.n, np.nan)
             self._put(self.k, self.state, nan, nan)
@@ -459,8 +485,9 @@ class WorldNode(Node):
         if self.prof is not None:
             self.get_logger().info('profile ' + self.prof.as_json(node='world', n=self.n,
                                                                  steps=self.steps))
-        if not self.pub_state.wait_for_all_acked(Duration(seconds=10)):
-            self.get_logger().warning('not every WorldState reader acknowledged the end')
+        for pub, what in ((self.pub_event, 'RunEvent'), (self.pub_state, 'WorldState')):
+            if not pub.wait_for_all_acked(Duration(seconds=END_ACK_S)):
+                self.get_logger().warning(f'not every {what} reader acknowledged the end')
         resolve(self.done, EXIT_OK)
 
     def _fail(self, why: str) -> None:
@@ -469,6 +496,8 @@ class WorldNode(Node):
         self.phase = 'failed'
         self.failure = why
         self.get_logger().error(why)
+        self._publish_event(RunEvent.EVENT_FAILED, why)
+        self.pub_event.wait_for_all_acked(Duration(seconds=END_ACK_S))
         resolve(self.done, EXIT_FAILURE)
 
     # --- trajectory dump -----------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""Where the pictures' data come from: a batch run or a recorded bag, as one RunData."""
+"""Where the pictures' data come from, as one RunData: a batch run here; a recorded bag
+through ``tf_metrics.pictures_bag.from_bag`` (bags are the ROS side's)."""
 
 from __future__ import annotations
 
@@ -75,19 +76,3 @@ def from_batch(scenario: str = 'nominal_nudging', n: int = 150, seed: int = 1,
                    desired_speed=init.desired_speed, x=tr['x'], y=tr['y'], vx=tr['vx'],
                    vy=tr['vy'], origin=f'batch run ({family})')
 
-
-def from_bag(path: str, start: int | None = None, stop: int | None = None,
-             every: int = 1) -> RunData:
-    """The WorldStates of a bag (steps start..stop, every k-th), via tf_metrics.bag_io.
-
-    bag_io reads with rosbags only (no rclpy); it is imported here, on use, so that the
-    pictures need the tf_metrics package only for bags.
-    """
-    from tf_metrics import bag_io
-    tr = bag_io.load_trajectory(path, start=start, stop=stop, every=every)
-    det = bag_io.detector_x_of(path, tr.road_length, tr.scenario)
-    return RunData(scenario=tr.scenario, n=tr.n, seed=tr.seed, time_step=tr.time_step,
-                   road_length=tr.road_length, road_width=tr.road_width, detector_x=det,
-                   steps=tr.steps, vehicle_id=tr.vehicle_id, length=tr.length,
-                   width=tr.width, desired_speed=tr.desired_speed, x=tr.x, y=tr.y,
-                   vx=tr.vx, vy=tr.vy, status=tr.status, origin=f'bag {path}')

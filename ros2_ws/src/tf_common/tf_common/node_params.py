@@ -5,6 +5,11 @@ value's type and range and raises :class:`NodeParameterError` with a message of 
 ``name=value is invalid: accepted range is ...`` (the style of tf_core.params). A node's
 ``main`` catches it before spinning, prints it on one line and exits with status 2.
 
+The parameters of the run that world and vehicles must agree on (scenario, family, safety
+layer, V2V reliability) are declared in one place, :func:`declare_run`. An override on the
+command line that the node does not declare (``-p vehicels:=3``) is named in a warning
+that lists the accepted names (:func:`undeclared_overrides`, called by every ``main``).
+
 Parameters are declared with dynamic typing and type-checked here, so that
 ``-p time_s:=2`` (an integer literal) is accepted for a float parameter and a wrong type
 gets the same one-line error as a value out of range.
@@ -14,17 +19,17 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
 from typing import Any, Callable
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
-from tf_core.params import ParameterError, Scenario, load_scenario, scenario_names
+from tf_core.params import ParameterError, Scenario, family_names, load_scenario, \
+    scenario_names
 
-# Exit statuses of the TrafficFluid executables.
-EXIT_OK = 0
-EXIT_FAILURE = 1          # a runtime failure (missing vehicles, duplicate ids, ...)
-EXIT_BAD_PARAMETER = 2    # a parameter out of its accepted range (before spinning)
+from . import qos
 
 UINT32_MAX = 2 ** 32 - 1
 
@@ -46,6 +51,8 @@ def _type_ok(kind: type, value: Any) -> bool:
     if kind is list:
         return isinstance(value, (list, tuple)) and all(
             isinstance(v, int) and not isinstance(v, bool) for v in value)
+    if kind is tuple:
+        return isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value)
     raise TypeError(kind)
 
 
@@ -57,23 +64,39 @@ def declare(node: Node, name: str, default: Any, accepted: str, description: str
         node: the node.
         name: parameter name.
         default: the value when not overridden; its type is the parameter's type (``kind``
-            must be given for an empty list default: ``list`` = integer array).
+            must be given for an empty list default: ``list`` = integer array, ``tuple`` =
+            string array). None: the parameter is required (``kind`` must be given).
         accepted: the accepted range, in words, for the error message.
         description: the parameter's description (shown by ``ros2 param describe``).
         check: predicate on the (type-correct) value.
-        kind: bool, int, float, str or list (default: type of ``default``).
+        kind: bool, int, float, str, list or tuple (default: type of ``default``).
+
+    Returns the value; a string array as a list without its empty strings (so that
+    ``['']``, which rclpy can type where ``[]`` it cannot, means none).
     """
     kind = kind or type(default)
     descriptor = ParameterDescriptor(description=f'{description} Accepted: {accepted}.',
                                      dynamic_typing=True, read_only=True)
     value = node.declare_parameter(name, default, descriptor).value
+    if value is None and default is None:
+        raise NodeParameterError(f'parameter {name} is required: give it with '
+                                 f'--ros-args -p {name}:=VALUE ({accepted})')
     if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
         value = list(value)
-    if value is None and kind is list:
+    if value is None and kind in (list, tuple):
         value = []
-    if not _type_ok(kind, value) or (check is not None and not check(kind(value))):
-        raise NodeParameterError(f'{name}={value!r} is invalid: accepted range is {accepted}')
-    return kind(value) if kind is not list else [int(v) for v in value]
+    given = value
+    if not _type_ok(kind, value):
+        raise NodeParameterError(f'{name}={given!r} is invalid: accepted range is {accepted}')
+    if kind is list:
+        value = [int(v) for v in value]
+    elif kind is tuple:
+        value = [v for v in value if v]
+    else:
+        value = kind(value)
+    if check is not None and not check(value):
+        raise NodeParameterError(f'{name}={given!r} is invalid: accepted range is {accepted}')
+    return value
 
 
 def accepted_after(err: ParameterError) -> str:
@@ -108,3 +131,50 @@ def run_scenario(name: str, family: str, safety_layer: bool, steps: int = 0,
                                  f'[0, steps={k}] (0 = the scenario\'s, capped at steps)')
     scenario = base.replace(measurement={'steps': k, 'window': w})
     return scenario, k, w
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """The parameters of a run that the world and every vehicle must agree on."""
+
+    scenario: str
+    family: str
+    safety_layer: bool
+    v2v_reliability: str
+
+    def overrides(self) -> list[Parameter]:
+        """The same values as parameter overrides (for the CAV nodes a host creates)."""
+        return [Parameter(k, value=getattr(self, k)) for k in RunParams.__dataclass_fields__]
+
+
+def declare_run(node: Node) -> RunParams:
+    """Declare the run parameters (see :class:`RunParams`) and return them, validated
+    except for family and scenario, which :func:`run_scenario` checks together."""
+    p = functools.partial(declare, node)
+    return RunParams(
+        family=p('family', 'paper', 'one of ' + ', '.join(family_names()), 'Preset family.'),
+        scenario=p('scenario', 'nominal_nudging', 'a scenario name of the family',
+                   'Preset scenario.'),
+        safety_layer=p('safety_layer', True, 'true or false',
+                       'The strategy with the safety layer.'),
+        v2v_reliability=p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
+                          'one of ' + ', '.join(qos.V2V_RELIABILITY),
+                          'QoS of beacons and commands; world and vehicles must agree.',
+                          check=lambda v: v in qos.V2V_RELIABILITY))
+
+
+def undeclared_overrides(node: Node) -> tuple[list[str], list[str]]:
+    """(names given to the node as parameter overrides that it does not declare, the names
+    it declares).
+
+    rclpy keeps every override of the command line (and of ``parameter_overrides``) in
+    ``Node._parameter_overrides`` (no public accessor) and ignores those that no
+    declaration takes, silently.
+    """
+    declared = sorted(node.get_parameters_by_prefix(''))
+    return sorted(set(node._parameter_overrides) - set(declared)), declared
+
+
+def scenario_of(run: RunParams, steps: int = 0, window: int = 0) -> tuple[Scenario, int, int]:
+    """:func:`run_scenario` of the run parameters."""
+    return run_scenario(run.scenario, run.family, run.safety_layer, steps, window)

@@ -1,9 +1,11 @@
 """The ``ros2`` engine of the FD sweep: one point through the distributed ROS 2 runtime.
 
-No rclpy here: :func:`run_point_ros2` runs ``scripts/launch_ring.sh`` (world, metrics node,
-n CAV nodes over several processes) as a subprocess with ``--result FILE`` and returns the
-CSV row the metrics node wrote (the keys of :data:`tf_core.experiment.FD_COLUMNS`, typed as
-the batch engine's row, plus the run's lock-step counters).
+Registered as the engine ``ros2`` of ``tf_core.experiment --engine`` (entry point group
+``tf_core.engines``, see :mod:`tf_core.engines`). No rclpy here: :func:`run_point_ros2`
+runs ``scripts/launch_ring.sh`` (world, metrics node, n CAV nodes over several processes)
+as a subprocess with ``--result FILE`` and returns the CSV row the metrics node wrote (the
+keys of :data:`tf_core.fd_table.FD_COLUMNS`, typed as the batch engine's row, plus the
+run's lock-step counters).
 
 Each run gets a ROS_DOMAIN_ID of its own, so that the sweep's parallel workers never see
 each other: the first id of ``TF_ROS2_DOMAIN_IDS`` (a range ``LO-HI``, default 10-59) whose

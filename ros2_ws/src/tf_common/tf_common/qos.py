@@ -5,13 +5,14 @@ Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "Q
 - V2V (beacons, commands): BEST_EFFORT by default. RELIABLE was slower everywhere in
   benchmarks/bench_ros2.py (2 vehicle processes: n = 150, 67 vs 111 steps/s; n = 450,
   5.5 vs 38 steps/s, with multi-second stalls from heartbeat repair that tripped the
-  step timeout 13 times in 300 steps, as shared/ROS2-ON-PIP.md warned); best effort lost
+  step timeout 13 times in 300 steps: reliable repair storms of many writers on a
+  loaded host); best effort lost
   nothing in any run here, and the lock-step world would recover a lost frame or command
   by its timeout policy (resend the frame). ``reliable`` stays available (parameter
   ``v2v_reliability``) for networks that drop packets.
 - The shared command topic is KEEP_ALL on the world's side: one reader receives n commands
   per step in a burst; with KEEP_LAST(10) the reader history silently overwrote commands
-  and steps never completed (ROS2-ON-PIP.md). Writers keep a few samples (one per step).
+  and steps never completed. Writers keep a few samples (one per step).
 - WorldState: RELIABLE, KEEP_ALL on readers (the metrics node must see every step; the
   world waits for its subscribers before step 0). The writer keeps the last 3000 steps:
   with 100, a metrics node starved of CPU (two FD sweeps beside a 150-vehicle run at
@@ -19,6 +20,13 @@ Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "Q
   Fast DDS allocates the history as it fills, so a reader that keeps up costs nothing.
 - /clock: RELIABLE writer, depth 1 (matches rclpy's best-effort TimeSource readers and
   reliable tools alike). Metrics: RELIABLE, depth 10.
+- Run events (the end of a run): RELIABLE, KEEP_ALL on both sides, volatile; the world
+  waits for every reader's acknowledgement before it exits, so a vehicle never waits for
+  an end that was lost (the V2V channel is best effort).
+- Markers: the markers node reads WorldState BEST_EFFORT, depth 1 (only the newest step
+  matters; matches any writer) and writes its MarkerArray RELIABLE, depth 1.
+- The recorder reads every topic KEEP_ALL (:func:`recorder_reader`): reliable, except the
+  V2V topics, read best effort so that they match either V2V reliability.
 """
 
 from __future__ import annotations
@@ -85,3 +93,19 @@ METRICS_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE)
 METRICS_READER = METRICS_WRITER
+RUN_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+MARKERS_STATE_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                  reliability=ReliabilityPolicy.BEST_EFFORT,
+                                  durability=DurabilityPolicy.VOLATILE)
+MARKERS_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+
+
+def recorder_reader(reliability: ReliabilityPolicy, durability: DurabilityPolicy,
+                    depth: int = 0) -> QoSProfile:
+    """The recorder's reader of one topic: KEEP_ALL when ``depth`` is 0, else KEEP_LAST."""
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL if depth <= 0 else HistoryPolicy.KEEP_LAST,
+                      depth=max(depth, 1), reliability=reliability, durability=durability)

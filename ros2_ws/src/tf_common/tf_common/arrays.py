@@ -1,4 +1,4 @@
-"""numpy <-> message array fields, the fast way (ROS2-ON-PIP.md, "Message cost").
+"""numpy <-> message array fields, the fast way (measured with rclpy 7.1.6).
 
 A float64[] field is an ``array.array('d')``: filling it from ``array.array('d',
 a.tobytes())`` takes ~4 us for 450 values (assigning the ndarray ~240 us), and

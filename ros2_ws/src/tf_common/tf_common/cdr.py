@@ -1,4 +1,5 @@
-"""A direct decoder of serialized AccelCommand messages (the world's hot path).
+"""The one raw-CDR decoder of the runtime: AccelCommand fields, and the step of any message
+that starts with a Header and a uint64 step (AccelCommand, WorldState, BeaconFrame).
 
 The world receives n commands per step; rclpy's ``deserialize_message`` builds a Python
 message with a Header, a Time and two strings for each (~18 us, ~8 ms per step at
@@ -10,9 +11,11 @@ byte after the 4-byte encapsulation header:
     header.stamp.sec int32, header.stamp.nanosec uint32, header.frame_id string,
     step uint64, vehicle_id uint32, ax float64, ay float64, sender string
 
-(string = uint32 length including the NUL, the bytes, the NUL). :func:`self_check`
-compares the decoder with rclpy's on sample messages; the world uses the decoder only when
-it passes (e.g. not after a change of AccelCommand.msg) and rclpy's otherwise.
+(string = uint32 length including the NUL, the bytes, the NUL). :func:`header_step`
+reads the step of such a message in either byte order (the recorder counts steps with it).
+:func:`self_check` compares the decoder with rclpy's on sample messages; the world uses the
+decoder only when it passes (e.g. not after a change of AccelCommand.msg) and rclpy's
+otherwise.
 """
 
 from __future__ import annotations
@@ -24,14 +27,29 @@ _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
 _F64X2 = struct.Struct('<dd')
 CDR_LE = b'\x00\x01'
+CDR_BE = b'\x00\x00'
 
 
 class DecodeError(ValueError):
-    """The bytes are not a little-endian XCDR1 AccelCommand."""
+    """The bytes are not a CDR message of the expected layout."""
 
 
 def _align8(p: int) -> int:
     return p + (-(p - 4)) % 8
+
+
+def header_step(raw: bytes) -> int:
+    """The ``step`` after the Header of a serialized message (either byte order)."""
+    order = raw[:2]
+    if order not in (CDR_LE, CDR_BE):
+        raise DecodeError(f'encapsulation {order.hex()} is not plain CDR')
+    end = '<' if order == CDR_LE else '>'
+    try:
+        (n,) = struct.unpack_from(end + 'I', raw, 12)
+        (step,) = struct.unpack_from(end + 'Q', raw, _align8(16 + n))
+    except struct.error as err:
+        raise DecodeError(str(err)) from None
+    return int(step)
 
 
 def decode_accel_command(raw: bytes) -> tuple[int, int, float, float, str]:

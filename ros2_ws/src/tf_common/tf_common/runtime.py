@@ -2,8 +2,8 @@
 
 ``rclpy.experimental.EventsExecutor`` is the default: with n vehicle nodes in one process it
 was ~40x faster than ``SingleThreadedExecutor``, which rebuilds its wait set in Python on
-every wait and takes one message per ready subscription (O(n^2) per step; ROS2-ON-PIP.md
-and benchmarks/bench_ros2.py). ``executor:=single`` selects the stock one for comparison.
+every wait and takes one message per ready subscription (O(n^2) per step;
+benchmarks/bench_ros2.py). ``executor:=single`` selects the stock one for comparison.
 
 :func:`run_main` is the one Jazzy-pattern ``main`` every node executable calls.
 
@@ -29,7 +29,8 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.task import Future
 
-from .node_params import EXIT_BAD_PARAMETER, EXIT_OK, NodeParameterError
+from .node_params import NodeParameterError, undeclared_overrides
+from .status import EXIT_BAD_PARAMETER, EXIT_OK
 
 EXECUTORS = ('events', 'single')
 
@@ -68,9 +69,10 @@ def run_main(prog: str, make_node: Callable[[Future], Node], args: list[str] | N
     """The ``main`` of every TrafficFluid node, in the Jazzy shutdown pattern.
 
     ``rclpy.init``; build the node with ``make_node(done)`` (a NodeParameterError there is
-    one line on stderr and exit 2, before anything spins); spin until ``done`` completes or
-    a signal arrives (KeyboardInterrupt / ExternalShutdownException); then ``on_stop``,
-    ``destroy_node`` and ``rclpy.try_shutdown``. Returns the exit status ``done`` holds.
+    one line on stderr and exit 2, before anything spins); warn about parameter overrides
+    the node does not declare (misspelt names would otherwise be ignored); spin until
+    ``done`` completes or a signal arrives (KeyboardInterrupt / ExternalShutdownException);
+    then ``on_stop``, ``destroy_node`` and ``rclpy.try_shutdown``. Returns the exit status ``done`` holds.
 
     Args:
         prog: the executable's name for error lines.
@@ -89,6 +91,11 @@ def run_main(prog: str, make_node: Callable[[Future], Node], args: list[str] | N
         print(f'{prog}: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_BAD_PARAMETER
+    unknown, declared = undeclared_overrides(node)
+    if unknown:
+        node.get_logger().warning(
+            f'ignored parameter override(s) {", ".join(unknown)}: not a parameter of '
+            f'{prog}; accepted are ' + ', '.join(declared))
     executor = make_executor(kind)
     for each in (node, *more_nodes(node)):
         executor.add_node(each)

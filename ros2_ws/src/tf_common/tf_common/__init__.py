@@ -1,0 +1,1 @@
+"""TrafficFluid plumbing shared by every ROS 2 node: topics, QoS, parameters, main, CDR."""

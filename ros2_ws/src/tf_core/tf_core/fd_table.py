@@ -1,0 +1,32 @@
+"""The FD row schema: the columns of a sweep's result files, and how they are written.
+
+The batch sweep (:mod:`tf_core.experiment`) and the ROS 2 metrics node write the same
+rows, so the schema lives here, in the core, where both can import it.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+
+FD_COLUMNS = ('scenario', 'family', 'safety_layer', 'engine', 'n', 'seed', 'steps',
+              'density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
+              'detector_crossings', 'crashes', 'road_exits', 'wall_time_s')
+SUMMARY_COLUMNS = ('scenario', 'capacity_veh_h', 'critical_density_veh_km',
+                   'max_density_veh_km', 'max_density_observed', 'plateau_min_veh_km',
+                   'plateau_max_veh_km', 'points', 'seeds', 'crashes', 'road_exits',
+                   'published_capacity_veh_h', 'capacity_diff_pct',
+                   'published_critical_density_veh_km', 'published_max_density_veh_km')
+# fd_vs_published.csv: our mean flow (over seeds) beside the published one, per density.
+VERSUS_COLUMNS = ('scenario', 'density_veh_km', 'flow_veh_h', 'flow_min_veh_h',
+                  'flow_max_veh_h', 'seeds', 'published_flow_veh_h', 'diff_pct')
+
+
+def write_csv(path: str, columns: tuple[str, ...], rows: list[dict]) -> None:
+    """Write rows atomically (a temporary file renamed into place: never half a CSV)."""
+    tmp = f'{path}.tmp{os.getpid()}'
+    with open(tmp, 'w', newline='') as fh:
+        w = csv.DictWriter(fh, fieldnames=columns, extrasaction='ignore')
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
