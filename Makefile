@@ -5,10 +5,12 @@ PY := python
 SEEDS ?= 1 2
 JOBS ?= $(shell nproc)
 
-.PHONY: setup run quick test bench help
+.PHONY: setup run ablation quick test bench help
 
 help:
-	@echo "make run    - the main job: the paper's four FDs + the two comparison runs (results/)"
+	@echo "make run    - the main job: the four FDs as the authors ran them, with our safety"
+	@echo "              layer (results/), and the comparisons in results/*/"
+	@echo "make ablation - which differences of the authors' code carry the published FDs"
 	@echo "make quick  - smoke run of the FD sweep (under a minute; results/quick/)"
 	@echo "make test   - the test suite (setup included)"
 	@echo "make bench  - benchmarks (batch engine speed, full sweep wall time)"
@@ -17,13 +19,26 @@ help:
 setup:
 	@bash scripts/setup.sh
 
+# The n grid of the authors' family: the paper's 50..450 plus the published 425 and 475.
+AUTHORS_GRID := 50 100 150 200 250 300 350 400 425 450 475
+
 run: setup
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --grid $(AUTHORS_GRID) \
+		--seeds $(SEEDS) --jobs $(JOBS) --out results
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --raw-strategy \
+		--grid $(AUTHORS_GRID) --seeds $(SEEDS) --jobs $(JOBS) --out results/authors2019_raw
 	@$(ENV) && $(PY) -m tf_core.experiment --family paper --seeds $(SEEDS) --jobs $(JOBS) \
-		--out results
-	@$(ENV) && $(PY) -m tf_core.experiment --family common_cx --seeds 1 --jobs $(JOBS) \
-		--out results/common_cx
+		--out results/paper
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019+common_cx \
+		--grid $(AUTHORS_GRID) --seeds 1 --jobs $(JOBS) --out results/common_cx
 	@$(ENV) && $(PY) -m tf_core.experiment --family paper --raw-strategy --seeds 1 \
 		--jobs $(JOBS) --out results/raw_strategy
+
+ablation: setup
+	@$(ENV) && $(PY) -m tf_core.ablation --seeds 1 --jobs $(JOBS) --out results/ablation
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019-widened_width_text \
+		--scenarios nominal_widened --raw-strategy --grid $(AUTHORS_GRID) --seeds $(SEEDS) \
+		--jobs $(JOBS) --out results/ablation/widened_11.9
 
 quick: setup
 	@$(ENV) && $(PY) -m tf_core.experiment --quick --jobs $(JOBS) --out results/quick

@@ -86,3 +86,51 @@ def test_bad_cli_input_exits_2(argv, tmp_path, capsys):
     assert err.value.code == 2
     assert 'error' in capsys.readouterr().err
     assert not os.path.exists(os.path.join(tmp_path, 'fd.csv'))
+
+
+def test_published_summary_hand_computed():
+    """Published no_nudging: capacity 11,800 at 150 (the first of the two equal maxima),
+    back to <= 2 % of it (17 veh/h) at 450; 10,620 veh/h is 10 % below."""
+    from tf_core.experiment import published_summary
+    got = published_summary('no_nudging', 10620.0, 0.02)
+    assert got == {'published_capacity_veh_h': 11800.0,
+                   'published_critical_density_veh_km': 150.0,
+                   'published_max_density_veh_km': 450.0, 'capacity_diff_pct': -10.0}
+    assert published_summary('sumo_krauss', 1.0, 0.02) == {}
+
+
+def test_versus_published_per_density():
+    from tf_core.experiment import versus_published
+    rows = [{'scenario': 'nominal_nudging', 'density_veh_km': 200.0, 'flow_veh_h': f}
+            for f in (15000.0, 16000.0)]
+    rows.append({'scenario': 'nominal_nudging', 'density_veh_km': 475.0, 'flow_veh_h': 10.0})
+    got = versus_published(rows, ['nominal_nudging'])
+    assert got[0] == {'scenario': 'nominal_nudging', 'density_veh_km': 200.0,
+                      'flow_veh_h': 15500.0, 'flow_min_veh_h': 15000.0,
+                      'flow_max_veh_h': 16000.0, 'seeds': 2, 'published_flow_veh_h': 15700.0,
+                      'diff_pct': round(100 * (15500 / 15700 - 1), 1)}
+    assert got[1]['published_flow_veh_h'] == 0.0 and got[1]['diff_pct'] == ''
+    assert len(got) == 2
+
+
+def test_variant_family_run_is_labelled_and_compared(tmp_path):
+    """A variant family is accepted and written as given; the summary and
+    fd_vs_published.csv compare with the published FD."""
+    rc = main(['--family', 'authors2019-omega_text', '--scenarios', 'no_nudging', '--grid',
+               '50', '--window', '50', '--steps', '100', '--out', str(tmp_path), '--jobs',
+               '1', '--no-extend', '--no-refine'])
+    assert rc == 0
+    _, rows = _read(os.path.join(tmp_path, 'fd.csv'))
+    assert [(r['family'], r['steps']) for r in rows] == [('authors2019-omega_text', '100')]
+    _, summary = _read(os.path.join(tmp_path, 'fd_summary.csv'))
+    assert float(summary[0]['published_capacity_veh_h']) == 11800.0
+    _, versus = _read(os.path.join(tmp_path, 'fd_vs_published.csv'))
+    assert [float(r['published_flow_veh_h']) for r in versus] == [5000.0]
+
+
+def test_family_measurement_defaults():
+    from tf_core.experiment import parse_args
+    args = parse_args(['--family', 'authors2019'])
+    assert args.steps is None and args.window is None     # each scenario's: 5998 / 1498
+    with pytest.raises(SystemExit):
+        parse_args(['--family', 'authors2019', '--window', '5999'])

@@ -4,8 +4,10 @@ For every scenario of a preset family it runs the n grid (50..450 step 50), exte
 50 while flow has not returned to ~0 (<= ``--jam-fraction`` of the capacity) and the
 vehicles still fit, adds one point 25 vehicles below the first jammed n to sharpen the
 maximum density, and repeats each point for every seed. Points run in parallel
-(``--jobs``, default: all cores). It writes ``fd.csv``, ``fd_summary.csv`` and ``fd.png``
-into ``--out``.
+(``--jobs``, default: all cores). It writes ``fd.csv``, ``fd_summary.csv`` (with the
+published FD's capacity, critical and maximum density beside ours), ``fd_vs_published.csv``
+(the flow difference at each density) and ``fd.png`` (the published points as reference
+markers) into ``--out``.
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ from dataclasses import dataclass
 
 from . import engines
 from .engine import run
-from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, write_csv
-from .params import ParameterError, load_scenario, scenario_names
-from .scenario import zone_layout
+from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, VERSUS_COLUMNS, write_csv
+from .params import ParameterError, family_names, load_scenario, scenario_names
+from .reference import published_fd
+from .scenario import initial_state
 
 # Densities whose mean flow is within this fraction of the capacity form the FD's plateau
 # (the critical density alone is noisy on a flat top).
@@ -59,10 +62,10 @@ def run_point(p: Point) -> dict:
             'wall_time_s': round(r.wall_time_s, 3)}
 
 
-def fits(scenario: str, family: str, n: int) -> bool:
-    """Whether n vehicles can be placed on the scenario's road at t = 0."""
+def fits(scenario: str, family: str, n: int, seed: int) -> bool:
+    """Whether n vehicles can be placed on the scenario's road at t = 0 (seed's draw)."""
     try:
-        zone_layout(load_scenario(scenario, family), n)
+        initial_state(load_scenario(scenario, family), n, seed)
     except ParameterError:
         return False
     return True
@@ -87,11 +90,14 @@ class Sweep:
 
     def submit(self, pool: ProcessPoolExecutor, scenario: str, n: int) -> None:
         a = self.args
-        if (scenario, n) in self.count or not fits(scenario, a.family, n):
+        if (scenario, n) in self.count or not fits(scenario, a.family, n, a.seeds[0]):
             return
         self.count[(scenario, n)] = len(a.seeds)
+        meas = load_scenario(scenario, a.family).measurement
+        steps = meas.steps if a.steps is None else a.steps
+        window = min(meas.window, steps) if a.window is None else a.window
         for seed in a.seeds:
-            p = Point(scenario, a.family, not a.raw_strategy, n, seed, a.steps, a.window,
+            p = Point(scenario, a.family, not a.raw_strategy, n, seed, steps, window,
                       a.engine)
             self.pending[pool.submit(run_point, p)] = p
             self.submitted += 1
@@ -176,7 +182,41 @@ def summarise(rows: list[dict], scenarios: list[str], jam_fraction: float) -> li
                     'max_density_observed': bool(jam), 'points': len(ns),
                     'seeds': len({r['seed'] for r in mine}),
                     'crashes': sum(r['crashes'] for r in mine),
-                    'road_exits': sum(r['road_exits'] for r in mine)})
+                    'road_exits': sum(r['road_exits'] for r in mine),
+                    **published_summary(s, capacity, jam_fraction)})
+    return out
+
+
+def published_summary(scenario: str, capacity: float, jam_fraction: float) -> dict:
+    """The published FD's capacity, critical and maximum density, and our capacity's
+    difference from it in %, by :func:`summarise`'s rules; empty cells without one."""
+    points = published_fd().get(scenario)
+    if not points:
+        return {}
+    dens, flow = zip(*points)
+    peak = max(range(len(flow)), key=flow.__getitem__)
+    jam = [d for d, f in points[peak + 1:] if f <= jam_fraction * flow[peak]]
+    return {'published_capacity_veh_h': flow[peak],
+            'published_critical_density_veh_km': dens[peak],
+            'published_max_density_veh_km': jam[0] if jam else '',
+            'capacity_diff_pct': round(100.0 * (capacity / flow[peak] - 1.0), 1)}
+
+
+def versus_published(rows: list[dict], scenarios: list[str]) -> list[dict]:
+    """Per scenario and published density we simulated: our mean flow over seeds (min,
+    max) beside the published flow, and the difference in % where that flow is > 0."""
+    out = []
+    for s in scenarios:
+        for dens, ref in published_fd().get(s, []):
+            at = [r['flow_veh_h'] for r in rows
+                  if r['scenario'] == s and abs(r['density_veh_km'] - dens) < 1e-9]
+            if not at:
+                continue
+            mean = sum(at) / len(at)
+            out.append({'scenario': s, 'density_veh_km': dens, 'flow_veh_h': round(mean, 1),
+                        'flow_min_veh_h': min(at), 'flow_max_veh_h': max(at),
+                        'seeds': len(at), 'published_flow_veh_h': ref,
+                        'diff_pct': round(100.0 * (mean / ref - 1.0), 1) if ref > 0 else ''})
     return out
 
 
@@ -185,9 +225,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         prog='fd_sweep',
         description='Run the paper\'s experiment (Section 4.G): the fundamental diagrams of '
                     'the four scenarios, with crash and road-exit counts on every point.')
-    ap.add_argument('--family', default='paper', choices=('paper', 'common_cx'),
-                    help='preset family: "paper" (SPEC, the authors\' per-scenario c_x^ca) '
-                         'or "common_cx" (one c_x^ca = 5.0 for all) [%(default)s]')
+    ap.add_argument('--family', default='paper',
+                    help='preset family: ' + ', '.join(family_names()) + ' (paper: the '
+                         'text as written; authors2019: as the authors\' 2019 code ran '
+                         'it; common_cx: the text with one c_x^ca = 5.0), optionally with '
+                         'variants: +D adds a difference D of the authors\' code, -D_text '
+                         'takes it back to the text, e.g. authors2019-omega_text '
+                         '[%(default)s]')
     ap.add_argument('--scenarios', nargs='+', default=None,
                     help='scenario names (default: all four of the family)')
     ap.add_argument('--raw-strategy', action='store_true',
@@ -196,9 +240,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--seeds', nargs='+', type=int, default=[1],
                     help='seeds per point [%(default)s]')
     ap.add_argument('--steps', type=int, default=None,
-                    help='K, steps per run [6000; 600 with --quick]')
+                    help='K, steps per run [the family\'s: 6000, authors2019 5998; 600 '
+                         'with --quick]')
     ap.add_argument('--window', type=int, default=None,
-                    help='flow averaged over the last WINDOW steps [1500; 300 with --quick]')
+                    help='flow averaged over the last WINDOW steps [the family\'s: 1500, '
+                         'authors2019 1498; 300 with --quick]')
     ap.add_argument('--grid', nargs='+', type=int, default=None,
                     help='numbers of vehicles (default: 50 100 ... 450)')
     ap.add_argument('--grid-step', type=int, default=50,
@@ -228,18 +274,21 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.window = 300 if args.window is None else args.window
         args.seeds = args.seeds[:1]
         args.extend = args.refine = False
-    args.steps = 6000 if args.steps is None else args.steps
-    args.window = 1500 if args.window is None else args.window
     args.grid = sorted(set(args.grid or range(50, 451, 50)))
-    names = scenario_names(args.family)
+    try:
+        names = scenario_names(args.family)
+    except ParameterError as exc:
+        ap.error(f'--family: {exc}')
     args.scenarios = args.scenarios or names
     for s in args.scenarios:
         if s not in names:
             ap.error(f'unknown scenario {s!r}: accepted are ' + ', '.join(names))
-    if args.steps <= 0:
+    if args.steps is not None and args.steps <= 0:
         ap.error(f'--steps={args.steps} is invalid: accepted range is an integer > 0')
-    if not 0 < args.window <= args.steps:
-        ap.error(f'--window={args.window} is invalid: accepted range is [1, {args.steps}]')
+    steps = args.steps or min(load_scenario(s, args.family).measurement.steps
+                              for s in args.scenarios)
+    if args.window is not None and not 0 < args.window <= steps:
+        ap.error(f'--window={args.window} is invalid: accepted range is [1, {steps}]')
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
     if any(n < 1 for n in args.grid) or args.grid_step < 2:
@@ -252,9 +301,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
-    variant = 'paper strategy, no safety layer' if args.raw_strategy else 'with safety layer'
+    variant = 'no safety layer' if args.raw_strategy else 'with safety layer'
+    steps = args.steps or "the family's"
+    window = args.window or "the family's"
     print(f'fd_sweep: family={args.family} ({variant}), scenarios={" ".join(args.scenarios)}'
-          f', grid={args.grid}, seeds={args.seeds}, K={args.steps}, window={args.window}, '
+          f', grid={args.grid}, seeds={args.seeds}, K={steps}, window={window}, '
           f'jobs={args.jobs}, engine={args.engine}', flush=True)
     start = time.perf_counter()
     rows = Sweep(args).run()
@@ -263,20 +314,26 @@ def main(argv: list[str] | None = None) -> int:
     fd_csv = os.path.join(args.out, 'fd.csv')
     summary_csv = os.path.join(args.out, 'fd_summary.csv')
     png = os.path.join(args.out, 'fd.png')
+    versus_csv = os.path.join(args.out, 'fd_vs_published.csv')
     write_csv(fd_csv, FD_COLUMNS, rows)
     write_csv(summary_csv, SUMMARY_COLUMNS, summary)
+    write_csv(versus_csv, VERSUS_COLUMNS, versus_published(rows, args.scenarios))
     from .fd_plot import plot_fds
     title = args.title or (f'TrafficFluid FDs ({args.family} presets, {variant}, '
-                           f'K={args.steps}, {len(args.seeds)} seed(s))')
+                           f'K={rows[0]["steps"]}, {len(args.seeds)} seed(s))')
     plot_fds(rows, args.scenarios, png, title)
     print(f'\n{"scenario":<18} {"capacity":>10} {"crit. dens.":>12} {"max dens.":>10} '
-          f'{"crashes":>8} {"exits":>6}')
+          f'{"crashes":>8} {"exits":>6}   published: capacity, crit., max')
     for s in summary:
         mark = '' if s['max_density_observed'] else '>='
+        ref = (f'{s["published_capacity_veh_h"]:>8.0f} ({s["capacity_diff_pct"]:+.1f} %) '
+               f'{s["published_critical_density_veh_km"]:>5.0f} '
+               f'{s["published_max_density_veh_km"]:>5}' if 'capacity_diff_pct' in s else '')
         print(f'{s["scenario"]:<18} {s["capacity_veh_h"]:>10.0f} '
               f'{s["critical_density_veh_km"]:>12.0f} {mark:>2}{s["max_density_veh_km"]:>8.0f} '
-              f'{s["crashes"]:>8} {s["road_exits"]:>6}')
-    print(f'\nwrote {fd_csv}, {summary_csv}, {png} ({len(rows)} runs, wall {wall:.1f} s)')
+              f'{s["crashes"]:>8} {s["road_exits"]:>6}   {ref}')
+    print(f'\nwrote {fd_csv}, {summary_csv}, {versus_csv}, {png} ({len(rows)} runs, '
+          f'wall {wall:.1f} s)')
     unsafe = sum(r['crashes'] + r['road_exits'] for r in rows)
     if unsafe and not args.raw_strategy:
         print(f'WARNING: {unsafe} crash/road-exit events with the safety layer on',

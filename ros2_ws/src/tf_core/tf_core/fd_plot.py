@@ -7,6 +7,8 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .reference import published_fd  # noqa: E402
+
 STYLE = {
     'no_nudging': ('tab:blue', 'o', 'no nudging'),
     'moderate_nudging': ('tab:orange', 's', 'moderate nudging'),
@@ -19,9 +21,18 @@ def plot_fds(rows: list[dict], scenarios: list[str], path: str, title: str) -> N
     """Flow (veh/h) against density (veh/km), one curve per scenario.
 
     Each marker is the mean over seeds; the bar spans the seeds' min..max. Points with any
-    crash or road exit are circled in black.
+    crash or road exit are circled in black. The published FD of each scenario (the
+    authors' recorded flows, :mod:`tf_core.reference`) is drawn as hollow markers on a
+    dotted line of the same colour.
     """
     fig, ax = plt.subplots(figsize=(8.0, 5.5), dpi=120)
+    published = published_fd()
+    for s in scenarios:
+        if s in published and any(r['scenario'] == s for r in rows):
+            colour, marker, label = STYLE.get(s, ('k', 'x', s))
+            dens, flow = zip(*published[s])
+            ax.plot(dens, flow, ls=':', lw=1.0, color=colour, marker=marker, ms=6,
+                    mfc='none', alpha=0.8, label=f'{label} (published)')
     for s in scenarios:
         mine = [r for r in rows if r['scenario'] == s]
         if not mine:
