@@ -33,9 +33,11 @@ REFERENCE = 'authors2019'
 ABLATION_COLUMNS = ('variant', 'kind', 'difference', 'scenario', 'capacity_veh_h',
                     'critical_density_veh_km', 'change_vs_authors2019_pct',
                     'published_capacity_veh_h', 'crashes', 'road_exits', 'runs')
-# Densities (veh/km on the 1 km ring) around the capacities of the text's and the code's FDs.
-GRID = {'nominal_widened': (250, 300, 350)}
-DEFAULT_GRID = (150, 200, 250)
+# Densities (veh/km on the 1 km ring) at the capacities of the text's and the code's FDs
+# (200-250; the widened road: 200 ours, 300 published): two per scenario, so that the 27
+# variants fit in an hour on two cores. A variant's capacity is the larger of its two flows.
+GRID = {'nominal_widened': (200, 300)}
+DEFAULT_GRID = (200, 250)
 
 
 def variants() -> list[tuple[str, str, str]]:
