@@ -191,13 +191,20 @@ def test_safety_layer_keeps_the_text_road_bound():
 
 # ---------------------------------------------------------------- placement
 
-@pytest.mark.parametrize('width, zones', [(10.2, 3), (11.7, 3), (11.9, 3)])
-def test_authors2019_zones(width, zones):
-    """round(W / 3.4): 3 on 10.2 and 11.7 m; 11.9 / 3.4 = 3.5 rounds (as in C) to 4, whose
-    top zone (0.5 + 10.2 + w) would leave the road, so 3."""
+@pytest.mark.parametrize('width, zones, pitch', [
+    (10.2, 3, 3.4), (11.7, 3, 3.4),
+    # 11.9 / 3.4 = 3.5 rounds (as in C) to 4, whose top zone at pitch 3.4 would reach
+    # 0.5 + 10.2 + 1.82 = 12.52 m: the four are spread, (11.9 - 1 - 1.82) / 3 apart (1.82 m:
+    # the widest of the five classes drawn)
+    (11.9, 4, (11.9 - 1.0 - 1.82) / 3)])
+def test_authors2019_zones(width, zones, pitch):
     sc = load_scenario('nominal_nudging', 'authors2019', road={'width': width})
     state = initial_state(sc, 150, 3)
-    assert authors2019_zones(sc, state.length) == (zones, 3.4)
+    z, got = authors2019_zones(sc, state.length)
+    assert (z, got) == (zones, pytest.approx(pitch))
+    assert not off_road(state, width).any()
+    if zones == 4:
+        assert set(np.round(state.desired_speed[np.arange(150) % 4 == 0])) <= {26, 27, 28}
 
 
 def test_authors2019_placement():

@@ -107,22 +107,22 @@ def _c_round(value: float) -> int:
 def authors2019_zones(scenario: Scenario, length: np.ndarray) -> tuple[int, float]:
     """(number of zones z, lateral pitch in m) of the authors' layout for these lengths.
 
-    The code takes z = round(W / zone_width) zones of pitch zone_width. Where the last zone
-    would not lie fully on the road (11.9 / 3.4 rounds to 4, whose top zone reaches
-    12.5 m), z is lowered until it does. Where a zone cannot hold its vehicles (i mod z)
-    with their ``min_gap`` buffers, the code overfills the ring; we raise z instead, with
-    the zones spread evenly: pitch (W - 2 offset - w_max) / (z - 1) >= w_max, so zones
-    never overlap laterally. Raises ParameterError if even the most zones cannot hold them.
+    The code takes z = round(W / zone_width) zones of pitch zone_width. Where the top zone
+    would not lie fully on the road (on 11.9 m, 3.5 rounds to 4 and the code's fourth zone
+    reaches 12.5 m), we keep the z zones but spread them evenly: pitch
+    (W - 2 offset - w_max) / (z - 1), every vehicle on the road. Where a zone cannot hold
+    its vehicles (i mod z) with their ``min_gap`` buffers, the code overfills the ring; we
+    raise z instead, spread evenly too. The pitch is never below w_max, so zones never
+    overlap laterally; ParameterError if even the most zones cannot hold the vehicles.
     """
     road, place = scenario.road, scenario.placement
     widest = max(width for _, width in place.classes)
     room = road.width - place.zone_edge_offset - widest      # top zone's highest lower edge
     spread = room - place.zone_edge_offset                   # the same, offset on both sides
-    z = max(1, _c_round(road.width / place.zone_width))
-    while z > 1 and place.zone_width * (z - 1) > room:
-        z -= 1
-    z_max = max(z, 1 + math.floor(spread / widest + 1e-9))
-    pitch = place.zone_width
+    z_max = 1 + math.floor(spread / widest + 1e-9)
+    z = min(max(1, _c_round(road.width / place.zone_width)), z_max)
+    fits_pitch = z == 1 or place.zone_width * (z - 1) <= room
+    pitch = place.zone_width if fits_pitch else spread / (z - 1)
     while not _zones_hold(length, z, place.min_gap, road.length):
         if z >= z_max:
             raise ParameterError(f'n={length.size} is invalid: the authors\' layout cannot '
