@@ -6,7 +6,7 @@
     python benchmarks/bench_ros2.py --json results/bench_ros2.json
 
 1. Micro-costs, in-process: deserialising a BeaconFrame (rclpy), decoding an AccelCommand
-   (rclpy vs tf_world.cdr), the strategy for a host's vehicles (one shared call vs one
+   (rclpy vs tf_common.cdr), the strategy for a host's vehicles (one shared call vs one
    call per vehicle), the world's integration step (advance + SafetyMonitor).
 2. Distributed runs, scripts/launch_ring.sh --profile (world + metrics + P vehicle_host
    processes), n = 50, 150, 450: steps/s (from step 1 to K, the world's count) and per
@@ -18,6 +18,10 @@
    reader, discovery, heartbeats).
 3. Comparisons behind the defaults (skipped by --quick): V2V QoS best_effort vs reliable,
    EventsExecutor vs SingleThreadedExecutor, shared vs per-vehicle evaluation.
+4. Recorded runs (``--record-loss``, only this): n = 300 and 450, K = 600, with and without
+   ``--record``: the steps/s of both, and what the bag lacks, counted with an independent
+   reader (the ``mcap`` packages, not rosbags): every (step, vehicle) AccelCommand of steps
+   0..K-1 and every WorldState of steps 0..K must be there.
 
 Other people's jobs share this machine: the load (``uptime``) is printed with the figures.
 """
@@ -67,8 +71,8 @@ def micro(ns: list[int]) -> list[dict]:
     from tf_core.scenario import initial_state
     from tf_core.strategy import accelerations
     from tf_msgs.msg import AccelCommand, BeaconFrame
-    from tf_world.arrays import f64, u32
-    from tf_world.cdr import decode_accel_command
+    from tf_common.arrays import f64, u32
+    from tf_common.cdr import decode_accel_command
 
     sc = load_scenario('nominal_nudging')
     out = []
@@ -107,12 +111,16 @@ def micro(ns: list[int]) -> list[dict]:
 
 
 # --- 2./3. distributed runs -----------------------------------------------------------
-def launch(n: int, steps: int, processes: int, domain: int, extra: list[str]) -> dict:
+def launch(n: int, steps: int, processes: int, domain: int, extra: list[str],
+           record: bool = False) -> dict:
     with tempfile.TemporaryDirectory(prefix='tf_bench_') as tmp:
         logs = Path(tmp) / 'logs'
+        bag = Path(tmp) / 'bag'
         cmd = [str(LAUNCH), '--vehicles', str(n), '--steps', str(steps), '--seed', '1',
                '--processes', str(processes), '--domain-id', str(domain), '--log-dir',
                str(logs), '--quiet', '--profile', *extra]
+        if record:
+            cmd += ['--record', str(bag)]
         load0 = os.getloadavg()[0]
         t = time.perf_counter()
         proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -129,10 +137,36 @@ def launch(n: int, steps: int, processes: int, domain: int, extra: list[str]) ->
                     if 'profile {' in line]
         counters = re.search(r'fallback (\d+), late (\d+), rejected (\d+), resends (\d+)',
                              world).groups()
-    return {'n': n, 'steps': steps, 'processes': processes, 'options': ' '.join(extra),
+        lost = bag_losses(bag, n, steps) if record else None
+    return {'lost': lost, 'n': n, 'steps': steps, 'processes': processes,
+            'options': ' '.join(extra),
             'steps_per_s': rate, 'startup_s': startup, 'wall_s': wall,
             'load_1min': [load0, os.getloadavg()[0]], 'profiles': profiles,
             'fallback_late_rejected_resends': [int(v) for v in counters]}
+
+
+def bag_losses(bag: Path, n: int, steps: int) -> dict:
+    """What a recorded bag lacks, read with the mcap packages (not rosbags): commands of
+    (step, vehicle) for steps 0..K-1, WorldStates of steps 0..K; duplicates counted too."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    commands: set[tuple[int, int]] = set()
+    states: set[int] = set()
+    dup = 0
+    (path,) = bag.glob('*.mcap')
+    with open(path, 'rb') as fh:
+        for _, channel, _, msg in make_reader(
+                fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                    topics=['/trafficfluid/vehicles/commands', '/trafficfluid/world/state']):
+            if channel.topic.endswith('commands'):
+                key = (msg.step, msg.vehicle_id)
+                dup += key in commands
+                commands.add(key)
+            else:
+                states.add(msg.step)
+    want = {(k, v) for k in range(steps) for v in range(n)}
+    return {'commands_expected': len(want), 'commands_lost': len(want - commands),
+            'commands_repeated': dup, 'world_states_lost': len(set(range(steps + 1)) - states)}
 
 
 def per_step(r: dict) -> dict:
@@ -173,6 +207,28 @@ def print_run(r: dict) -> None:
               f" + executor/DDS {h['cpu'] - h['callbacks']:.1f}")
 
 
+def record_loss(a: argparse.Namespace) -> int:
+    """Section 4 (see the module docstring)."""
+    print(f'load: {uptime()}  ({os.cpu_count()} CPUs)')
+    print(f'4. recorded runs ({a.processes} vehicle processes, V2V best_effort, K = 600)')
+    report = []
+    for n in (300, 450):
+        plain = launch(n, 600, a.processes, a.domain_id, [])
+        rec = launch(n, 600, a.processes, a.domain_id, [], record=True)
+        lost = rec['lost']
+        cost = 100 * (1 - rec['steps_per_s'] / plain['steps_per_s'])
+        print(f"n={n}: {plain['steps_per_s']:.1f} steps/s without --record, "
+              f"{rec['steps_per_s']:.1f} with ({cost:.0f} % slower); bag: {lost['commands_lost']} of {lost['commands_expected']} commands "
+              f"lost, {lost['commands_repeated']} repeated, {lost['world_states_lost']} "
+              f"WorldStates lost (load {rec['load_1min'][0]:.1f}->{rec['load_1min'][1]:.1f})")
+        report.append({'plain': plain, 'recorded': rec})
+    print(f'load after: {uptime()}')
+    if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.json).write_text(json.dumps(report, indent=1))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--quick', action='store_true', help='micro-costs and the main table')
@@ -180,7 +236,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--domain-id', type=int, default=16, help='ROS_DOMAIN_ID [16]')
     ap.add_argument('--scale', type=float, default=1.0, help='multiply the run lengths')
     ap.add_argument('--json', help='also write the figures to this JSON file')
+    ap.add_argument('--record-loss', action='store_true',
+                    help='only section 4: recorded runs, their speed and what the bags lack')
     a = ap.parse_args(argv)
+    if a.record_loss:
+        return record_loss(a)
     S = (lambda k: max(20, int(k * a.scale)))
     report: dict = {'uptime_before': uptime(), 'cpus': os.cpu_count()}
     print(f'load: {report["uptime_before"]}  ({report["cpus"]} CPUs)\n')

@@ -13,8 +13,8 @@ from tf_metrics import bag_io
 
 HERE = Path(__file__).resolve().parent
 PUBLISHER = HERE / 'world_publisher.py'
-# This area's ROS_DOMAIN_IDs (the brief gives 60-99 to recording/pictures; others use
-# other ranges): one per ROS test, so that a straggler can never feed the next test.
+# The bag tests' own ROS_DOMAIN_IDs (the other tiers use other ranges): one per ROS test,
+# so that a straggler can never feed the next test.
 _DOMAINS = itertools.cycle(range(70, 80))
 
 # A short run: 60 vehicles, 120 steps, window 40 (about 0.2 s in the batch engine).

@@ -23,9 +23,6 @@ DOCKER = ROOT / 'docker'
 INSTRUCTIONS = {'FROM', 'RUN', 'CMD', 'LABEL', 'EXPOSE', 'ENV', 'ADD', 'COPY', 'ENTRYPOINT',
                 'VOLUME', 'USER', 'WORKDIR', 'ARG', 'ONBUILD', 'STOPSIGNAL', 'HEALTHCHECK',
                 'SHELL'}
-# Executables of nodes another developer is writing (names agreed in the brief): allowed
-# until their package declares console scripts; then they must be among them.
-PENDING = {('tf_world', 'world'), ('tf_vehicle', 'vehicle_host'), ('tf_metrics', 'metrics')}
 
 
 def dockerfile_instructions(path: Path) -> list[tuple[str, str]]:
@@ -173,16 +170,9 @@ def test_compose_vehicle_hosts_cover_the_vehicles(compose):
 
 
 def test_compose_commands_name_declared_executables(compose):
-    pending = []
     for name, (pkg, exe, _) in _runs(compose).items():
         assert (ROOT / 'ros2_ws' / 'src' / pkg / 'setup.py').is_file(), f'{name}: {pkg}?'
-        declared = console_scripts(pkg)
-        if exe in declared:
-            continue
-        assert (pkg, exe) in PENDING, f'{name}: {pkg} declares no executable {exe!r}'
-        pending.append(f'{pkg} {exe}')
-    if pending:
-        pytest.xfail('not declared yet (nodes being written): ' + ', '.join(sorted(set(pending))))
+        assert exe in console_scripts(pkg), f'{name}: {pkg} declares no executable {exe!r}'
 
 
 def test_readme_has_the_commands():

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+import yaml
 
 from tf_core.engine import run
 from tf_core.params import load_scenario
@@ -37,15 +38,37 @@ def test_recorded_150_vehicle_run_replays_to_the_live_metrics(launch, tmp_path):
               150, 3)
     assert got['flow_veh_h'] == ref.flow_veh_h
     assert got['detector_crossings'] == ref.detector_crossings
-    # --record makes the recorder wait until it has matched every writer: each vehicle's
-    # commands, the Metrics and the markers are there (best-effort commands can still be
-    # dropped by a loaded recorder: 424 of 45000 once, measured in the full test run)
+    # --record makes the recorder wait until it has matched every writer, and its Fast DDS
+    # profile keeps a loaded recorder's backlog: every command of every step is there
     with bag_io.BagReader(bag) as b:
         topics = b.info().topics
-        ids = {m.vehicle_id for _, _, m in b.messages([bag_io.COMMANDS])}
-    assert ids == set(range(150))
     assert topics[bag_io.METRICS][1] == 3           # publish_every 100: 100, 200, final
     assert topics[bag_io.MARKERS][1] > 0
+    got = read_with_mcap(bag)
+    assert {t: len(v) for t, v in got.items()} == {t: c for t, (_, c) in topics.items() if c}
+    commands = [(m.step, m.vehicle_id) for m in got[bag_io.COMMANDS]]
+    assert sorted(commands) == [(k, v) for k in range(300) for v in range(150)]
+    assert sorted(m.step for m in got[bag_io.WORLD_STATE]) == list(range(301))
+    assert [m.event for m in got[bag_io.RUN_EVENTS]] == [1]          # EVENT_FINISHED
+
+
+def read_with_mcap(bag) -> dict[str, list]:
+    """Every message of an MCAP bag, decoded by a second, independent reader (the mcap and
+    mcap-ros2-support packages, from the definitions the bag embeds), by topic."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['ros_distro'] == 'jazzy' and meta['version'] == 9
+    assert all(t['topic_metadata']['type_description_hash'].startswith('RIHS01_')
+               for t in meta['topics_with_message_count'])
+    (path,) = bag.glob('*.mcap')
+    out: dict[str, list] = {}
+    with open(path, 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for schema, channel, _, msg in reader.iter_decoded_messages():
+            assert schema.encoding == 'ros2msg' and schema.data, channel.topic
+            out.setdefault(channel.topic, []).append(msg)
+    return out
 
 
 def test_record_refuses_an_existing_bag_path(launch, tmp_path):

@@ -26,7 +26,7 @@ class Harness:
     """Nodes of one test in one context, spun by one EventsExecutor.
 
     Callbacks of test helpers only record (an exception inside an EventsExecutor callback
-    hangs the process: tf_world/runtime.py); assertions run outside, after spin_until.
+    hangs the process: tf_common/runtime.py); assertions run outside, after spin_until.
     """
 
     def __init__(self, context) -> None:

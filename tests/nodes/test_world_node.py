@@ -13,11 +13,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
+from tf_common import qos, topics
 from tf_core.engine import run
 from tf_core.params import load_scenario
 from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent, WorldState
 from tf_vehicle.vehicle_host import VehicleHost
-from tf_common import qos, topics
+from tf_vehicle.vehicle_node import CavNode
 from tf_world.world_node import WorldNode
 
 pytestmark = pytest.mark.nodes
@@ -84,15 +85,17 @@ class FakeVehicles(Node):
         self.pub.publish(c)
 
 
-def test_lock_step_run_equals_the_batch_engine(harness):
+@pytest.mark.parametrize('family', ['paper', 'authors2019'])
+def test_lock_step_run_equals_the_batch_engine(harness, family):
     n, steps, seed = 20, 60, 5
     done = Future()
     rec = harness.add(Recorder(harness.context))
     world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
-        vehicles=n, steps=steps, seed=seed, required_state_readers=['test_recorder'])))
+        vehicles=n, steps=steps, seed=seed, family=family,
+        required_state_readers=['test_recorder'])))
     hosts = [VehicleHost(context=harness.context,
                          cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
-                         parameter_overrides=params(first_id=10 * h, count=10))
+                         parameter_overrides=params(first_id=10 * h, count=10, family=family))
              for h in range(2)]
     for h in hosts:
         harness.add(h, *h.cavs)
@@ -100,7 +103,8 @@ def test_lock_step_run_equals_the_batch_engine(harness):
                               and all(h.done.done() for h in hosts), 60)
     assert done.result() == 0 and world.failure is None
     assert [h.done.result() for h in hosts] == [0, 0]      # ended by the RunEvent
-    ref = run(load_scenario('nominal_nudging'), n, seed, steps=steps, record=True).trajectory
+    ref = run(load_scenario('nominal_nudging', family), n, seed, steps=steps,
+              record=True).trajectory
     assert [s['step'] for s in rec.states] == list(range(steps + 1))
     for s in rec.states:
         k = s['step']
@@ -114,8 +118,9 @@ def test_lock_step_run_equals_the_batch_engine(harness):
         assert not s['status'].any()
         assert s['fallback_commands'] == s['rejected_commands'] == s['late_commands'] == 0
     last = rec.states[-1]
-    assert (last['steps'], last['window'], last['detector_x']) == (steps, steps, 500.0)
-    assert (last['family'], last['safety_layer'], last['seed']) == ('paper', True, seed)
+    det = load_scenario('nominal_nudging', family).detector_x
+    assert (last['steps'], last['window'], last['detector_x']) == (steps, steps, det)
+    assert (last['family'], last['safety_layer'], last['seed']) == (family, True, seed)
 
 
 def test_bad_commands_are_rejected_counted_and_not_applied(harness):
@@ -183,3 +188,22 @@ def test_two_senders_for_one_vehicle_id_fail_the_run(harness):
     assert done.result() == 1
     assert "duplicate vehicle id 1: commanded by '/cav@a:1' and by '/cav_001@b:2'" \
         in world.failure
+
+
+def test_the_world_waits_for_its_readers_by_name_not_by_count(harness):
+    done = Future()
+    harness.add(Recorder(harness.context))        # a WorldState reader, but not 'metrics'
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=2, steps=5, startup_timeout_s=1.5)))          # default: [metrics]
+    harness.add(FakeVehicles(harness.context, [0, 1]))
+    assert harness.spin_until(done.done, 20)
+    assert done.result() == 1 and world.k == 0
+    assert 'startup: no WorldState reader metrics after 1.5 s' in world.failure
+
+
+def test_a_cav_without_frames_gives_up_after_its_timeout(harness):
+    cav = CavNode('cav_007', context=harness.context, parameter_overrides=params(
+        vehicle_id=7, frame_timeout_s=0.5))
+    harness.add(cav)
+    assert harness.spin_until(cav.done.done, 10)
+    assert cav.done.result() == 1 and cav.answered == 0

@@ -26,10 +26,19 @@ Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "Q
 - Markers: the markers node reads WorldState BEST_EFFORT, depth 1 (only the newest step
   matters; matches any writer) and writes its MarkerArray RELIABLE, depth 1.
 - The recorder reads every topic KEEP_ALL (:func:`recorder_reader`): reliable, except the
-  V2V topics, read best effort so that they match either V2V reliability.
+  V2V topics, read best effort so that they match either V2V reliability. A best-effort
+  reader that falls behind loses what the transport and its history cannot hold, so every
+  node process runs with a Fast DDS profile that makes both large (fastdds.xml,
+  :func:`middleware_profile`): a recorder loaded by other jobs then lost 0 commands where
+  it had lost 4652 of 180,000 (n = 300, 2 hosts, 600 steps, load ~6 on 2 cores). Making
+  the command writers reliable instead (the recorder the only reliable reader) was far
+  worse: 3.1 steps/s instead of ~34, frames re-sent, and still 28,883 commands lost.
 """
 
 from __future__ import annotations
+
+import os
+from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -109,3 +118,14 @@ def recorder_reader(reliability: ReliabilityPolicy, durability: DurabilityPolicy
     """The recorder's reader of one topic: KEEP_ALL when ``depth`` is 0, else KEEP_LAST."""
     return QoSProfile(history=HistoryPolicy.KEEP_ALL if depth <= 0 else HistoryPolicy.KEEP_LAST,
                       depth=max(depth, 1), reliability=reliability, durability=durability)
+
+
+def middleware_profile() -> None:
+    """Give this process the Fast DDS profile of the runtime (fastdds.xml: larger transport
+    queues and reader histories), unless another middleware or a profile file of the
+    user's is set. Call before rclpy.init."""
+    rmw = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    mine = (os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')
+            or os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE'))
+    if rmw.startswith('rmw_fastrtps') and not mine:
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(Path(__file__).with_name('fastdds.xml'))

@@ -20,6 +20,7 @@ Two facts about EventsExecutor in the rclpy 7.1.6 wheels, measured here, shape t
 
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Callable
 
@@ -27,9 +28,11 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from .node_params import NodeParameterError, undeclared_overrides
+from .qos import middleware_profile
 from .status import EXIT_BAD_PARAMETER, EXIT_OK
 
 EXECUTORS = ('events', 'single')
@@ -65,14 +68,17 @@ def resolve(done: Future, status: int) -> None:
 def run_main(prog: str, make_node: Callable[[Future], Node], args: list[str] | None = None,
              executor_kind: Callable[[Node], str] = lambda node: node.executor_kind,
              more_nodes: Callable[[Node], list[Node]] = lambda node: [],
-             on_stop: Callable[[Node], None] | None = None) -> int:
+             on_stop: Callable[[Node], None] | None = None,
+             on_signal: Callable[[Node, int], None] | None = None) -> int:
     """The ``main`` of every TrafficFluid node, in the Jazzy shutdown pattern.
 
-    ``rclpy.init``; build the node with ``make_node(done)`` (a NodeParameterError there is
+    The middleware profile (:func:`tf_common.qos.middleware_profile`); ``rclpy.init``;
+    build the node with ``make_node(done)`` (a NodeParameterError there is
     one line on stderr and exit 2, before anything spins); warn about parameter overrides
     the node does not declare (misspelt names would otherwise be ignored); spin until
     ``done`` completes or a signal arrives (KeyboardInterrupt / ExternalShutdownException);
-    then ``on_stop``, ``destroy_node`` and ``rclpy.try_shutdown``. Returns the exit status ``done`` holds.
+    then ``on_stop``, ``destroy_node`` and ``rclpy.try_shutdown``. Returns the exit status
+    ``done`` holds.
 
     Args:
         prog: the executable's name for error lines.
@@ -81,8 +87,13 @@ def run_main(prog: str, make_node: Callable[[Future], Node], args: list[str] | N
         executor_kind: the executor the built node asks for ('events' or 'single').
         more_nodes: further nodes to spin in the same executor (a host's CAV nodes).
         on_stop: called before the node is destroyed, also after a signal.
+        on_signal: when given, SIGINT and SIGTERM call it instead of shutting rclpy down
+            (it may only note the signal; the node then completes ``done`` itself, so it
+            can still take what is queued: the recorder).
     """
-    rclpy.init(args=args)
+    middleware_profile()
+    rclpy.init(args=args, signal_handler_options=(SignalHandlerOptions.NO if on_signal
+                                                  else SignalHandlerOptions.ALL))
     done = Future()
     try:
         node = make_node(done)
@@ -96,6 +107,9 @@ def run_main(prog: str, make_node: Callable[[Future], Node], args: list[str] | N
         node.get_logger().warning(
             f'ignored parameter override(s) {", ".join(unknown)}: not a parameter of '
             f'{prog}; accepted are ' + ', '.join(declared))
+    if on_signal is not None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda signum, _frame: on_signal(node, signum))
     executor = make_executor(kind)
     for each in (node, *more_nodes(node)):
         executor.add_node(each)

@@ -4,14 +4,14 @@ The stand-in for ``ros2 bag record`` where rosbag2 is not installed (ROS 2 from 
 CDR bytes are written as received (no deserialisation), with each topic's message
 definition and type hash, so the bag reads in ``ros2 bag info``/``ros2 bag play``.
 
-Stopping: SIGINT (Ctrl-C) and SIGTERM end the spin between two callbacks (rclpy's
-handlers: no write is torn in two); the recorder then closes the bag (MCAP summary or
+Stopping: SIGINT (Ctrl-C) and SIGTERM only note the signal (no write is torn in two); the
+recorder takes what is already queued for DRAIN_S more, closes the bag (MCAP summary or
 sqlite3 commit, metadata.yaml) and exits 0. Every ``flush_period_s`` what was written is
 flushed to disk, so even a SIGKILL loses at most that much (the bag then needs
 ``ros2 bag reindex``, or ``mcap recover`` for MCAP). ``stop_at_end`` makes the recorder
 finish by itself after the world's end-of-run RunEvent, ``stop_at_step`` >= 0 once it has
 recorded that WorldState step: what was sent before is in the bag, however far behind the
-recorder ran (a signal instead closes the bag with what it has taken so far).
+recorder ran.
 
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     topics (string[]): topics to record; default: every topic of a run
@@ -44,6 +44,7 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 import time
 from collections import Counter
@@ -64,6 +65,7 @@ from tf_common.status import EXIT_FAILURE, EXIT_OK
 from . import bag_io
 
 RELIABILITIES = ('auto', 'reliable', 'best_effort')
+DRAIN_S = 0.3   # after a signal: what is queued by then is still written
 # In auto mode, the V2V topics are read best effort: that matches their writers whether the
 # run's v2v_reliability is best_effort (the default) or reliable.
 AUTO_BEST_EFFORT = (topics.BEACONS, topics.COMMANDS)
@@ -138,6 +140,7 @@ class Recorder(Node):
         self.world_count = 0
         self.closed = False
         self.finish_at: float | None = None
+        self.signal: int | None = None
         self._last_flush = time.monotonic()
         self._last_status = time.monotonic()
         self._t_first: float | None = None
@@ -294,13 +297,15 @@ class Recorder(Node):
         return cb
 
     def finished(self) -> bool:
-        """True once stop_at_step was recorded and the grace time has passed."""
+        """True once a stop (stop_at_step, stop_at_end, a signal) is due and its grace is over."""
         return self.finish_at is not None and time.monotonic() >= self.finish_at
 
     # --- housekeeping -----------------------------------------------------------------------
     def _tick(self) -> None:
         if self.closed:
             return
+        if self.signal is not None and self.finish_at is None:
+            self.finish_at = time.monotonic() + DRAIN_S
         if self.finished():
             resolve(self.done_future, EXIT_OK)
             return
@@ -348,9 +353,15 @@ class Recorder(Node):
         return sorted(k for k, c in self.command_steps.items() if c < full)
 
 
+def _note_signal(node: Recorder, signum: int) -> None:
+    """SIGINT/SIGTERM: finish after DRAIN_S (the timer acts on it, between callbacks)."""
+    node.signal = signum
+
+
 def _close(node: Recorder) -> None:
     """Close the bag and say what it holds (also after a signal)."""
-    why = (f'step {node.last_step} reached' if node.finished() else 'stopped')
+    why = (f'signal {signal.Signals(node.signal).name}' if node.signal is not None
+           else f'step {node.last_step} reached' if node.finished() else 'stopped')
     node.close()
     if node.context.ok():
         node.get_logger().info(f'{why}; bag closed: {node.status()}')
@@ -358,7 +369,8 @@ def _close(node: Recorder) -> None:
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_main('recorder', lambda done: Recorder(done=done), args, on_stop=_close)
+    return run_main('recorder', lambda done: Recorder(done=done), args, on_stop=_close,
+                    on_signal=_note_signal)
 
 
 if __name__ == '__main__':

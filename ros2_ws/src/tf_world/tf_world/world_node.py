@@ -179,7 +179,7 @@ class WorldNode(Node):
         self.pub_state = self.create_publisher(WorldState, topics.WORLD_STATE,
                                                qos.WORLD_STATE_WRITER)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK_WRITER)
-        # raw=True: commands are read from their bytes (tf_world.cdr, ~1 us instead of
+        # raw=True: commands are read from their bytes (tf_common.cdr, ~1 us instead of
         # ~18 us each), or by rclpy's deserialize_message when the decoder's self-check fails.
         self.fast_decode = cdr.self_check()
         self.sub_cmd = self.create_subscription(AccelCommand, topics.COMMANDS,
@@ -299,7 +299,7 @@ class WorldNode(Node):
         """Run fn; an unexpected exception fails the run (callbacks must never raise)."""
         try:
             fn(*args)
-        except Exception as err:  # noqa: BLE001 - see tf_world.runtime
+        except Exception as err:  # noqa: BLE001 - see tf_common.runtime
             if not self.context.ok():
                 return            # shutting down (SIGINT/SIGTERM) while publishing
             self._fail(f'internal error: {type(err).__name__}: {err}')
