@@ -53,6 +53,7 @@ services:
       -p first_id:=0 -p count:=75
       -p scenario:=${TF_SCENARIO:-nominal_nudging} -p family:=${TF_FAMILY:-paper}
       -p v2v_reliability:=${TF_V2V:-best_effort} -p use_sim_time:=true
+      -p frame_timeout_s:=240.0
 
   vehicles_b:
     <<: *ros
@@ -61,6 +62,7 @@ services:
       -p first_id:=75 -p count:=75
       -p scenario:=${TF_SCENARIO:-nominal_nudging} -p family:=${TF_FAMILY:-paper}
       -p v2v_reliability:=${TF_V2V:-best_effort} -p use_sim_time:=true
+      -p frame_timeout_s:=240.0
 
   markers:
     <<: *ros

@@ -113,8 +113,8 @@ class RunWatch:
         silent = time.monotonic() - self.last_frame
         if self.done.done() or silent < self.timeout_s:
             return
-        where = ('since the first frame arrived' if self.joined_at is None
-                 else 'since the last one')
+        where = ('since the node started' if self.joined_at is None
+                 else f'since the last one (the run joined at step {self.joined_at})')
         self.node.get_logger().error(
             f'no BeaconFrame for {self.timeout_s:g} s {where} (frame_timeout_s): is the world '
             'running, with the same ROS_DOMAIN_ID and v2v_reliability? Exiting')
