@@ -1,8 +1,9 @@
 """scripts/launch_ring.sh end to end: real world, metrics and vehicle-host processes.
 
 A distributed run reproduces the batch engine's trajectories bit for bit (every vehicle,
-every step) and its flow exactly (the same detector crossings); bad parameters, duplicate
-and unknown vehicle ids fail with clear errors; SIGTERM or SIGINT stops every process it started.
+every step; the paper and authors2019 families) and its flow exactly (the same detector
+crossings); bad parameters, duplicate and unknown vehicle ids fail with clear errors;
+SIGTERM or SIGINT stops every process it started.
 """
 
 from __future__ import annotations
@@ -34,14 +35,15 @@ def read_row(path) -> dict:
         return next(csv.DictReader(fh))
 
 
-def test_distributed_run_equals_the_batch_engine_bit_for_bit(launch, tmp_path):
-    n, steps, seed = 40, 300, 3
+@pytest.mark.parametrize('family, steps', [('paper', 300), ('authors2019', 100)])
+def test_distributed_run_equals_the_batch_engine_bit_for_bit(launch, tmp_path, family, steps):
+    n, seed = 40, 3
     npz, result = tmp_path / 'traj.npz', tmp_path / 'point.csv'
     proc = launch('--vehicles', str(n), '--steps', str(steps), '--seed', str(seed),
-                  '--processes', '3', '--scenario', 'nominal_nudging', '--dump-npz', str(npz),
-                  '--result', str(result))
+                  '--processes', '3', '--scenario', 'nominal_nudging', '--family', family,
+                  '--dump-npz', str(npz), '--result', str(result))
     assert proc.returncode == 0, proc.stdout
-    ref = run(load_scenario('nominal_nudging'), n, seed, steps=steps, record=True)
+    ref = run(load_scenario('nominal_nudging', family), n, seed, steps=steps, record=True)
     got = np.load(npz)
     for k in ('x', 'y', 'vx', 'vy', 'fx', 'fy'):
         assert got[k].shape == (steps + 1, n)
