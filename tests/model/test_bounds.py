@@ -1,7 +1,7 @@
 """Bounds of 4.F (bounds.py) and the safety layer's bounds (safety_layer.py).
 
-Road boundary: derived eq. (10) (SPEC slip 3). A state (d, v) with v the speed towards the
-boundary is safe iff v <= sqrt(2 u d).
+Road boundary: derived eq. (10) (slip 3 of docs/model.md). A state (d, v) with v the speed
+towards the boundary is safe iff v <= sqrt(2 u d).
 """
 
 from __future__ import annotations

@@ -16,7 +16,8 @@ FIELDS = ('x', 'y', 'vx', 'vy', 'fx', 'fy')
 
 
 def test_advance_hand_computed():
-    """4.G with SPEC slip 1: x' = x + v_x T + f_x T^2 / 2 (mod L), v_x' = v_x + f_x T."""
+    """4.G with slip 1 of docs/model.md: x' = x + v_x T + f_x T^2 / 2 (mod L),
+    v_x' = v_x + f_x T."""
     state = make_state([10.0, 999.0], [5.0, 2.0], vx=[20.0, 10.0], vy=[0.5, -1.0])
     new = advance(state, np.array([2.0, -4.5]), np.array([-1.0, 1.5]), 0.2, 1000.0)
     np.testing.assert_allclose(new.x, [14.04, 0.91])           # 999 + 2 - 0.09 = 1000.91

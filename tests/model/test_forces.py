@@ -182,7 +182,7 @@ def test_leader_bound_hand_computed():
 def test_leader_bound_partial_lambda():
     """Same pair with j laterally off-set into the ramp: v_{i;y} = 1 gives L_y = 0.25,
     and dy = 1.925 gives H_y = 1 - (1.925 - 1.8) / 0.25 = 0.5, so Pi = 0.5,
-    |f_x^rp| = 0.5 * 12 / hypot(12, dy), lambda = |f_x^rp|^0.25 (SPEC slip 5) and
+    |f_x^rp| = 0.5 * 12 / hypot(12, dy), lambda = |f_x^rp|^0.25 (slip 5 of docs/model.md) and
     v_hat = min(7.5 / 0.65, 10) = 10."""
     dy = 1.925
     state = make_state([0.0, 12.0], [5.0, 5.0 + dy], vx=[20.0, 10.0], vy=[1.0, 0.0],

@@ -28,7 +28,7 @@ H_POINTS = [
     (100.0, 2.0, 1.0, 4.0, 0.0),
 ]
 
-# Zero ramp widths are steps (SPEC slip 6): 1 on the closed flat part, 0 outside.
+# Zero ramp widths are steps (slip 6 of docs/model.md): 1 on the closed flat part, 0 outside.
 STEP_POINTS = [
     (-2.0, 0.0, 2.0, 0.0, 1.0),
     (0.0, 0.0, 2.0, 0.0, 1.0),
@@ -136,7 +136,7 @@ def test_potential_fig6_cross_sections_support():
     np.testing.assert_array_equal(py == 1.0, np.abs(ys) <= 2.0)
 
 
-# Parameters of 4.G / SPEC: T^x = 0.65 s, T^y = 0.25 s, omega = 0.3, c_x^ca = 5.0.
+# Parameters of 4.G: T^x = 0.65 s, T^y = 0.25 s, omega = 0.3, c_x^ca = 5.0.
 TX, TY, OMEGA, CX = 0.65, 0.25, 0.3, 5.0
 
 

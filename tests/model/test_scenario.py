@@ -1,5 +1,5 @@
 """Initial state of Section 4.G (scenario.py): no overlaps, on the road, v_d, Table 1
-classes, zones (SPEC slip 4 and the open points), and n that cannot fit."""
+classes, zones (slip 4 and the decisions of docs/model.md), and n that cannot fit."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def test_all_six_classes_are_drawn():
 
 
 def test_three_zones_on_the_10_2_m_road():
-    """SPEC slip 4: zones centred at 1.7, 5.1, 8.5 m; y(0) = y_l + phi, |phi| <= 0.5;
+    """slip 4 of docs/model.md: zones centred at 1.7, 5.1, 8.5 m; y(0) = y_l + phi, |phi| <= 0.5;
     the n vehicles equally divided (counts differ by at most 1)."""
     centres = np.array([1.7, 5.1, 8.5])
     for n in (50, 151, 450):
@@ -94,7 +94,7 @@ def test_zone_layout_10_2_m():
 
 def test_zones_increase_when_n_is_large_on_the_widened_road():
     """600 vehicles on the 11.9 m road: more than three zones, spread evenly over the
-    width, every vehicle fully on the road (SPEC open points)."""
+    width, every vehicle fully on the road (docs/model.md, decisions)."""
     scenario = load_scenario('nominal_widened')
     z, jitter = zone_layout(scenario, 600)
     assert z > 3

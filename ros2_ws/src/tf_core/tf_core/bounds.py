@@ -1,6 +1,6 @@
 """The bounds of Section 4.F, and the order in which they win when they conflict.
 
-Precedence (SPEC: safety wins over comfort):
+Precedence (ours, the paper leaves it open: safety wins over comfort):
 
 * longitudinal: the force is clipped to the technical range [u_x^b-, u_x^b+]; then the
   upper bounds apply (car-following leader bound zeta_j* of eqs. (11)-(12), speed cap
@@ -9,9 +9,10 @@ Precedence (SPEC: safety wins over comfort):
   the braking limit therefore brakes at the limit (the safety layer exists for that case).
 * lateral: the lateral-speed cap of eq. (14) first (comfort), then the technical range
   |f_y| <= u_y^b (it wins over (14)), last the road-boundary bounds of eq. (10) (derived
-  form, SPEC slip 3), which win over everything. From any safe state the road bounds lie in
-  [-u_y^b, u_y^b] (property-tested), so the result is technically feasible too. The safety
-  layer's side-by-side bounds rank just below the road bounds.
+  form, slip 3 of docs/model.md), which win over everything. From any safe state the road
+  bounds lie in [-u_y^b, u_y^b] (property-tested), so the result is technically feasible
+  too. The safety layer's side-by-side bounds rank just below the road bounds. The
+  authors' code's order (``bound_order='authors2019'``) is in :func:`bound_lateral`.
 
 Eq. (14) as printed has a sign slip in its lower bound, -(beta v_x - v_y)/T; the text says
 the lateral speed must stay within beta v_x "in either direction", which is
@@ -32,7 +33,7 @@ def boundary_accel_limit(distance: np.ndarray, speed: np.ndarray, u: float,
                          time_step: float) -> np.ndarray:
     """Largest acceleration towards a boundary that keeps the next state safe, m/s^2.
 
-    Derived form of eq. (10) (SPEC slip 3): a state (d, v) with v the speed towards the
+    Derived form of eq. (10) (slip 3 of docs/model.md): a state (d, v) with v the speed towards the
     boundary is safe iff v <= sqrt(2 u d); requiring it at t + T gives
     a <= 0.5 (-(u + 2v/T) + sqrt(u^2 - 4 u v / T + 8 u d / T^2)).
     Where the root's argument is negative, or the limit is below -u (unsafe states, never

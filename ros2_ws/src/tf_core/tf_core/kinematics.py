@@ -1,4 +1,4 @@
-"""Vehicle kinematics of Section 4.G on the ring (with SPEC slip 1 fixed)."""
+"""Vehicle kinematics of Section 4.G on the ring (with slip 1 of docs/model.md fixed)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ def advance(state: VehicleState, fx: np.ndarray, fy: np.ndarray, time_step: floa
     """The state one step later under constant accelerations (fx, fy) for T seconds.
 
     x(t+T) = x + vx T + 0.5 fx T^2 (mod L), y(t+T) = y + vy T + 0.5 fy T^2,
-    vx(t+T) = vx + fx T (SPEC slip 1), vy(t+T) = vy + fy T (Section 4.G).
+    vx(t+T) = vx + fx T (slip 1 of docs/model.md), vy(t+T) = vy + fy T (Section 4.G).
 
     Args:
         state: the vehicles at t.

@@ -97,8 +97,8 @@ def strongest(strength: np.ndarray, ids: np.ndarray, valid: np.ndarray,
     """Columns of the (at most) k strongest candidates per row, strongest first.
 
     Only candidates with strength > 0 are chosen. Ties are broken by the smaller vehicle id,
-    so the choice depends on the candidates alone, never on the window's layout (SPEC:
-    tie-breaking of "the strongest influence").
+    so the choice depends on the candidates alone, never on the window's layout (the paper
+    leaves the tie-breaking of "the strongest influence" open).
 
     Args:
         strength: (E, m) potential magnitudes in [0, 1].

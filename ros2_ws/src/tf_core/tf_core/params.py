@@ -78,7 +78,7 @@ class Strategy:
 
     Attributes:
         c_x_ca: c_x^ca of eq. (1), m/s^2; also the deceleration in D_x (4.D). Left open by
-            the paper; default 5.0, the authors' 2019 code for the nudging runs (SPEC).
+            the paper; default 5.0, the authors' 2019 code for the nudging runs.
         c_y_ca: c_y^ca of eq. (2), m/s^2. Left open; default 1.0 as in the authors' code.
         gamma_x: nudging weight gamma_x of eq. (1), in [0, 1].
         gamma_y: nudging weight gamma_y of eq. (2), in [0, 1].
@@ -87,7 +87,7 @@ class Strategy:
         time_gap_x: T^x of L_x = v_x T^x (4.D), s. Paper: 0.65 s.
         time_gap_y: T^y of L_y = |dv_y| T^y (4.D), s. Paper: 0.25 s.
         omega: omega of D_x (4.D), in [0, 1]. Paper: 0.3.
-        eta: exponent of lambda = |f_x^rp|^eta (4.F, SPEC slip 5). Paper: 0.25.
+        eta: exponent of lambda = |f_x^rp|^eta (4.F, slip 5 of docs/model.md). Paper: 0.25.
         alpha: speed cap (1 + alpha) v_d of eq. (13). Paper: 0.2.
         beta: lateral speed cap |v_y| <= beta v_x of eq. (14), in (0, 1]. Paper: 0.3.
         ux_min: u_x^b-, most negative longitudinal acceleration, m/s^2. Paper: -4.5.
@@ -97,7 +97,7 @@ class Strategy:
             (backward) ring distance repel (nudge). Left open; default 450 m as in the
             authors' code. Must be < L/2 so that no vehicle is both ahead and behind.
         safety_layer: False runs the strategy exactly as the paper writes it (with the
-            slips of SPEC resolved); True adds the documented safety layer of
+            slips of docs/model.md resolved); True adds the documented safety layer of
             :mod:`tf_core.safety_layer` (see README). With the layer on, the road bound is
             always the text's (``boundary_speed_factor`` 1, ``bound_order``
             ``safety_first``): the layer's argument needs the exact bound of eq. (10) and
@@ -204,7 +204,7 @@ VEHICLE_CLASSES: tuple[tuple[float, float], ...] = (
 
 @dataclass(frozen=True)
 class Placement:
-    """Initial placement of Section 4.G (SPEC slip 4 and the open points).
+    """Initial placement of Section 4.G (slip 4 and the decisions of docs/model.md).
 
     Attributes:
         zone_width: lateral width of one initial zone ("lane"), m. The number of zones is

@@ -17,7 +17,7 @@ def ramp_hat(delta: np.ndarray, d_rise: np.ndarray, d_flat: np.ndarray,
 
     H rises linearly from 0 to 1 on [-d_flat - d_rise, -d_flat], is 1 on [-d_flat, d_flat]
     and falls linearly to 0 on [d_flat, d_flat + d_fall]. A zero ramp width is a step
-    (SPEC slip 6): H = 1 on the closed flat part and 0 outside; no division by zero.
+    (slip 6 of docs/model.md): H = 1 on the closed flat part and 0 outside; no division by zero.
     Ramps below ``MIN_RAMP`` count as zero.
 
     Args:

@@ -18,7 +18,7 @@ Side-by-side vehicles need a lateral counterpart, which the paper's bounds lack 
 every pair that overlaps longitudinally, or could within the guard horizon, the lateral gap
 between them is split in proportion to the two vehicles' lateral stopping distances
 v^2 / (2 u_y^b) (the same split seen from both sides), and each vehicle treats its share as
-a road boundary, with the road-boundary bound of eq. (10) (SPEC slip 3). While the pair
+a road boundary, with the road-boundary bound of eq. (10) (slip 3 of docs/model.md). While the pair
 keeps sum of stopping distances <= gap, both can always stop laterally before touching.
 """
 

@@ -3,10 +3,11 @@
 Every draw comes from one ``numpy.random.Generator`` seeded with the run's seed, in a fixed
 order, so a (scenario, n, seed) triple always yields the same vehicles.
 
-Zones (SPEC slip 4 and the open points): z zones of equal width W / z, centred at
-W (l - 1/2) / z, l = 1..z (1.7, 5.1, 8.5 m on the 10.2 m road). z starts at
-floor(W / zone_width), the whole "lanes" the road holds (3 on 10.2 m and on 11.9 m), and grows while one zone's vehicles (longest class plus the minimum
-gap each) cannot fit in the ring length. The lateral jitter is shrunk to
+Zones (slip 4 and the decisions of docs/model.md): z zones of equal width W / z, centred
+at W (l - 1/2) / z, l = 1..z (1.7, 5.1, 8.5 m on the 10.2 m road). z starts at
+floor(W / zone_width), the whole "lanes" the road holds (3 on 10.2 m and on 11.9 m), and
+grows while one zone's vehicles (longest class plus the minimum gap each) cannot fit in
+the ring length. The lateral jitter is shrunk to
 (W / z - w_max) / 2 when zones get so narrow that neighbours could overlap, so vehicles of
 different zones never overlap and every vehicle is fully on the road. If even the largest
 number of zones that keeps that true cannot hold n vehicles, the scenario is refused.

@@ -1,6 +1,6 @@
-# Scenario presets of the experiment (paper Section 4.G, SPEC's table).
+# Scenario presets of the experiment (paper Section 4.G).
 # Each entry overrides the defaults of tf_core.params (groups: strategy, road, placement,
-# measurement). Family "paper" follows SPEC, including the authors' per-scenario c_x_ca
+# measurement). Family "paper" follows the text, including the authors' per-scenario c_x_ca
 # (3.0 without nudging, 5.0 with); family "common_cx" uses one c_x_ca = 5.0 for all four,
 # so that the difference between the FDs is nudging (and width) alone.
 families:
