@@ -5,16 +5,16 @@ PY := python
 SEEDS ?= 1 2
 JOBS ?= $(shell nproc)
 
-.PHONY: setup run ablation quick test bench help
+.PHONY: setup run ablation baseline quick test bench help
 
 help:
-	@echo "make run    - the main job: the four FDs as the authors ran them, with our safety"
-	@echo "              layer (results/), and the comparisons in results/*/"
+	@echo "make run      - the main job: the four FDs as the authors ran them, with our safety"
+	@echo "                layer (results/), and the comparisons in results/*/"
 	@echo "make ablation - which differences of the authors' code carry the published FDs"
-	@echo "make quick  - smoke run of the FD sweep (under a minute; results/quick/)"
-	@echo "make test   - the test suite (setup included)"
-	@echo "make bench  - benchmarks (batch engine speed, full sweep wall time)"
 	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/)"
+	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
+	@echo "make test     - the test suite (setup included)"
+	@echo "make bench    - benchmarks (batch engine speed, full sweep wall time)"
 
 setup:
 	@bash scripts/setup.sh
@@ -41,7 +41,8 @@ ablation: setup
 		--jobs $(JOBS) --out results/ablation/widened_11.9
 
 quick: setup
-	@$(ENV) && $(PY) -m tf_core.experiment --quick --jobs $(JOBS) --out results/quick
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --quick --jobs $(JOBS) \
+		--out results/quick
 
 test: setup
 	@$(ENV) && bash scripts/run_tests.sh
@@ -49,6 +50,5 @@ test: setup
 bench: setup
 	@$(ENV) && $(PY) benchmarks/bench_engine.py
 
-.PHONY: baseline
 baseline: setup
 	@$(ENV) && $(PY) -m tf_core.baseline --out results/baseline --seeds $(SEEDS) --jobs $(JOBS)
