@@ -357,8 +357,21 @@ for ((h = 0; h < PROCESSES; h++)); do
 done
 for v in "${EXTRA_VEHICLES[@]}"; do
   start_node vehicle "vehicle_$v" tf_vehicle vehicle --ros-args -p "vehicle_id:=$v" \
-    -p use_sim_time:=true -p "frame_timeout_s:=$FRAME_TIMEOUT" "${COMMON[@]}" || fail "cannot start vehicle $v"
+    -p use_sim_time:=true -p "frame_timeout_s:=$FRAME_TIMEOUT" "${COMMON[@]}" \
+    || fail "cannot start vehicle $v"
 done
+
+world_exit_first() {  # a vehicle failed: if the world failed the run, it is the cause
+  local i t_end=$((SECONDS + 5))
+  for i in "${!NODE_PIDS[@]}"; do
+    [ "${NODE_ROLES[$i]}" = world ] || continue
+    while running "${NODE_PIDS[$i]}" && [ $SECONDS -lt $t_end ]; do sleep 0.1; done
+    running "${NODE_PIDS[$i]}" && return 0
+    wait "${NODE_PIDS[$i]}"; NODE_RC[$i]=$?
+    [ "${NODE_RC[$i]}" = 0 ] \
+      || fail "world exited with status ${NODE_RC[$i]} (see $LOG_DIR/world.log)"
+  done
+}
 
 # --- wait for the run ------------------------------------------------------------------
 WORLD_RC=""
@@ -374,8 +387,9 @@ while [ -z "$WORLD_RC" ]; do
                LOST_VEHICLES[$i]=1
                log "WARNING: $name was killed (status $rc): the world falls back, then" \
                    "drops its vehicles (lock-step policy); the run goes on"
-             else
-               [ "$rc" = 0 ] || fail "$name exited with status $rc"  # 0: final frame
+             elif [ "$rc" != 0 ]; then
+               world_exit_first    # vehicles exit 1 on the world's RunEvent FAILED
+               fail "$name exited with status $rc"
              fi ;;
     *) [ "$rc" = 0 ] || fail "$name exited with status $rc"
        log "note: $name exited before the world ended" ;;
