@@ -177,6 +177,13 @@ def test_lateral_spread_tells_lanes_from_a_uniform_spread():
     a, b = lateral_spread(lanes, 10.2, 0.34), lateral_spread(uniform, 10.2, 0.34)
     assert a['near_centre_share'] == 1.0
     assert b['near_centre_share'] == pytest.approx(0.5, abs=0.05)
+    assert (a['streams'], b['streams']) == (3, 1)
+    assert a['occupied_width_share'] < 0.3 < 0.9 < b['occupied_width_share']
+    # Four lanes that are not ours: few samples near our centres, still four streams.
+    four = np.tile([1.2, 3.8, 6.4, 9.0], (100, 5)) + rng.uniform(-0.2, 0.2, (100, 20))
+    c = lateral_spread(four, 10.2, 0.34)
+    assert c['streams'] == 4
+    assert c['near_centre_share'] < 0.6
     assert sum(s for _, _, s in a['hist']) == pytest.approx(1.0)
     assert len(a['hist']) == 30
     still = np.tile([1.7, 5.1], (50, 1))

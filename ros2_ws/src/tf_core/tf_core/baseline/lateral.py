@@ -1,14 +1,21 @@
 """How lane-free a run is: the spread of the vehicles' lateral positions over a window.
 
-A road of width W is split into three 3.4 m "lanes" (our initial zones). Three numbers
-summarise a (steps, n) array of lateral positions y (m from the right road edge):
+Our initial zones split a road of width W into three 3.4 m "lanes". From a (steps, n) array
+of lateral positions y (m from the right road edge) and its histogram (bins of ``bin_width``
+across [0, W]):
 
 - ``lateral_std_m``: standard deviation of all samples (2.78 m for equal numbers on the
   three zone centres, 2.48 m for centres uniform over [0.9, 9.3] m: alone it cannot tell
   lanes from none);
-- ``near_centre_share``: share of samples within a quarter zone (0.85 m) of a zone centre:
-  1 for vehicles on three lane centres (our t = 0: every vehicle is within 0.5 m of one),
-  0.5 for vehicles spread uniformly across the road;
+- ``near_centre_share``: share of samples within a quarter zone (0.85 m) of one of our
+  three zone centres: 1 for traffic that keeps our three lanes (every vehicle is within
+  0.5 m of one at t = 0), 0.5 for a uniform spread, and also about 0.5 for traffic in
+  other lanes than ours;
+- ``streams`` and ``occupied_width_share``: a bin is occupied when it holds more than a
+  quarter of the share it would hold under a uniform spread (0.25 / bins); ``streams`` is
+  the number of runs of consecutive occupied bins (k for traffic in k lanes of any width,
+  1 for traffic that fills the road), ``occupied_width_share`` the share of bins occupied
+  (small for lanes, ~1 for a uniform spread);
 - ``mean_vehicle_range_m``: mean over vehicles of max(y) - min(y) in the window, how far a
   vehicle moves sideways at all.
 
@@ -24,18 +31,20 @@ import sys
 import numpy as np
 
 ZONES = 3
+# A histogram bin is occupied above this fraction of the uniform share 1 / bins.
+OCCUPIED_FRACTION = 0.25
 
 
 def lateral_spread(y: np.ndarray, road_width: float, bin_width: float) -> dict:
-    """The three numbers of the module doc and the histogram of y.
+    """The measures of the module doc and the histogram of y.
 
     Args:
         y: (steps, n) lateral positions in m from the right road edge.
         road_width: W in m.
         bin_width: width in m of the histogram bins across [0, W].
 
-    Returns a dict with lateral_std_m, near_centre_share, mean_vehicle_range_m, and
-    ``hist``: a list of (y_low_m, y_high_m, share of samples).
+    Returns a dict with lateral_std_m, near_centre_share, streams, occupied_width_share,
+    mean_vehicle_range_m, and ``hist``: a list of (y_low_m, y_high_m, share of samples).
     """
     zone = road_width / ZONES
     centres = zone * (np.arange(ZONES) + 0.5)
@@ -45,9 +54,18 @@ def lateral_spread(y: np.ndarray, road_width: float, bin_width: float) -> dict:
     shares = counts / max(1, y.size)
     return {'lateral_std_m': float(np.std(y)),
             'near_centre_share': float(np.mean(distance <= 0.25 * zone)),
+            **stream_measures(shares),
             'mean_vehicle_range_m': float(np.mean(np.ptp(y, axis=0))),
             'hist': [(float(lo), float(hi), float(s))
                      for lo, hi, s in zip(edges[:-1], edges[1:], shares)]}
+
+
+def stream_measures(shares: np.ndarray) -> dict:
+    """streams and occupied_width_share (module doc) of a histogram's shares (sum 1)."""
+    occupied = np.asarray(shares) > OCCUPIED_FRACTION / len(shares)
+    starts = occupied & ~np.concatenate([[False], occupied[:-1]])
+    return {'streams': int(np.count_nonzero(starts)),
+            'occupied_width_share': float(np.mean(occupied))}
 
 
 def ours(scenario: str, n: int, seed: int, window: int, family: str = 'paper') -> dict:
@@ -74,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     s = ours(a.scenario, a.n, a.seed, a.window, a.family)
     print(f'{a.scenario} n={a.n} seed={a.seed}, last {a.window} steps: lateral std '
           f'{s["lateral_std_m"]:.2f} m, share within 0.85 m of a zone centre '
-          f'{s["near_centre_share"]:.3f}, mean per-vehicle lateral range '
+          f'{s["near_centre_share"]:.3f}, {s["streams"]} stream(s) over '
+          f'{s["occupied_width_share"]:.0%} of the width, mean per-vehicle lateral range '
           f'{s["mean_vehicle_range_m"]:.2f} m')
     return 0
 

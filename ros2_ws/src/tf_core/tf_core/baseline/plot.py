@@ -33,7 +33,8 @@ SUMO_STYLE = {m.name: (colour, ls, f'SUMO {"sublane (1 lane of 10.2 m), " if m.s
                                    f'{m.car_following}, tau {m.tau} s')
               for m, (colour, ls) in zip(MODELS, LINES)}
 NUMERIC = ('n', 'seed', 'density_veh_km', 'flow_veh_h', 'y_low_m', 'y_high_m', 'share',
-           'lateral_std_m', 'near_centre_share', 'mean_vehicle_range_m')
+           'lateral_std_m', 'near_centre_share', 'streams', 'occupied_width_share',
+           'mean_vehicle_range_m')
 
 
 def read_rows(path: str) -> list[dict]:
@@ -76,8 +77,9 @@ def plot_compare(rows: list[dict], lateral: list[dict], ours_csv: str | None,
         ours = read_rows(ours_csv)
         for s in sorted({r['scenario'] for r in ours}, key=list(STYLE).index):
             colour, marker, label = STYLE[s]
+            family = next(r['family'] for r in ours if r['scenario'] == s)
             ax.plot(*mean_curve(ours, s), color=colour, marker=marker, ms=4, lw=1.4,
-                    label=f'ours: {label}')
+                    label=f'ours ({family}): {label}')
     for s, points in published_fd().items():
         colour, marker, label = STYLE[s]
         ax.plot(*zip(*points), color=colour, marker=marker, ms=5, mfc='none', lw=0.9,
@@ -121,10 +123,11 @@ def _lateral_panel(ax, lateral: list[dict], hist: list[dict] | None) -> None:
     ax.set_ylabel('share of vehicle-steps')
     ax.set_title(f'SUMO sublane at its capacity (n = {peak:.0f}, seed {at["seed"]:.0f}),\n'
                  f'last window; dashed: our zone centres', fontsize=9)
-    ax.text(0.02, 0.98, f'std {at["lateral_std_m"]:.2f} m\n'
-            f'within 0.85 m of a centre: {at["near_centre_share"]:.0%}\n'
-            f'mean per-vehicle range {at["mean_vehicle_range_m"]:.2f} m',
-            transform=ax.transAxes, va='top', fontsize=8)
+    ax.text(0.5, 0.98, f'{at["streams"]:.0f} streams over {at["occupied_width_share"]:.0%} '
+            f'of the width\nwithin 0.85 m of a dashed centre: {at["near_centre_share"]:.0%}\n'
+            f'mean per-vehicle lateral range {at["mean_vehicle_range_m"]:.2f} m',
+            transform=ax.transAxes, va='top', ha='center', fontsize=8,
+            bbox={'facecolor': 'white', 'alpha': 0.9, 'lw': 0})
     ax.set_xlim(0, width)
 
 

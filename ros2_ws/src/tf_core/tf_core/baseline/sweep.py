@@ -32,7 +32,8 @@ from .sumo_run import LATERAL_BIN, fits, run_sumo
 
 FAMILY = 'sumo_baseline'
 LATERAL_COLUMNS = ('scenario', 'n', 'seed', 'density_veh_km', 'flow_veh_h', 'lateral_std_m',
-                   'near_centre_share', 'mean_vehicle_range_m')
+                   'near_centre_share', 'streams', 'occupied_width_share',
+                   'mean_vehicle_range_m')
 HIST_COLUMNS = ('scenario', 'n', 'seed', 'y_low_m', 'y_high_m', 'share')
 
 
@@ -162,7 +163,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         prog='python -m tf_core.baseline',
         description='Claim 2 against SUMO: the fundamental diagrams of conventional '
                     'lane-based traffic (and SUMO\'s sublane model) on our 1 km ring, '
-                    'with our vehicles, our detector and K = 6000 steps of 0.2 s.')
+                    'with our vehicles, our detector and K = 6000 steps of 0.2 s.',
+        epilog='Writes fd.csv, fd_summary.csv (the columns of tf_core.experiment\'s), '
+               'sublane_lateral.csv, sublane_lateral_hist.csv, sweep.json (SUMO version, wall '
+               'time, load) and fd_compare.png into --out. Needs SUMO: eclipse-sumo and '
+               'libsumo, pinned in requirements/python.txt. The full sweep (2 seeds) took '
+               'about an hour on a loaded 2-core machine, mostly the sublane model; --quick '
+               'takes under a minute.')
     ap.add_argument('--models', nargs='+', default=model_names(), choices=model_names(),
                     metavar='MODEL', help='baselines to run: ' + ', '.join(model_names())
                     + ' [all]')
