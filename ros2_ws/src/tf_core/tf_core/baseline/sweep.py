@@ -167,9 +167,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         epilog='Writes fd.csv, fd_summary.csv (the columns of tf_core.experiment\'s), '
                'sublane_lateral.csv, sublane_lateral_hist.csv, sweep.json (SUMO version, wall '
                'time, load) and fd_compare.png into --out. Needs SUMO: eclipse-sumo and '
-               'libsumo, pinned in requirements/python.txt. The full sweep (2 seeds) took '
-               'about an hour on a loaded 2-core machine, mostly the sublane model; --quick '
-               'takes under a minute.')
+               'libsumo, pinned in requirements/python.txt. The full sweep with 2 seeds and '
+               '--jobs 2 took 47 min on a loaded 2-core machine, three quarters of it the '
+               'sublane model; --quick takes under a minute.')
     ap.add_argument('--models', nargs='+', default=model_names(), choices=model_names(),
                     metavar='MODEL', help='baselines to run: ' + ', '.join(model_names())
                     + ' [all]')
