@@ -15,7 +15,7 @@ _tf_env() {
   _tf_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
   _tf_venv="$_tf_root/.venv"
   case $- in *u*) _tf_u=1 ;; esac
-  set +u  # gotcha 3: activate and the colcon/ROS setup scripts are not `set -u` safe
+  set +u  # activate and the colcon/ROS setup scripts are not `set -u` safe
 
   if [ "${TF_USE_SYSTEM_ROS:-0}" = 1 ]; then
     if [ ! -f "$_tf_ros" ]; then

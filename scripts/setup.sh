@@ -4,7 +4,7 @@
 #   bash scripts/setup.sh [extra colcon build args]   e.g. --packages-select tf_msgs
 #   source scripts/env.sh                             then run the built nodes
 #
-# Default: ROS 2 Jazzy from PyPI wheels (see shared/ROS2-ON-PIP.md) in <repo>/.venv, which is
+# Default: ROS 2 Jazzy from PyPI wheels (ros-jazzy-* packages) in <repo>/.venv, which is
 # then the ROS prefix; installs requirements/python.txt and requirements/ros.txt.
 #
 # TF_USE_SYSTEM_ROS=1: use a normal ROS install (/opt/ros/jazzy) instead of the wheels. Then
@@ -104,7 +104,7 @@ fi
 # Forget any previously sourced workspace overlay, so that stale prefixes do not leak in.
 unset COLCON_PREFIX_PATH CMAKE_PREFIX_PATH AMENT_PREFIX_PATH
 if [ "$MODE" = ros-wheels ]; then
-  # Gotcha 1: the wheels' CMake export files name the wheel builder's Python include and
+  # The wheels' CMake export files name the wheel builder's Python include and
   # numpy include dirs; point them at this venv's. Idempotent; must follow any reinstall.
   "$VPY" - <<'EOF'
 import pathlib, re, sys, sysconfig
@@ -128,13 +128,13 @@ for f in pathlib.Path(sys.prefix, "share").rglob("*.cmake"):
 print(f"[setup] CMake path fix: {changed} file(s) rewritten" if changed
       else "[setup] CMake path fix: already applied")
 EOF
-  # Gotcha 2: the build needs AMENT_PREFIX_PATH=<venv>. colcon then warns that .venv has no
+  # The build needs AMENT_PREFIX_PATH=<venv>. colcon then warns that .venv has no
   # 'local_setup.*' files: expected and harmless (CMake finds the venv's packages through
   # CMAKE_PREFIX_PATH, set here too).
   export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
   COLCON=("$VENV/bin/colcon")
 else
-  # Gotcha 3: ROS setup scripts are not `set -u` safe.
+  # ROS setup scripts are not `set -u` safe.
   set +u
   # shellcheck disable=SC1090
   source "$ROS_SETUP"
