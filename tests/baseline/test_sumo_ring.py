@@ -22,11 +22,10 @@ from tf_core.baseline.sumo_run import (EDGE_CLEARANCE, PLACEMENT_GAP, clear_edge
 from tf_core.baseline.sweep import Plan, main, next_points
 
 try:
-    SUMO = require_sumo()
+    SUMO, MISSING = require_sumo(), ''
 except SumoMissing as err:
     SUMO, MISSING = None, str(err)
-needs_sumo = pytest.mark.skipif(SUMO is None, reason=f'SUMO not installed: '
-                                f'{MISSING if SUMO is None else ""}')
+needs_sumo = pytest.mark.skipif(SUMO is None, reason=MISSING)
 LANES = model_by_name('sumo_krauss_tau1.0')
 SUBLANE = model_by_name('sumo_sublane_tau0.65')
 
