@@ -5,7 +5,7 @@ of lateral positions y (m from the right road edge) and its histogram (bins of `
 across [0, W]):
 
 - ``lateral_std_m``: standard deviation of all samples (2.78 m for equal numbers on the
-  three zone centres, 2.48 m for centres uniform over [0.9, 9.3] m: alone it cannot tell
+  three zone centres, 2.48 m for centres uniform over [0.8, 9.4] m: alone it cannot tell
   lanes from none);
 - ``near_centre_share``: share of samples within a quarter zone (0.85 m) of one of our
   three zone centres: 1 for traffic that keeps our three lanes (every vehicle is within
