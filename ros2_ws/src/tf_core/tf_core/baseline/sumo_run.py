@@ -132,10 +132,12 @@ def clear_edge_ends(x: np.ndarray, length: np.ndarray, zone: np.ndarray, ring_le
     return out
 
 
-def fits(model: BaselineModel, n: int) -> bool:
-    """Whether n vehicles can be placed on the model's ring at t = 0."""
+def fits(model: BaselineModel, n: int, seeds: list[int]) -> bool:
+    """Whether n vehicles of every seed's draw can be placed on the model's ring at t = 0
+    (clearing the edge ends depends on the draw)."""
     try:
-        initial_vehicles(model, n, 0)
+        for seed in seeds:
+            initial_vehicles(model, n, seed)
     except ParameterError:
         return False
     return True

@@ -119,7 +119,7 @@ def sweep(models: list[str], plan: Plan, seeds: list[int], steps: int, window: i
 
     @lru_cache(maxsize=None)
     def fits_n(name: str, n: int) -> bool:
-        return fits(model_by_name(name), n)
+        return fits(model_by_name(name), n, seeds)
 
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         while True:
