@@ -55,9 +55,13 @@ def test_killed_vehicle_host_falls_back_is_dropped_and_the_run_completes(launch)
     assert all(int(step) in (first + 1, first + 2) for step, _ in drops), drops
     row = next(csv.DictReader(open(result)))
     # the 10 dead vehicles fall back in every step from `first` (some may have answered
-    # step `first` before dying) to K - 1; the metrics node saw every step
+    # step `first` before dying) to K - 1; the metrics node saw every step. On a loaded
+    # machine the live host can miss a step's deadline too: its vehicles' fallbacks are
+    # each logged (ids 0-9 in a fallback line) and counted on top.
+    live = sum(sum(1 for v in ids.split(',') if int(v) < 10) for ids in re.findall(
+        r'step \d+: no command from vehicle ids \[([0-9, ]+)\] after', world))
     fb = int(row['fallback_commands'])
-    assert 10 * (K - first - 1) < fb <= 10 * (K - first), (fb, first)
+    assert 10 * (K - first - 1) < fb - live <= 10 * (K - first), (fb, live, first)
     assert int(row['frame_resends']) >= MAX_RESENDS
     assert row['gap_steps'] == '0' and row['complete'] == 'True'
     assert f'done: {K} steps' in world and f'dropped 10' in world
