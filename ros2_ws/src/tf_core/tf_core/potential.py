@@ -93,7 +93,7 @@ def nudging_aura_authors2019(dx, dy, vx_nudged, vx_nudger, l_nudged, l_nudger, w
     l_x = vx_nudged * time_gap_x
     d_x = 0.5 * vx_nudger ** 2 / c_x_ca + 0.5 * (l_nudged + l_nudger)
     d_y = 0.5 * (w_nudged + w_nudger)
-    return box_aura(dx, dy, l_x, d_x, 0.0 * dy, d_y, margin_x, margin_y, ramp_margin_y)
+    return box_aura(dx, dy, l_x, d_x, 0.0, d_y, margin_x, margin_y, ramp_margin_y)
 
 
 def aura_reach(vx_up, vx_down_min, l_up, l_down_max, time_gap_x: float, omega: float,
