@@ -218,7 +218,8 @@ def record_loss(a: argparse.Namespace) -> int:
         lost = rec['lost']
         cost = 100 * (1 - rec['steps_per_s'] / plain['steps_per_s'])
         print(f"n={n}: {plain['steps_per_s']:.1f} steps/s without --record, "
-              f"{rec['steps_per_s']:.1f} with ({cost:.0f} % slower); bag: {lost['commands_lost']} of {lost['commands_expected']} commands "
+              f"{rec['steps_per_s']:.1f} with ({cost:.0f} % slower); bag: "
+              f"{lost['commands_lost']} of {lost['commands_expected']} commands "
               f"lost, {lost['commands_repeated']} repeated, {lost['world_states_lost']} "
               f"WorldStates lost (load {rec['load_1min'][0]:.1f}->{rec['load_1min'][1]:.1f})")
         report.append({'plain': plain, 'recorded': rec})

@@ -144,7 +144,8 @@ def test_bad_commands_change_nothing_and_are_counted(harness, tmp_path):
     world = harness.add(WorldNode(done=world_done, context=harness.context,
                                   parameter_overrides=params(
                                       vehicles=N, steps=K, seed=SEED, scenario=SCENARIO,
-                                      required_state_readers=['test_states', 'metrics'], startup_repeat_s=0.3)))
+                                      required_state_readers=['test_states', 'metrics'],
+                                      startup_repeat_s=0.3)))
     hosts = [VehicleHost(context=harness.context,
                          cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
                          parameter_overrides=params(first_id=10 * h, count=10,
