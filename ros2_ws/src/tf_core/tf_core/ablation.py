@@ -24,9 +24,10 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-from .experiment import Point, published_summary, run_point
+from .experiment import Point, peak_and_jam, run_point
 from .fd_table import FD_COLUMNS, write_csv
 from .params import difference_names, load_scenario, scenario_names
+from .reference import published_fd
 
 REFERENCE = 'authors2019'
 ABLATION_COLUMNS = ('variant', 'kind', 'difference', 'scenario', 'capacity_veh_h',
@@ -88,6 +89,7 @@ def run_all(points: list[Point], jobs: int) -> dict[Point, dict]:
 
 def table(rows: list[dict]) -> list[dict]:
     """One row per variant and scenario: capacity over the grid (mean of seeds)."""
+    published = {s: peak_and_jam(dict(pts), 0.0)[1] for s, pts in published_fd().items()}
     out = []
     for family, kind, diff in variants():
         for s in scenario_names(family):
@@ -100,8 +102,7 @@ def table(rows: list[dict]) -> list[dict]:
             out.append({'variant': family, 'kind': kind, 'difference': diff, 'scenario': s,
                         'capacity_veh_h': round(mean[crit], 1),
                         'critical_density_veh_km': crit,
-                        'published_capacity_veh_h': published_summary(s, 0.0, 0.0).get(
-                            'published_capacity_veh_h', ''),
+                        'published_capacity_veh_h': published.get(s, ''),
                         'crashes': sum(r['crashes'] for r in mine),
                         'road_exits': sum(r['road_exits'] for r in mine), 'runs': len(mine)})
     ref = {r['scenario']: r['capacity_veh_h'] for r in out if r['variant'] == REFERENCE}

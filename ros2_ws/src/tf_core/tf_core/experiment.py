@@ -71,6 +71,16 @@ def fits(scenario: str, family: str, n: int, seed: int) -> bool:
     return True
 
 
+def peak_and_jam(flows: dict, jam_fraction: float) -> tuple[float, float, list]:
+    """(key of the capacity, the capacity, the keys past it with flow <= jam_fraction x
+    capacity), for ``flows`` mapping n or a density (veh/km) to a flow (veh/h); the peak is
+    the first maximum in key order."""
+    keys = sorted(flows)
+    peak = max(keys, key=flows.__getitem__)
+    capacity = flows[peak]
+    return peak, capacity, [k for k in keys if k > peak and flows[k] <= jam_fraction * capacity]
+
+
 def mean_flow(rows: list[dict], scenario: str, n: int) -> float:
     vals = [r['flow_veh_h'] for r in rows if r['scenario'] == scenario and r['n'] == n]
     return sum(vals) / len(vals)
@@ -129,10 +139,8 @@ class Sweep:
         ns = sorted(n for (s, n) in self.count if s == scenario)
         if any((scenario, n) not in self.done for n in ns):
             return
-        flows = {n: mean_flow(self.rows, scenario, n) for n in ns}
-        capacity = max(flows.values())
-        peak = max(flows, key=flows.get)
-        jam = [n for n in ns if n > peak and flows[n] <= a.jam_fraction * capacity]
+        peak, _, jam = peak_and_jam({n: mean_flow(self.rows, scenario, n) for n in ns},
+                                    a.jam_fraction)
         if not jam and a.extend:
             last = ns[-1]
             for extra in (last + a.grid_step, last + 2 * a.grid_step):
@@ -171,9 +179,7 @@ def summarise(rows: list[dict], scenarios: list[str], jam_fraction: float) -> li
         ns = sorted({r['n'] for r in mine})
         flows = {n: mean_flow(rows, s, n) for n in ns}
         dens = {n: next(r['density_veh_km'] for r in mine if r['n'] == n) for n in ns}
-        peak = max(flows, key=flows.get)
-        capacity = flows[peak]
-        jam = [n for n in ns if n > peak and flows[n] <= jam_fraction * capacity]
+        peak, capacity, jam = peak_and_jam(flows, jam_fraction)
         plateau = [dens[n] for n in ns if flows[n] >= PLATEAU_FRACTION * capacity]
         out.append({'scenario': s, 'capacity_veh_h': round(capacity, 1),
                     'plateau_min_veh_km': min(plateau), 'plateau_max_veh_km': max(plateau),
@@ -193,13 +199,11 @@ def published_summary(scenario: str, capacity: float, jam_fraction: float) -> di
     points = published_fd().get(scenario)
     if not points:
         return {}
-    dens, flow = zip(*points)
-    peak = max(range(len(flow)), key=flow.__getitem__)
-    jam = [d for d, f in points[peak + 1:] if f <= jam_fraction * flow[peak]]
-    return {'published_capacity_veh_h': flow[peak],
-            'published_critical_density_veh_km': dens[peak],
+    peak, published, jam = peak_and_jam(dict(points), jam_fraction)
+    return {'published_capacity_veh_h': published,
+            'published_critical_density_veh_km': peak,
             'published_max_density_veh_km': jam[0] if jam else '',
-            'capacity_diff_pct': round(100.0 * (capacity / flow[peak] - 1.0), 1)}
+            'capacity_diff_pct': round(100.0 * (capacity / published - 1.0), 1)}
 
 
 def versus_published(rows: list[dict], scenarios: list[str]) -> list[dict]:
