@@ -23,7 +23,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Callable
 
-from ..experiment import FD_COLUMNS, SUMMARY_COLUMNS, mean_flow, summarise, write_csv
+from ..experiment import mean_flow, peak_and_jam, summarise
+from ..fd_table import FD_COLUMNS, SUMMARY_COLUMNS, write_csv
 from ..params import Measurement
 from . import SumoMissing, require_sumo
 from .lateral import lateral_spread
@@ -75,15 +76,13 @@ def next_points(flows: dict[int, float], plan: Plan, fits_n: Callable[[int], boo
     """The n still to simulate for one model, given its mean flow at every n done so far."""
     if not flows:
         return [n for n in plan.grid if fits_n(n)]
-    peak = max(flows, key=flows.get)
+    peak, _, jam = peak_and_jam(flows, plan.jam_fraction)
     wanted: set[int] = set()
     if plan.refine:
         wanted |= set(range(peak - plan.refine_span, peak + plan.refine_span + 1,
                             plan.refine_step))
     last = max(flows)
-    back_to_zero = any(n > peak and f <= plan.jam_fraction * flows[peak]
-                       for n, f in flows.items())
-    if plan.extend and not back_to_zero:
+    if plan.extend and not jam:
         # The largest n up to one grid step further that still fits (the ring fills up).
         further = [n for n in range(last + plan.grid_step, last, -plan.refine_step)
                    if fits_n(n)]
