@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -16,10 +17,23 @@ def crossings(x_old: np.ndarray, x_new: np.ndarray, detector_x: float,
     """Vehicles passing the detector between two steps: x_old < x_det <= x_new on the ring.
 
     The displacement is (x_new - x_old) mod L (vehicles never reverse and move < L a step).
+    Positions x_old, x_new: (n,), m.
     """
-    moved = np.mod(x_new - x_old, road_length)
-    ahead = np.mod(detector_x - x_old, road_length)
-    return int(np.count_nonzero((ahead > 0.0) & (ahead <= moved)))
+    f = np.float64
+    return int(_crossings(np.ascontiguousarray(x_old, dtype=f),
+                          np.ascontiguousarray(x_new, dtype=f), float(detector_x),
+                          float(road_length)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _crossings(x_old, x_new, detector_x, road_length):
+    count = 0
+    for i in range(x_old.size):
+        moved = (x_new[i] - x_old[i]) % road_length
+        ahead = (detector_x - x_old[i]) % road_length
+        if ahead > 0.0 and ahead <= moved:
+            count += 1
+    return count
 
 
 @dataclass
@@ -48,6 +62,10 @@ class FlowWindow:
         self.crossings += crossings(x_old, x_new, self.detector_x, self.road_length)
         self.speed_sum += float(np.mean(vx_new))
         self.samples += 1
+
+    def on_step(self, k: int, old, commands, new, ring) -> None:
+        """The observer of :mod:`tf_core.engine`: the transition into step k."""
+        self.observe(k, old.x, new.x, new.vx)
 
     @property
     def density_veh_km(self) -> float:

@@ -1,20 +1,42 @@
-"""The in-process batch engine: one run of a scenario, every vehicle stepped at once."""
+"""The simulation core and the in-process batch engine.
+
+In the style of JAX-MD's ``init_fn`` / ``apply_fn``, a run is made of pure pieces:
+
+* :func:`init` ``(scenario, n, seed) -> state``: the initial placement of 4.G;
+* the strategy, ``evaluate(state, ego=None, ring=None) -> Commands``: the compiled kernel
+  (:func:`tf_core.kernel.accelerations_fn`) that the CAV nodes call too;
+* :func:`step` ``(state, commands, scenario) -> state``: the kinematics of 4.G;
+* observers that consume steps, ``on_step(k, old, commands, new, ring)``: the exact
+  :class:`tf_core.safety.SafetyMonitor`, the :class:`tf_core.detector.FlowWindow` and a
+  :class:`Recorder`.
+
+:func:`run` is the one step loop over them; the world node, which cannot loop (it waits
+for the CAVs' commands), calls :func:`step` and :func:`observe` the same way. The ring
+order of each new state is built once (:class:`tf_core.neighbours.RingOrder`) and serves
+the observers of that step and the strategy's next evaluation.
+"""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Iterable, Protocol
 
 import numpy as np
 
 from .detector import FlowWindow
+from .kernel import accelerations_fn
 from .kinematics import advance
+from .neighbours import RingOrder
 from .params import Scenario
 from .safety import SafetyMonitor
 from .scenario import initial_state
 from .state import VehicleState
-from .strategy import accelerations
+from .strategy import Commands
+
+init = initial_state
+
+RECORDED = ('x', 'y', 'vx', 'vy', 'fx', 'fy')
 
 
 @dataclass(frozen=True)
@@ -32,22 +54,78 @@ class RunResult:
     detector_crossings: int
     crashes: int
     road_exits: int
+    filter_changed_share: float
+    unsafe_pairs: int
     wall_time_s: float
-    safety_layer: bool
+    safety: str
     trajectory: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
-def step_once(state: VehicleState, scenario: Scenario) -> tuple[VehicleState, np.ndarray,
-                                                               np.ndarray]:
-    """One integration step of all vehicles: (next state, fx, fy)."""
-    t = scenario.measurement.time_step
-    fx, fy = accelerations(state, scenario.strategy, scenario.road, t)
-    return advance(state, fx, fy, t, scenario.road.length), fx, fy
+class Observer(Protocol):
+    """Consumes the steps of a run: the transition k-1 -> k (k = 1..K)."""
+
+    def on_step(self, k: int, old: VehicleState, commands: Commands, new: VehicleState,
+                ring: RingOrder) -> None:
+        """old: the state at step k-1; commands: applied from it; new: the state at k;
+        ring: the ring order of ``new``."""
+
+
+def step(state: VehicleState, commands: Commands, scenario: Scenario) -> VehicleState:
+    """The state one time step T later under the commands (Section 4.G kinematics)."""
+    return advance(state, commands.fx, commands.fy, scenario.measurement.time_step,
+                   scenario.road.length)
+
+
+def observe(observers: Iterable[Observer], k: int, old: VehicleState, commands: Commands,
+            new: VehicleState) -> RingOrder:
+    """Hand the transition into step k to every observer; returns the ring order of ``new``
+    (built here once, for the observers and the next evaluation of the strategy)."""
+    ring = RingOrder.of(new.x)
+    for obs in observers:
+        obs.on_step(k, old, commands, new, ring)
+    return ring
+
+
+def step_once(state: VehicleState, scenario: Scenario) -> tuple[VehicleState, Commands]:
+    """One integration step of all vehicles: (next state, the commands applied)."""
+    s = scenario
+    cmd = accelerations_fn(s.strategy, s.road, s.measurement.time_step)(state)
+    return step(state, cmd, s), cmd
+
+
+class Recorder:
+    """Observer: per-step arrays of a run, (K + 1, n) each; row k is the state at step k
+    and the accelerations applied from it (NaN in the last row)."""
+
+    def __init__(self, first: VehicleState, steps: int) -> None:
+        self.arrays = {name: np.full((steps + 1, first.n), np.nan) for name in RECORDED}
+        self._put(0, first)
+
+    def _put(self, k: int, state: VehicleState) -> None:
+        for name in ('x', 'y', 'vx', 'vy'):
+            self.arrays[name][k] = getattr(state, name)
+
+    def on_step(self, k: int, old: VehicleState, commands: Commands, new: VehicleState,
+                ring: RingOrder) -> None:
+        self.arrays['fx'][k - 1], self.arrays['fy'][k - 1] = commands.fx, commands.fy
+        self._put(k, new)
+
+
+class _Counts:
+    """Observer: the safety filter's changed commands and unsafe pairs over a run."""
+
+    changed = 0
+    unsafe_pairs = 0
+
+    def on_step(self, k: int, old: VehicleState, commands: Commands, new: VehicleState,
+                ring: RingOrder) -> None:
+        self.changed += int(np.count_nonzero(commands.changed))
+        self.unsafe_pairs += int(commands.unsafe_pairs.sum())
 
 
 def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
-        record: bool = False,
-        progress: Callable[[int, int], None] | None = None) -> RunResult:
+        record: bool = False, progress: Callable[[int, int], None] | None = None,
+        evaluate: Callable[..., Commands] | None = None) -> RunResult:
     """Simulate ``steps`` steps (default: the scenario's K) of n vehicles from ``seed``.
 
     Args:
@@ -57,50 +135,41 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
         steps: number of steps, overriding the scenario's K (the window shrinks to fit).
         record: keep every step's x, y, vx, vy, fx, fy (arrays (steps + 1, n)).
         progress: called as progress(step, steps) every 100 steps.
+        evaluate: the strategy, ``evaluate(state, ego=None, ring=None) -> Commands``;
+            None: the compiled kernel (the tests pass the numpy reference here).
     """
     meas = scenario.measurement
     k_steps = meas.steps if steps is None else int(steps)
     if k_steps <= 0:
         raise ValueError(f'steps={k_steps} is invalid: accepted range is an integer > 0')
-    window = min(meas.window, k_steps)
     road = scenario.road
+    if evaluate is None:
+        evaluate = accelerations_fn(scenario.strategy, road, meas.time_step)
     start = time.perf_counter()
-    state = initial_state(scenario, n, seed)
-    flow = FlowWindow(steps=k_steps, window=window, time_step=meas.time_step,
-                      road_length=road.length, detector_x=scenario.detector_x, n=n)
+    state = init(scenario, n, seed)
+    flow = FlowWindow(steps=k_steps, window=min(meas.window, k_steps),
+                      time_step=meas.time_step, road_length=road.length,
+                      detector_x=scenario.detector_x, n=n)
     monitor = SafetyMonitor(road.length, road.width)
-    monitor.observe(state)
-    traj = _Recorder(k_steps, n) if record else None
+    ring = RingOrder.of(state.x)
+    monitor.observe(state, ring)
+    counts = _Counts()
+    recorder = Recorder(state, k_steps) if record else None
+    observers = [flow, monitor, counts] + ([recorder] if recorder is not None else [])
     for k in range(1, k_steps + 1):
-        new, fx, fy = step_once(state, scenario)
-        flow.observe(k, state.x, new.x, new.vx)
-        monitor.observe(new)
-        if traj is not None:
-            traj.put(k - 1, state, fx, fy)
+        cmd = evaluate(state, ring=ring)
+        new = step(state, cmd, scenario)
+        ring = observe(observers, k, state, cmd, new)
         state = new
         if progress is not None and k % 100 == 0:
             progress(k, k_steps)
-    if traj is not None:
-        traj.put(k_steps, state, np.full(n, np.nan), np.full(n, np.nan))
     return RunResult(
         scenario=scenario.name, n=n, seed=seed, steps=k_steps,
         density_veh_km=flow.density_veh_km, flow_veh_h=flow.flow_veh_h,
         space_mean_flow_veh_h=flow.space_mean_flow_veh_h,
         mean_speed_m_s=flow.mean_speed_m_s, detector_crossings=flow.crossings,
         crashes=monitor.crashes, road_exits=monitor.road_exits,
-        wall_time_s=time.perf_counter() - start,
-        safety_layer=scenario.strategy.safety_layer,
-        trajectory=None if traj is None else traj.arrays)
-
-
-class _Recorder:
-    """Per-step arrays of a run: row k is the state at step k and the accelerations of k."""
-
-    def __init__(self, steps: int, n: int) -> None:
-        self.arrays = {name: np.empty((steps + 1, n))
-                       for name in ('x', 'y', 'vx', 'vy', 'fx', 'fy')}
-
-    def put(self, k: int, state: VehicleState, fx: np.ndarray, fy: np.ndarray) -> None:
-        a = self.arrays
-        a['x'][k], a['y'][k], a['vx'][k], a['vy'][k] = state.x, state.y, state.vx, state.vy
-        a['fx'][k], a['fy'][k] = fx, fy
+        filter_changed_share=counts.changed / (n * k_steps),
+        unsafe_pairs=counts.unsafe_pairs, wall_time_s=time.perf_counter() - start,
+        safety=scenario.strategy.safety,
+        trajectory=None if recorder is None else recorder.arrays)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 # Extra metres added to every reach so that rounding at the window's edge can never drop a
@@ -36,7 +37,11 @@ class Window:
 
 @dataclass(frozen=True)
 class RingOrder:
-    """The vehicles sorted along the ring (computed once per step, shared by all windows)."""
+    """The vehicles sorted along the ring: the one neighbour structure of a step.
+
+    Built once per state and shared by every term of the strategy (compiled or not), the
+    safety filter and the safety monitor.
+    """
 
     order: np.ndarray     # (n,) positions sorted by x
     rank: np.ndarray      # (n,) rank[order] = arange(n)
@@ -44,10 +49,19 @@ class RingOrder:
 
     @classmethod
     def of(cls, x: np.ndarray) -> 'RingOrder':
-        order = np.argsort(x, kind='stable')
-        rank = np.empty_like(order)
-        rank[order] = np.arange(order.size)
-        return cls(order=order, rank=rank, sorted_x=x[order])
+        """The ring order of positions x (n,), m; ties keep their array order (stable)."""
+        order, rank, sorted_x = _sort_ring(np.ascontiguousarray(x, dtype=np.float64))
+        return cls(order=order, rank=rank, sorted_x=sorted_x)
+
+
+@numba.njit(cache=True, nogil=True)
+def _sort_ring(x):
+    """(order, rank, sorted x) of positions x; a stable sort (numba's mergesort)."""
+    order = np.argsort(x, kind='mergesort')
+    rank = np.empty(x.size, np.int64)
+    for r in range(x.size):
+        rank[order[r]] = r
+    return order, rank, x[order]
 
 
 def window(ring: RingOrder, x: np.ndarray, road_length: float, ego: np.ndarray,

@@ -9,37 +9,80 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
-from .neighbours import RingOrder, window
+from .neighbours import RingOrder
 from .state import VehicleState
 
 
-def overlapping_pairs(state: VehicleState, road_length: float) -> set[tuple[int, int]]:
-    """Ids (a, b), a < b, of every pair of overlapping vehicles."""
-    ring = RingOrder.of(state.x)
-    e = np.arange(state.n)
-    reach = 0.5 * (state.length + state.length.max())
-    win = window(ring, state.x, road_length, e, reach, 0.5 * road_length, forward=True)
-    j = win.index
-    dx_ok = win.distance < 0.5 * (state.length[:, None] + state.length[j])
-    dy_ok = (np.abs(state.y[:, None] - state.y[j])
-             < 0.5 * (state.width[:, None] + state.width[j]))
-    rows, cols = np.nonzero(win.valid & dx_ok & dy_ok)
-    ids = state.vehicle_id
-    a, b = ids[rows], ids[j[rows, cols]]
-    return {(int(min(p, q)), int(max(p, q))) for p, q in zip(a, b)}
+@numba.njit(cache=True, nogil=True)
+def _overlaps(x, y, length, width, vid, order, rank, road_length):
+    """(k, 2) ids (a, b), a < b, of the overlapping pairs, from the state's ring order.
+
+    Each vehicle scans ahead in the ring order while the next one could still overlap it
+    (dx < (l + l_max) / 2), up to half the ring; vehicles at the same x are seen once, the
+    later one in the order ahead (as :func:`tf_core.neighbours.window` does).
+    """
+    n = x.size
+    out = np.empty((0, 2), np.int64)
+    if n < 2:
+        return out
+    l_max = length.max()
+    found = []
+    for i in range(n):
+        p = rank[i]
+        reach = 0.5 * (length[i] + l_max)
+        for k in range(1, n):
+            pos = p + k
+            wrapped = pos >= n
+            j = order[pos - n] if wrapped else order[pos]
+            d = (x[j] - x[i]) % road_length
+            if d > reach or d > 0.5 * road_length:
+                break
+            if d == 0.0 and wrapped:
+                continue
+            if (d < 0.5 * (length[i] + length[j])
+                    and abs(y[i] - y[j]) < 0.5 * (width[i] + width[j])):
+                a, b = vid[i], vid[j]
+                found.append((min(a, b), max(a, b)))
+    if len(found) == 0:
+        return out
+    out = np.empty((len(found), 2), np.int64)
+    for r in range(len(found)):
+        out[r, 0], out[r, 1] = found[r]
+    return out
+
+
+def overlapping_pairs(state: VehicleState, road_length: float,
+                      ring: RingOrder | None = None) -> set[tuple[int, int]]:
+    """Ids (a, b), a < b, of every pair of overlapping vehicles.
+
+    ``ring``: the state's ring order when the caller has it (one sort per step).
+    """
+    ring = RingOrder.of(state.x) if ring is None else ring
+    pairs = _overlaps(state.x, state.y, state.length, state.width, state.vehicle_id,
+                      ring.order, ring.rank, road_length)
+    return {(int(a), int(b)) for a, b in pairs}
 
 
 def off_road(state: VehicleState, road_width: float) -> np.ndarray:
     """(n,) mask of vehicles not fully on the road."""
-    half = 0.5 * state.width
-    return (state.y - half < 0.0) | (state.y + half > road_width)
+    return _off_road(state.y, state.width, road_width)
+
+
+@numba.njit(cache=True, nogil=True)
+def _off_road(y, width, road_width):
+    off = np.empty(y.size, np.bool_)
+    for i in range(y.size):
+        half = 0.5 * width[i]
+        off[i] = y[i] - half < 0.0 or y[i] + half > road_width
+    return off
 
 
 @dataclass
 class SafetyMonitor:
-    """Counts crash and road-exit events over a run.
+    """Counts crash and road-exit events over a run (an observer of states).
 
     A crash is the start of an overlap of a pair (a pair that stays overlapping counts
     once); a road exit is the start of a vehicle being off the road.
@@ -53,12 +96,19 @@ class SafetyMonitor:
     _pairs: set = field(default_factory=set)
     _off: set = field(default_factory=set)
 
-    def observe(self, state: VehicleState) -> None:
-        """Take one step's state into the counts."""
-        pairs = overlapping_pairs(state, self.road_length)
+    def observe(self, state: VehicleState, ring: RingOrder | None = None) -> None:
+        """Take one step's state (and its ring order, when known) into the counts."""
+        pairs = overlapping_pairs(state, self.road_length, ring)
         self.crashes += len(pairs - self._pairs)
         self.overlap_steps += len(pairs)
         self._pairs = pairs
-        off = {int(i) for i in state.vehicle_id[off_road(state, self.road_width)]}
-        self.road_exits += len(off - self._off)
-        self._off = off
+        off_ids = state.vehicle_id[off_road(state, self.road_width)]
+        if off_ids.size or self._off:
+            off = set(off_ids.tolist())
+            self.road_exits += len(off - self._off)
+            self._off = off
+
+    def on_step(self, k: int, old: VehicleState, commands, new: VehicleState,
+                ring: RingOrder) -> None:
+        """The observer of :mod:`tf_core.engine`: observes the state after each step."""
+        self.observe(new, ring)

@@ -2,16 +2,15 @@
 
 Pure Python + numpy (no ROS): a CAV node is a thin adapter around an evaluator.
 
-- :class:`SoloEvaluator` (the ``vehicle`` executable): calls
-  ``tf_core.strategy.accelerations(state, ..., ego=[own index])`` on the snapshot the frame
-  carries, for its own vehicle only.
+- :class:`SoloEvaluator` (the ``vehicle`` executable): calls the compiled strategy
+  (``tf_core.kernel.accelerations_fn``, the batch engine's) with ``ego=[own index]`` on the
+  snapshot the frame carries, for its own vehicle only.
 - :class:`SharedEvaluator` (``vehicle_host``, many CAV nodes in one process): the first
   node of the host to see frame k evaluates the accelerations of all of the host's vehicles
   in one vectorised call (``ego`` = their indices) and caches them; every node then
-  publishes its own command from its own callback. ``accelerations`` gives bit-for-bit
-  the same numbers for a vehicle whether it is computed alone or with others (tf_core's
-  design; tested in tests/nodes/test_cav.py), so this changes speed, not results: at
-  n = 450 one call for 225 vehicles costs ~2 ms instead of 225 x ~0.5 ms.
+  publishes its own command from its own callback. The kernel gives bit-for-bit the same
+  numbers for a vehicle whether it is computed alone or with others (tf_core's design;
+  tested in tests/nodes/test_cav.py), so this changes speed, not results.
 
 Both only ever read the frame: the snapshot of positions, speeds and sizes that the V2V
 beacons carry. Neither has access to the world's arrays.
@@ -29,9 +28,9 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from tf_core.kernel import accelerations_fn
 from tf_core.params import Scenario
 from tf_core.state import VehicleState
-from tf_core.strategy import accelerations
 
 
 class CavError(RuntimeError):
@@ -115,6 +114,7 @@ class SoloEvaluator(_Decoding):
         super().__init__(decode)
         self.scenario = scenario
         self.time_step = scenario.measurement.time_step
+        self.evaluate = accelerations_fn(scenario.strategy, scenario.road, self.time_step)
         self.evaluations = 0
 
     def command(self, msg: Any, vehicle_id: int) -> tuple[float, float]:
@@ -122,10 +122,9 @@ class SoloEvaluator(_Decoding):
         check_road(msg, self.scenario)
         state = frame_state(msg)
         i = positions(state.vehicle_id, np.array([vehicle_id], dtype=np.int64), msg.step)
-        sc = self.scenario
-        fx, fy = accelerations(state, sc.strategy, sc.road, self.time_step, ego=i)
+        cmd = self.evaluate(state, i)
         self.evaluations += 1
-        return float(fx[0]), float(fy[0])
+        return float(cmd.fx[0]), float(cmd.fy[0])
 
 
 class SharedEvaluator(_Decoding):
@@ -142,6 +141,7 @@ class SharedEvaluator(_Decoding):
         super().__init__(decode)
         self.scenario = scenario
         self.time_step = scenario.measurement.time_step
+        self.evaluate = accelerations_fn(scenario.strategy, scenario.road, self.time_step)
         self.ids = np.asarray(sorted(int(v) for v in vehicle_ids), dtype=np.int64)
         self._key: tuple[int, bytes] | None = None
         self._ax: dict[int, float] = {}
@@ -171,9 +171,8 @@ class SharedEvaluator(_Decoding):
         check_road(msg, self.scenario)
         state = frame_state(msg)
         idx = positions(state.vehicle_id, self.ids, msg.step)
-        sc = self.scenario
-        fx, fy = accelerations(state, sc.strategy, sc.road, self.time_step, ego=idx)
+        cmd = self.evaluate(state, idx)
         ids = self.ids.tolist()
-        self._ax = dict(zip(ids, fx.tolist()))
-        self._ay = dict(zip(ids, fy.tolist()))
+        self._ax = dict(zip(ids, cmd.fx.tolist()))
+        self._ay = dict(zip(ids, cmd.fy.tolist()))
         self.evaluations += 1

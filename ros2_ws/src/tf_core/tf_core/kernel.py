@@ -1,0 +1,408 @@
+"""The strategy of Section 4 compiled: one kernel over all vehicles or a set of ego vehicles.
+
+:func:`accelerations_fn` gives the function that every engine calls (the batch engine for
+all vehicles, a CAV host for its own); it computes what the readable numpy reference
+:func:`tf_core.strategy.evaluate` computes, kept for the tests. One neighbour structure
+serves every term: the vehicles are sorted along the ring once per call, and each ego
+vehicle scans once downstream and once upstream in that order. Each term (repulsion and the
+leader bound, nudging, the safety layer's gap and side bounds) keeps exactly the candidates
+of the reference's window for that term (the same reach and the same comparisons, see
+:func:`tf_core.neighbours.window`), so the two differ only where libm and numpy round
+differently: erf here is libm's (scipy's cephes erf there) and lambda = |f_x|^eta libm's
+pow (numpy's SIMD pow there), each within 1 ulp (tests/model/test_kernel.py states the
+tolerance).
+
+The sums over neighbours run strongest first, as in the reference, and one ego vehicle's
+result never depends on which others are computed with it: a CAV host computing its own
+vehicles gets bit for bit what the batch engine gets for them, by construction. Compiled
+once per machine and cached on disk (numba ``cache=True``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Callable
+
+import numba
+import numpy as np
+
+from . import safety_filter
+from .bounds import EDGE_MARGIN
+from .neighbours import REACH_MARGIN, RingOrder
+from .params import Road, Strategy
+from .potential import MIN_RAMP
+from .state import VehicleState
+from .strategy import Commands
+
+# error_model='numpy': a division by zero gives inf as in numpy (the reference) and costs
+# no check; nothing here divides by zero from a valid state.
+JIT = dict(cache=True, nogil=True, error_model='numpy')
+
+# The float coefficients of a strategy, in this order (see :func:`coefficients`).
+_FLOATS = ('c_x_ca', 'c_y_ca', 'gamma_x', 'gamma_y', 'time_gap_x', 'time_gap_y', 'omega',
+           'eta', 'alpha', 'beta', 'ux_min', 'ux_max', 'uy_max', 'interaction_range',
+           'guard_horizon', 'aura_margin_x', 'aura_margin_y', 'aura_ramp_margin_y',
+           'eq12_time_gap', 'leader_speed_margin', 'speed_factor')
+(C_X, C_Y, GAMMA_X, GAMMA_Y, TGX, TGY, OMEGA, ETA, ALPHA, BETA, UX_MIN, UX_MAX, UY_MAX,
+ RANGE, HORIZON, MX, MY, RMY, EQ12, SPEED_MARGIN, SPEED_FACTOR) = range(len(_FLOATS))
+# The integer options, in this order.
+N_RP, N_NG, NUDGE_AUTHORS, LEADER_LAMBDA, ORDER_AUTHORS, LAYER = range(6)
+
+
+def coefficients(strategy: Strategy) -> tuple[np.ndarray, np.ndarray]:
+    """(floats, options): the strategy as the kernel's two parameter vectors.
+
+    The safety layer fixes the road bound to the text's (speed factor 1, order
+    ``safety_first``), as in :func:`tf_core.strategy.evaluate`.
+    """
+    s = strategy
+    layer = s.safety == 'layer'
+    values = {f: getattr(s, f) for f in _FLOATS if f != 'speed_factor'}
+    values['speed_factor'] = 1.0 if layer else s.boundary_speed_factor
+    floats = np.array([values[f] for f in _FLOATS], dtype=np.float64)
+    options = np.array([s.n_rp, s.n_ng, s.nudging_aura == 'authors2019',
+                        s.leader_rule == 'largest_lambda',
+                        not layer and s.bound_order == 'authors2019', layer], dtype=np.int64)
+    return floats, options
+
+
+@numba.njit(**JIT)
+def _ring_mod(a, length):
+    """a mod L in [0, L), m, as np.mod computes it (Python's float modulo)."""
+    return a % length
+
+
+@numba.njit(**JIT)
+def _ramp_hat(delta, d_rise, d_flat, d_fall):
+    """H of eq. (8); see :func:`tf_core.potential.ramp_hat`."""
+    if d_rise > MIN_RAMP:
+        rise = (d_flat + delta + d_rise) / d_rise
+    else:
+        rise = 1.0 if delta >= -d_flat else 0.0
+    if d_fall > MIN_RAMP:
+        fall = 1.0 - (delta - d_flat) / d_fall
+    else:
+        fall = 1.0 if delta <= d_flat else 0.0
+    return max(0.0, min(1.0, min(fall, rise)))
+
+
+@numba.njit(**JIT)
+def _box_aura(dx, dy, l_x, d_x, l_y, d_y, margin_x, margin_y, ramp_margin_y):
+    """Pi of eq. (9) from L_x, D_x, L_y, D_y (m); see :func:`tf_core.potential.box_aura`."""
+    half = 0.5 * l_x
+    h_x = _ramp_hat(dx, half, half + d_x + margin_x, half)
+    if h_x == 0.0:
+        return 0.0
+    ramp_y = l_y + ramp_margin_y
+    return h_x * _ramp_hat(dy, ramp_y, d_y + margin_y, ramp_y)
+
+
+@numba.njit(**JIT)
+def _aura(dx, dy, vx_up, vx_down, vy_up, vy_down, l_up, l_down, w_up, w_down, f):
+    """Pi of eq. (9) of downstream j on upstream i; see :func:`tf_core.potential.aura`."""
+    l_x = vx_up * f[TGX]                                                # L_x (4.D)
+    d_x = (0.5 * max(0.0, vx_up - f[OMEGA] * vx_down) ** 2 / f[C_X]
+           + 0.5 * (l_up + l_down))                                     # D_x (4.D)
+    l_y = abs(vy_up - vy_down) * f[TGY]                                 # L_y (4.D)
+    d_y = 0.5 * (w_up + w_down)                                         # D_y (4.D)
+    return _box_aura(dx, dy, l_x, d_x, l_y, d_y, f[MX], f[MY], f[RMY])
+
+
+@numba.njit(**JIT)
+def _boundary_limit(distance, speed, u, t):
+    """Eq. (10), derived form; see :func:`tf_core.bounds.boundary_accel_limit`."""
+    d = max(distance, 0.0)
+    disc = u * u - 4.0 * u * speed / t + 8.0 * u * d / (t * t)
+    if disc < 0.0:
+        return -u
+    return max(0.5 * (-(u + 2.0 * speed / t) + math.sqrt(disc)), -u)
+
+
+@numba.njit(**JIT)
+def _stopping_limit(gap, v_ego, v_lead, b, t):
+    """The gap bound; see :func:`tf_core.safety_layer.stopping_accel_limit`."""
+    v_lead_next = max(v_lead - b * t, 0.0)
+    if v_lead > b * t:
+        s_lead = v_lead * t - 0.5 * b * t * t
+    else:
+        s_lead = v_lead * v_lead / (2.0 * b)
+    g0 = (gap + s_lead - v_ego * t + v_lead_next * v_lead_next / (2.0 * b)
+          - 0.125 * b * t * t)
+    disc = 0.25 * b * b * t * t + b * t * v_ego + 2.0 * b * g0
+    if disc < 0.0:
+        return -np.inf
+    return (-0.5 * b * t + math.sqrt(disc) - v_ego) / t
+
+
+@numba.njit(**JIT)
+def _side_limit(dy, long_gap_ok, w_e, w_j, vy_e, vy_j, u, t, lower, upper):
+    """The side-by-side bound of one neighbour (safety layer), folded into (lower, upper).
+
+    See :func:`tf_core.safety_layer.lateral_bounds`; ``dy`` = y_j - y_ego, m.
+    """
+    gap = abs(dy) - 0.5 * (w_e + w_j)
+    if not (long_gap_ok and gap >= 0.0):
+        return lower, upper
+    gap = max(gap - 2.0 * EDGE_MARGIN, 0.0)
+    toward = 1.0 if dy > 0.0 else -1.0
+    v_ego = vy_e * toward
+    v_other = -vy_j * toward
+    stop_ego = max(v_ego, 0.0) ** 2 / (2.0 * u)
+    stop_other = max(v_other, 0.0) ** 2 / (2.0 * u)
+    total = stop_ego + stop_other
+    share = stop_ego / total if total > 0.0 else 0.5
+    limit = _boundary_limit(gap * share, v_ego, u, t)
+    if toward > 0.0:
+        return lower, min(upper, limit)
+    return max(lower, -limit), upper
+
+
+@numba.njit(**JIT)
+def _keep_strongest(mag, vid, j, dist, dy, count, k, b_mag, b_id, b_j, b_dist, b_dy):
+    """Insert a candidate into the (at most) k strongest so far, strongest first.
+
+    Ties go to the smaller vehicle id (:func:`tf_core.neighbours.strongest`). Returns the
+    new count.
+    """
+    if count == k:
+        last = k - 1
+        if not (mag > b_mag[last] or (mag == b_mag[last] and vid < b_id[last])):
+            return count
+        pos = last
+    else:
+        pos = count
+        count += 1
+    while pos > 0 and (mag > b_mag[pos - 1] or (mag == b_mag[pos - 1] and vid < b_id[pos - 1])):
+        b_mag[pos], b_id[pos], b_j[pos] = b_mag[pos - 1], b_id[pos - 1], b_j[pos - 1]
+        b_dist[pos], b_dy[pos] = b_dist[pos - 1], b_dy[pos - 1]
+        pos -= 1
+    b_mag[pos], b_id[pos], b_j[pos], b_dist[pos], b_dy[pos] = mag, vid, j, dist, dy
+    return count
+
+
+@numba.njit(**JIT)
+def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, f, o,
+                    road_length, road_width, t):
+    """Bounded accelerations (f_x, f_y), m/s^2, of the ego vehicles: eqs. (1)-(2) + 4.F.
+
+    Args:
+        x, y, vx, vy, length, width, vd, vid: (n,) the state's arrays (m, m/s, ids).
+        order, rank, sx: (n,) the state's :class:`tf_core.neighbours.RingOrder`.
+        ego: (E,) positions of the ego vehicles.
+        f, o: the strategy's coefficients and options (:func:`coefficients`).
+        road_length, road_width: L, W in m. t: T in s.
+
+    Returns:
+        (fx, fy), each (E,).
+    """
+    n = x.size
+    vx_min, vx_max, l_max = vx.min(), vx.max(), length.max()
+    n_rp, n_ng = o[N_RP], o[N_NG]
+    layer = o[LAYER] != 0
+    rng = f[RANGE]
+    b = -f[UX_MIN]
+    h = f[HORIZON]
+    u = f[UY_MAX]
+    ux_max = f[UX_MAX]
+    long_room_acc = 0.5 * (f[UX_MAX] - f[UX_MIN]) * h * h
+    lat_reach_v = (vx_max - vx_min) * h
+    kb = max(n_rp, n_ng, 1)
+    b_mag, b_dist, b_dy = np.empty(kb), np.empty(kb), np.empty(kb)
+    b_id, b_j = np.empty(kb, np.int64), np.empty(kb, np.int64)
+    fx_out, fy_out = np.empty(ego.size), np.empty(ego.size)
+    for a in range(ego.size):
+        i = ego[a]
+        x_e, y_e, vx_e, vy_e = x[i], y[i], vx[i], vy[i]
+        l_e, w_e, vd_e = length[i], width[i], vd[i]
+        p = rank[i]
+        # the reaches of the reference's windows (neighbours.window: min(reach, Delta) + 1)
+        rep_reach = (vx_e * f[TGX] + 0.5 * max(0.0, vx_e - f[OMEGA] * vx_min) ** 2 / f[C_X]
+                     + 0.5 * (l_e + l_max) + f[MX])
+        fwd_rep = x_e + (min(rep_reach, rng) + REACH_MARGIN)
+        fwd_end = fwd_rep
+        fwd_gap = fwd_lat = bwd_lat = 0.0
+        lat_reach = 0.5 * (l_e + l_max) + lat_reach_v + long_room_acc
+        if layer:
+            v_top = vx_e + ux_max * t
+            gap_reach = (vx_e * t + 0.5 * ux_max * t * t + v_top * v_top / (2.0 * b)
+                         + 0.5 * (l_e + l_max))
+            fwd_gap = x_e + (min(gap_reach, rng) + REACH_MARGIN)
+            fwd_lat = x_e + (min(lat_reach, rng) + REACH_MARGIN)
+            fwd_end = max(fwd_end, max(fwd_gap, fwd_lat))
+        # downstream: repulsion (4.C, 4.E), the gap bound, the side bounds ahead
+        count = 0
+        gap_limit = np.inf
+        side_lo, side_hi = -np.inf, np.inf
+        for k in range(1, n):
+            pos = p + k
+            wrapped = pos >= n
+            ext = sx[pos - n] + road_length if wrapped else sx[pos]
+            if ext > fwd_end:
+                break
+            j = order[pos - n] if wrapped else order[pos]
+            d = _ring_mod(x[j] - x_e, road_length)
+            if not (d <= rng and (d > 0.0 or not wrapped)):
+                continue
+            dy = y_e - y[j]
+            if ext <= fwd_rep and n_rp > 0:
+                mag = _aura(-d, dy, vx_e, vx[j], vy_e, vy[j], l_e, length[j], w_e, width[j],
+                            f)
+                if mag > 0.0:
+                    count = _keep_strongest(mag, vid[j], j, d, dy, count, n_rp, b_mag, b_id,
+                                            b_j, b_dist, b_dy)
+            if layer:
+                if ext <= fwd_gap:
+                    lateral_room = (0.5 * (w_e + width[j]) + (abs(vy_e) + abs(vy[j])) * h
+                                    + u * h * h)
+                    if abs(y_e - y[j]) < lateral_room:
+                        gap = d - 0.5 * (l_e + length[j]) - EDGE_MARGIN
+                        gap_limit = min(gap_limit, _stopping_limit(gap, vx_e, vx[j], b, t))
+                if ext <= fwd_lat:
+                    long_room = (0.5 * (l_e + length[j]) + abs(vx_e - vx[j]) * h
+                                 + long_room_acc)
+                    side_lo, side_hi = _side_limit(-dy, d < long_room, w_e, width[j], vy_e,
+                                                   vy[j], u, t, side_lo, side_hi)
+        # the repulsion and the leader bound of eqs. (11)-(12) over S^rp, strongest first
+        frp_x = frp_y = 0.0
+        leader = np.inf
+        best_lam = -1.0
+        for c in range(count):
+            j = b_j[c]
+            m, d, dy = b_mag[c], b_dist[c], b_dy[c]
+            norm = math.hypot(d, dy)
+            cx = m * (-d) / norm if norm > 0.0 else 0.0
+            frp_x = frp_x + cx
+            frp_y = frp_y + (m * dy / norm if norm > 0.0 else 0.0)
+            lam = abs(min(max(cx, -1.0), 1.0)) ** f[ETA]
+            gap = d - 0.5 * (l_e + length[j])
+            v_hat = min(gap / f[EQ12], vx[j] - f[SPEED_MARGIN])                  # eq. (12)
+            zeta = (1.0 - lam) * (vd_e - vx_e) / t + lam * (v_hat - vx_e) / t     # eq. (11)
+            if o[LEADER_LAMBDA] != 0:
+                if lam > 0.0 and math.isfinite(zeta) and lam > best_lam:
+                    best_lam, leader = lam, zeta
+            else:
+                leader = min(leader, zeta)
+        # upstream: nudging (4.C, 4.E), the side bounds behind
+        fng_x = fng_y = 0.0
+        if n_ng > 0 or layer:
+            authors = o[NUDGE_AUTHORS] != 0
+            if authors:
+                # the support |dx| < L_x + D_x + margin_x, with the fastest nudger's D_x
+                ng_reach = (vx_e * f[TGX] + 0.5 * vx_max ** 2 / f[C_X]
+                            + 0.5 * (l_e + l_max) + f[MX])
+            else:
+                ng_reach = (vx_max * f[TGX]
+                            + 0.5 * max(0.0, vx_max - f[OMEGA] * vx_e) ** 2 / f[C_X]
+                            + 0.5 * (l_max + l_e) + f[MX])
+            bwd_ng = x_e - (min(ng_reach, rng) + REACH_MARGIN)
+            bwd_end = bwd_ng if n_ng > 0 else np.inf
+            if layer:
+                bwd_lat = x_e - (min(lat_reach, rng) + REACH_MARGIN)
+                bwd_end = min(bwd_end, bwd_lat)
+            count = 0
+            for k in range(1, n):
+                pos = p - k
+                wrapped = pos < 0
+                ext = sx[pos + n] - road_length if wrapped else sx[pos]
+                if ext < bwd_end:
+                    break
+                j = order[pos + n] if wrapped else order[pos]
+                d = _ring_mod(x_e - x[j], road_length)
+                if not (d <= rng and (d > 0.0 or not wrapped)):
+                    continue
+                dy = y_e - y[j]
+                if n_ng > 0 and ext >= bwd_ng:
+                    if authors:
+                        l_x = vx_e * f[TGX]
+                        d_x = 0.5 * vx[j] ** 2 / f[C_X] + 0.5 * (l_e + length[j])
+                        mag = _box_aura(d, dy, l_x, d_x, 0.0, 0.5 * (w_e + width[j]), f[MX],
+                                        f[MY], f[RMY])
+                    else:
+                        mag = _aura(-d, -dy, vx[j], vx_e, vy[j], vy_e, length[j], l_e,
+                                    width[j], w_e, f)
+                    if mag > 0.0:
+                        count = _keep_strongest(mag, vid[j], j, d, dy, count, n_ng, b_mag,
+                                                b_id, b_j, b_dist, b_dy)
+                if layer and ext >= bwd_lat:
+                    long_room = (0.5 * (l_e + length[j]) + abs(vx_e - vx[j]) * h
+                                 + long_room_acc)
+                    side_lo, side_hi = _side_limit(-dy, d < long_room, w_e, width[j], vy_e,
+                                                   vy[j], u, t, side_lo, side_hi)
+            for c in range(count):
+                m, d, dy = b_mag[c], b_dist[c], b_dy[c]
+                norm = math.hypot(d, dy)
+                fng_x = fng_x + (m * d / norm if norm > 0.0 else 0.0)
+                fng_y = fng_y + (m * dy / norm if norm > 0.0 else 0.0)
+        fx = -math.erf(vx_e - vd_e) + f[C_X] * (frp_x + f[GAMMA_X] * fng_x)     # eq. (1)
+        fy = -math.erf(vy_e) + f[C_Y] * (frp_y + f[GAMMA_Y] * fng_y)            # eq. (2)
+        if layer:
+            leader = min(leader, gap_limit)
+        # the longitudinal bounds of 4.F (bounds.bound_longitudinal)
+        fx = min(max(fx, f[UX_MIN]), ux_max)
+        fx = min(fx, leader)                                                    # (11)-(12)
+        fx = min(fx, ((1.0 + f[ALPHA]) * vd_e - vx_e) / t)                      # (13)
+        fx_out[a] = max(fx, max(f[UX_MIN], -vx_e / t))                          # (13)
+        # the lateral bounds of 4.F (bounds.bound_lateral)
+        half = 0.5 * w_e
+        sf = f[SPEED_FACTOR]
+        upper = _boundary_limit(road_width - (y_e + half) - EDGE_MARGIN, sf * vy_e, u, t)
+        lower = -_boundary_limit(y_e - half - EDGE_MARGIN, -sf * vy_e, u, t)    # eq. (10)
+        cap_lo, cap_hi = -(f[BETA] * vx_e + vy_e) / t, (f[BETA] * vx_e - vy_e) / t  # (14)
+        if o[ORDER_AUTHORS] != 0:
+            fy = min(max(fy, lower), upper)
+            fy = min(max(fy, -u), u)
+            fy_out[a] = min(max(fy, cap_lo), cap_hi)
+            continue
+        fy = min(max(fy, cap_lo), cap_hi)
+        fy = min(max(fy, -u), u)
+        lo = max(lower, min(side_lo, upper))
+        hi = min(upper, max(side_hi, lower))
+        if lo <= hi:
+            fy_out[a] = min(max(fy, lo), hi)
+        else:
+            fy_out[a] = hi if vy_e >= 0.0 else lo
+    return fx_out, fy_out
+
+
+def accelerations_fn(strategy: Strategy, road: Road,
+                     time_step: float) -> Callable[..., Commands]:
+    """The strategy as one function ``fn(state, ego=None, ring=None) -> Commands``.
+
+    ``ego``: (E,) positions in ``state`` of the vehicles to compute, None for all;
+    ``ring``: the state's :class:`tf_core.neighbours.RingOrder` when the caller has it. The
+    safety filter (``safety='filter'``) is applied by :func:`tf_core.safety_filter.apply`
+    to the compiled strategy's commands.
+    """
+    floats, options = coefficients(strategy)
+    filtered = strategy.safety == 'filter'
+
+    def fn(state: VehicleState, ego: np.ndarray | None = None,
+           ring: RingOrder | None = None) -> Commands:
+        e = (np.arange(state.n, dtype=np.int64) if ego is None
+             else np.asarray(ego, dtype=np.int64))
+        ring = RingOrder.of(state.x) if ring is None else ring
+        fx, fy = strategy_kernel(state.x, state.y, state.vx, state.vy, state.length,
+                                 state.width, state.desired_speed, state.vehicle_id,
+                                 ring.order, ring.rank, ring.sorted_x, e, floats, options,
+                                 road.length, road.width, time_step)
+        if not filtered:
+            return Commands(fx=fx, fy=fy, changed=np.zeros(e.size, dtype=bool),
+                            unsafe_pairs=np.zeros(e.size, dtype=np.int64))
+        out = safety_filter.apply(state, ring, e, fx, fy, strategy, road, time_step)
+        return Commands(fx=out.fx, fy=out.fy, changed=out.changed,
+                        unsafe_pairs=out.unsafe_pairs)
+
+    return fn
+
+
+@functools.lru_cache(maxsize=32)
+def cached_fn(strategy: Strategy, road: Road, time_step: float) -> Callable[..., Commands]:
+    """:func:`accelerations_fn`, made once per (strategy, road, T)."""
+    return accelerations_fn(strategy, road, time_step)
+
+
+def evaluate(state: VehicleState, strategy: Strategy, road: Road, time_step: float,
+             ego: np.ndarray | None = None, ring: RingOrder | None = None) -> Commands:
+    """The commands of the ego vehicles; the compiled :func:`tf_core.strategy.evaluate`."""
+    return cached_fn(strategy, road, time_step)(state, ego, ring)
