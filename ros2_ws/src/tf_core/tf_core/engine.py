@@ -86,6 +86,13 @@ def observe(observers: Iterable[Observer], k: int, old: VehicleState, commands: 
     return ring
 
 
+def applied(fx: np.ndarray, fy: np.ndarray) -> Commands:
+    """Commands known only as accelerations (m/s^2, (n,)), as a world receives them from
+    the CAVs: nothing of the safety filter's counts."""
+    return Commands(fx=fx, fy=fy, changed=np.zeros(fx.size, dtype=bool),
+                    unsafe_pairs=np.zeros(fx.size, dtype=np.int64))
+
+
 def step_once(state: VehicleState, scenario: Scenario) -> tuple[VehicleState, Commands]:
     """One integration step of all vehicles: (next state, the commands applied)."""
     s = scenario

@@ -3,7 +3,7 @@
 Each step k it publishes the V2V BeaconFrame of step k (all vehicles' beacons, one
 structure-of-arrays message: the world stands in for the radio), waits for one
 AccelCommand per vehicle for step k (the barrier and its timeout policy are
-:mod:`tf_world.lockstep`), integrates k -> k+1 with :func:`tf_core.kinematics.advance`,
+:mod:`tf_world.lockstep`), integrates k -> k+1 with :func:`tf_core.engine.step`,
 and publishes /clock and the WorldState of step k+1. The order of operations is the batch
 engine's (:func:`tf_core.engine.run`): same initial state, same accelerations (each CAV
 calls :func:`tf_core.strategy.accelerations` for itself from the same snapshot), same
@@ -82,10 +82,9 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent, WorldState
 
-from tf_core.kinematics import advance
+from tf_core import engine
 from tf_core.params import ParameterError
 from tf_core.safety import SafetyMonitor
-from tf_core.scenario import initial_state
 
 from tf_common import cdr, qos, topics
 from tf_common.arrays import f64, u8, u32
@@ -147,7 +146,7 @@ class WorldNode(Node):
         self.prof = Profile() if p('profile', False, 'true or false') else None
         self.scenario, self.steps, self.window = scenario_of(run, steps, window)
         try:
-            self.state = initial_state(self.scenario, n, seed)
+            self.state = engine.init(self.scenario, n, seed)
         except ParameterError as err:
             raise NodeParameterError(f'vehicles={n} is invalid: '
                                      + accepted_after(err)) from None
@@ -171,7 +170,9 @@ class WorldNode(Node):
         self.discovery_changed = time.monotonic()
         self.t_start = time.monotonic()
         self.t_step1: float | None = None
-        self.record = self._new_record() if self.dump_npz else None
+        # the observers of the batch engine's step loop (tf_core.engine.run)
+        self.recorder = engine.Recorder(self.state, self.steps) if self.dump_npz else None
+        self.observers = [self.monitor] + ([self.recorder] if self.recorder else [])
 
         self.pub_frame = self.create_publisher(BeaconFrame, topics.BEACONS,
                                                qos.beacon_writer(run.v2v_reliability))
@@ -436,10 +437,9 @@ class WorldNode(Node):
                 f'step {self.k}: vehicle ids {_ids(lk.dropped_now)} fell back '
                 f'{lk.policy.drop_after} steps in a row: dropped from the barrier (fallback '
                 f'every step until they answer; {int(lk.dropped.sum())} dropped now)')
-        if self.record is not None:
-            self._put(self.k, s, ax, ay)
-        new = advance(s, ax, ay, self.time_step, self.road.length)
-        self.monitor.observe(new)
+        cmd = engine.applied(ax, ay)
+        new = engine.step(s, cmd, sc)
+        engine.observe(self.observers, self.k + 1, s, cmd, new)
         self.state = new
         self.k += 1
         t1 = time.perf_counter()
@@ -469,9 +469,7 @@ class WorldNode(Node):
     def _finish(self) -> None:
         self.phase = 'finished'
         self._publish_event(RunEvent.EVENT_FINISHED)
-        if self.record is not None:
-            nan = np.full(self.n, np.nan)
-            self._put(self.k, self.state, nan, nan)
+        if self.recorder is not None:
             self._write_npz()
         c = self.lock.counters
         self.get_logger().info(
@@ -501,19 +499,10 @@ class WorldNode(Node):
         resolve(self.done, EXIT_FAILURE)
 
     # --- trajectory dump -----------------------------------------------------------------
-    def _new_record(self) -> dict[str, np.ndarray]:
-        return {k: np.empty((self.steps + 1, self.n)) for k in ('x', 'y', 'vx', 'vy', 'fx',
-                                                                  'fy')}
-
-    def _put(self, k: int, s, fx: np.ndarray, fy: np.ndarray) -> None:
-        r = self.record
-        r['x'][k], r['y'][k], r['vx'][k], r['vy'][k] = s.x, s.y, s.vx, s.vy
-        r['fx'][k], r['fy'][k] = fx, fy
-
     def _write_npz(self) -> None:
         path = self.dump_npz
         tmp = f'{path}.tmp{os.getpid()}.npz'
-        np.savez(tmp, vehicle_id=self.state.vehicle_id, **self.record)
+        np.savez(tmp, vehicle_id=self.state.vehicle_id, **self.recorder.arrays)
         os.replace(tmp, path)
         self.get_logger().info(f'trajectories written to {path}')
 
