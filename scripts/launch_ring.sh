@@ -49,7 +49,9 @@ host processes). Prints the FD point; the last line is exactly flow_veh_h=<value
   --steps K             steps of the run; 0 = the scenario's (6000) [0]
   --window W            flow window in steps; 0 = the scenario's, capped at K [0]
   --seed S              seed of the initial state [1]
-  --raw-strategy        the strategy exactly as the paper writes it (no safety layer)
+  --safety NAME         none (the strategy alone), layer (our first safety layer) or
+                        filter (the 2-D safety filter, docs/safety.md) [filter]
+  --raw-strategy        the same as --safety none
   --processes P         vehicle_host processes, vehicles split in contiguous blocks [2]
   --domain-id D         ROS_DOMAIN_ID of the run, 0..232 [\$ROS_DOMAIN_ID or 0]
   --result FILE         CSV file for the run's FD point [LOG_DIR/result.csv]
@@ -90,7 +92,7 @@ need_uint() {  # name value accepted-range-text [min] [max]
 
 # --- options ---------------------------------------------------------------------------
 VEHICLES=150 SCENARIO=nominal_nudging FAMILY=paper STEPS=0 WINDOW=0 SEED=1 PROCESSES=2
-DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" RAW=0 QUIET=0
+DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" SAFETY=filter QUIET=0
 RECORD="" STORAGE=mcap MARKERS=1 MARKERS_RATE=5
 V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
 EXTRA_VEHICLES=() WORLD_PARAMS=() STATE_READERS=(metrics)
@@ -98,7 +100,7 @@ while [ $# -gt 0 ]; do
   opt=$1
   case "$opt" in
     -h|--help) usage; exit 0 ;;
-    --raw-strategy) RAW=1; shift; continue ;;
+    --raw-strategy) SAFETY=none; shift; continue ;;
     --quiet) QUIET=1; shift; continue ;;
     --no-shared-evaluation) SHARED=false; shift; continue ;;
     --profile) PROFILE=true; shift; continue ;;
@@ -106,7 +108,7 @@ while [ $# -gt 0 ]; do
   esac
   case "${opt%%=*}" in
     --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\
-    --result|--log-dir|--dump-npz|--v2v-reliability|--executor|--extra-vehicle|\
+    --result|--log-dir|--dump-npz|--safety|--v2v-reliability|--executor|--extra-vehicle|\
     --world-param|--startup-timeout|--record|--storage|--markers-rate|--state-reader) ;;
     *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
@@ -182,8 +184,6 @@ fi
 export ROS_LOG_DIR="$LOG_DIR/ros"
 RESULT=${RESULT:-$LOG_DIR/result.csv}
 rm -f "$RESULT"
-SAFETY=true
-[ "$RAW" = 1 ] && SAFETY=false
 
 if command -v ros2 >/dev/null 2>&1; then
   node_cmd() { echo ros2 run "$1" "$2"; }
@@ -309,9 +309,9 @@ fail() {  # a node failed: report, stop everything, exit 1
 # --- nodes -----------------------------------------------------------------------------
 # vehicles give up without frames only after the world's own startup timeout
 FRAME_TIMEOUT=$((STARTUP_TIMEOUT + 60))
-COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety_layer:=$SAFETY"
+COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety:=$SAFETY"
         -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR")
-log "n=$VEHICLES $SCENARIO ($FAMILY, safety_layer=$SAFETY) K=$STEPS seed=$SEED over" \
+log "n=$VEHICLES $SCENARIO ($FAMILY, safety=$SAFETY) K=$STEPS seed=$SEED over" \
     "$PROCESSES vehicle process(es), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOG_DIR"
 
 if [ -n "$RECORD" ]; then

@@ -33,7 +33,7 @@ def test_replay_equals_live_run_field_by_field(small_bag):
 
 def test_replay_counts_crashes_like_the_engine(tmp_path):
     """Without the safety layer the paper's strategy overlaps: the counts must agree."""
-    over = {'strategy': {'safety_layer': False},
+    over = {'strategy': {'safety': 'none'},
             'measurement': {'steps': 160, 'window': 60}}
     live = bag_io.write_batch_bag(tmp_path / 'raw', 'nominal_nudging', 250, 2,
                                   overrides=over, clock=False)

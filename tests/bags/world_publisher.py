@@ -57,7 +57,7 @@ def world_state(k: int, sc, seed: int, init, tr: dict, row: int) -> WorldState:
     m.ay = _d(nan if row == 0 else tr['fy'][row - 1])
     m.status = array.array('B', bytes(n))
     if hasattr(m, 'steps'):   # the run's settings, where the interface has them
-        m.family, m.safety_layer = 'paper', sc.strategy.safety_layer
+        m.family, m.safety = 'paper', sc.strategy.safety
         m.steps, m.window = sc.measurement.steps, sc.measurement.window
         m.detector_x = sc.detector_x
     return m

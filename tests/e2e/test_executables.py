@@ -36,9 +36,9 @@ def test_bad_parameter_one_line_exit_2(pkg, exe, params, message):
 
 def test_ros2_engine_point_equals_the_batch_point(monkeypatch):
     monkeypatch.setenv('TF_ROS2_DOMAIN_IDS', '20-39')
-    p = Point('moderate_nudging', 'paper', True, 25, 6, 150, 100, engine='ros2')
+    p = Point('moderate_nudging', 'paper', 'layer', 25, 6, 150, 100, engine='ros2')
     got = run_point(p)
-    want = run_point(Point('moderate_nudging', 'paper', True, 25, 6, 150, 100))
+    want = run_point(Point('moderate_nudging', 'paper', 'layer', 25, 6, 150, 100))
     for k in FD_COLUMNS:
         if k not in ('engine', 'wall_time_s'):
             assert got[k] == want[k], k

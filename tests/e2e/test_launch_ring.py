@@ -57,7 +57,7 @@ def test_distributed_run_equals_the_batch_engine_bit_for_bit(launch, tmp_path, f
 
 
 def test_a_150_vehicle_ring_end_to_end(launch):
-    ref = run(load_scenario('no_nudging', strategy={'safety_layer': False}), 150, 4,
+    ref = run(load_scenario('no_nudging', strategy={'safety': 'none'}), 150, 4,
               steps=200)
     proc = launch('--vehicles', '150', '--scenario', 'no_nudging', '--raw-strategy',
                   '--steps', '200', '--seed', '4', '--processes', '2', timeout=180)

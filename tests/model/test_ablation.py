@@ -26,7 +26,7 @@ def test_plan_runs_equal_scenarios_once():
     """widened_width changes the widened road only: its single variant repeats authors2019
     on the other three scenarios, and those repeats are taken, not run."""
     families = ['authors2019', 'authors2019-widened_width_text']
-    points, same = ablation.plan(families, [1], False)
+    points, same = ablation.plan(families, [1], 'none')
     per_family = len(ablation.DEFAULT_GRID) * 3 + len(ablation.GRID['nominal_widened'])
     assert len(points) == per_family + len(ablation.GRID['nominal_widened'])
     assert len(same) == len(ablation.DEFAULT_GRID) * 3

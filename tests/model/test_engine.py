@@ -61,10 +61,10 @@ def test_recorded_trajectory_is_the_step_function():
     res = run(scenario, 30, seed=8, steps=5, record=True)
     state = initial_state(scenario, 30, 8)
     for k in range(5):
-        new, fx, fy = step_once(state, scenario)
+        new, cmd = step_once(state, scenario)
         assert res.trajectory['x'][k].tobytes() == state.x.tobytes()
-        assert res.trajectory['fx'][k].tobytes() == fx.tobytes()
-        assert res.trajectory['fy'][k].tobytes() == fy.tobytes()
+        assert res.trajectory['fx'][k].tobytes() == cmd.fx.tobytes()
+        assert res.trajectory['fy'][k].tobytes() == cmd.fy.tobytes()
         state = new
     assert res.trajectory['x'][5].tobytes() == state.x.tobytes()
     assert np.all(np.isnan(res.trajectory['fx'][5]))
@@ -76,7 +76,7 @@ def test_short_full_run_is_safe(name, n):
     """Safety layer on: no crash, no road exit; speeds within [0, (1 + alpha) v_d];
     accelerations technically feasible (bounds.py: safety bounds stay within them)."""
     scenario = load_scenario(name)
-    assert scenario.strategy.safety_layer
+    assert scenario.strategy.safety == 'layer'
     res = run(scenario, n, seed=1, steps=400, record=True)
     assert res.crashes == 0
     assert res.road_exits == 0
@@ -95,10 +95,10 @@ def test_short_full_run_is_safe(name, n):
 
 
 def test_raw_paper_strategy_is_measured():
-    """safety_layer False: crashes are counted (an int >= 0); not asserted to crash."""
-    scenario = load_scenario('nominal_nudging', strategy={'safety_layer': False})
+    """safety none: crashes are counted (an int >= 0); not asserted to crash."""
+    scenario = load_scenario('nominal_nudging', strategy={'safety': 'none'})
     res = run(scenario, 150, seed=1, steps=300)
-    assert res.safety_layer is False
+    assert res.safety == 'none'
     assert isinstance(res.crashes, int) and res.crashes >= 0
     assert isinstance(res.road_exits, int) and res.road_exits >= 0
     # road bounds are part of the paper's strategy, not of the safety layer

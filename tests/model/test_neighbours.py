@@ -132,7 +132,7 @@ def test_nudging_ties_broken_by_smaller_id():
     assert _chosen(ng, ids=state.vehicle_id) == {2: 1.0, 6: 1.0}
 
 
-STRATEGIES = [Strategy(), Strategy(safety_layer=False),
+STRATEGIES = [Strategy(), Strategy(safety='none'), Strategy(safety='filter'),
               Strategy(n_ng=0, gamma_x=0.0, gamma_y=0.0, c_x_ca=3.0),
               Strategy(n_rp=2, n_ng=1, interaction_range=60.0)]
 

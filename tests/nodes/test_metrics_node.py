@@ -38,7 +38,7 @@ def states(batch, steps):
         m = WorldState()
         m.step, m.time_step = k, sc.measurement.time_step
         m.road_length, m.road_width = sc.road.length, sc.road.width
-        m.scenario, m.family, m.safety_layer, m.seed = sc.name, 'paper', True, SEED
+        m.scenario, m.family, m.safety, m.seed = sc.name, 'paper', 'layer', SEED
         m.steps, m.window, m.detector_x = K, W, sc.detector_x
         m.vehicle_id = u32(s0.vehicle_id)
         m.x, m.vx = f64(tr['x'][k]), f64(tr['vx'][k])

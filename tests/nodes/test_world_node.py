@@ -45,7 +45,7 @@ class Recorder(Node):
         for k in ('step', 'fallback_commands', 'rejected_commands', 'late_commands',
                   'rejected_wrong_step', 'rejected_duplicate', 'rejected_non_finite',
                   'rejected_unknown_vehicle', 'frame_resends', 'steps', 'window',
-                  'detector_x', 'family', 'safety_layer', 'scenario', 'seed'):
+                  'detector_x', 'family', 'safety', 'scenario', 'seed'):
             d[k] = getattr(m, k)
         self.states.append(d)
 
@@ -120,7 +120,7 @@ def test_lock_step_run_equals_the_batch_engine(harness, family):
     last = rec.states[-1]
     det = load_scenario('nominal_nudging', family).detector_x
     assert (last['steps'], last['window'], last['detector_x']) == (steps, steps, det)
-    assert (last['family'], last['safety_layer'], last['seed']) == (family, True, seed)
+    assert (last['family'], last['safety'], last['seed']) == (family, 'filter', seed)
 
 
 def test_bad_commands_are_rejected_counted_and_not_applied(harness):

@@ -26,7 +26,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from tf_core.params import ParameterError, Scenario, family_names, load_scenario, \
+from tf_core.params import SAFETY_MODES, ParameterError, Scenario, family_names, load_scenario, \
     scenario_names
 
 from . import qos
@@ -107,7 +107,7 @@ def accepted_after(err: ParameterError) -> str:
 
 
 @functools.lru_cache(maxsize=16)
-def run_scenario(name: str, family: str, safety_layer: bool, steps: int = 0,
+def run_scenario(name: str, family: str, safety: str, steps: int = 0,
                  window: int = 0) -> tuple[Scenario, int, int]:
     """The scenario of the node parameters, with K = steps (0: the preset's) and the
     flow window (0: the preset's, capped at K as engine.run does).
@@ -123,7 +123,7 @@ def run_scenario(name: str, family: str, safety_layer: bool, steps: int = 0,
     if name not in names:
         raise NodeParameterError(f'scenario={name!r} is invalid: accepted are '
                                  + ', '.join(names))
-    base = load_scenario(name, family, strategy={'safety_layer': safety_layer})
+    base = load_scenario(name, family, strategy={'safety': safety})
     k = steps or base.measurement.steps
     w = window or min(base.measurement.window, k)
     if w > k:
@@ -139,7 +139,7 @@ class RunParams:
 
     scenario: str
     family: str
-    safety_layer: bool
+    safety: str
     v2v_reliability: str
 
     def overrides(self) -> list[Parameter]:
@@ -155,8 +155,9 @@ def declare_run(node: Node) -> RunParams:
         family=p('family', 'paper', 'one of ' + ', '.join(family_names()), 'Preset family.'),
         scenario=p('scenario', 'nominal_nudging', 'a scenario name of the family',
                    'Preset scenario.'),
-        safety_layer=p('safety_layer', True, 'true or false',
-                       'The strategy with the safety layer.'),
+        safety=p('safety', 'filter', 'one of ' + ', '.join(SAFETY_MODES),
+                 'What keeps the vehicles apart: none, layer or filter (docs/safety.md).',
+                 check=lambda v: v in SAFETY_MODES),
         v2v_reliability=p('v2v_reliability', qos.DEFAULT_V2V_RELIABILITY,
                           'one of ' + ', '.join(qos.V2V_RELIABILITY),
                           'QoS of beacons and commands; world and vehicles must agree.',
@@ -177,4 +178,4 @@ def undeclared_overrides(node: Node) -> tuple[list[str], list[str]]:
 
 def scenario_of(run: RunParams, steps: int = 0, window: int = 0) -> tuple[Scenario, int, int]:
     """:func:`run_scenario` of the run parameters."""
-    return run_scenario(run.scenario, run.family, run.safety_layer, steps, window)
+    return run_scenario(run.scenario, run.family, run.safety, steps, window)

@@ -26,7 +26,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from .experiment import Point, peak_and_jam, run_point
 from .fd_table import FD_COLUMNS, write_csv
-from .params import difference_names, load_scenario, scenario_names
+from .params import SAFETY_MODES, difference_names, load_scenario, scenario_names
 from .reference import published_fd
 
 REFERENCE = 'authors2019'
@@ -51,17 +51,17 @@ def variants() -> list[tuple[str, str, str]]:
 
 
 def plan(families: list[str], seeds: list[int],
-         safety_layer: bool) -> tuple[list[Point], dict[Point, Point]]:
+         safety: str) -> tuple[list[Point], dict[Point, Point]]:
     """The points to run, and for each point whose scenario repeats one already planned,
     the planned point whose row it takes."""
     points, same, seen = [], {}, {}
     for family in families:
         for s in scenario_names(family):
-            scenario = load_scenario(s, family, strategy={'safety_layer': safety_layer})
+            scenario = load_scenario(s, family, strategy={'safety': safety})
             meas = scenario.measurement
             for n in GRID.get(s, DEFAULT_GRID):
                 for seed in seeds:
-                    p = Point(s, family, safety_layer, n, seed, meas.steps, meas.window)
+                    p = Point(s, family, safety, n, seed, meas.steps, meas.window)
                     key = (scenario.replace(name=s), n, seed)
                     if key in seen:
                         same[p] = seen[key]
@@ -181,8 +181,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     'on the path from the text (paper) to authors2019 adding one at a time.')
     ap.add_argument('--seeds', nargs='+', type=int, default=[1],
                     help='seeds per point [%(default)s]')
-    ap.add_argument('--safety-layer', action='store_true',
-                    help='with our safety layer (default: without, as the authors ran it)')
+    ap.add_argument('--safety', choices=SAFETY_MODES, default='none',
+                    help='none: as the authors ran it; layer, filter: with our safety layer '
+                         'or filter [%(default)s]')
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes [%(default)s]')
     ap.add_argument('--out', default='results/ablation', help='output folder [%(default)s]')
@@ -198,10 +199,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     families = [f for f, _, _ in variants()]
-    points, same = plan(families, args.seeds, args.safety_layer)
+    points, same = plan(families, args.seeds, args.safety)
     print(f'fd_ablation: {len(families)} variants, {len(points)} runs ({len(same)} repeats '
           f'taken from equal scenarios), seeds={args.seeds}, '
-          f'safety_layer={args.safety_layer}, jobs={args.jobs}', flush=True)
+          f'safety={args.safety}, jobs={args.jobs}', flush=True)
     start = time.perf_counter()
     done = run_all(points, args.jobs)
     rows = [dict(done[p], family=p.family) for p in points]

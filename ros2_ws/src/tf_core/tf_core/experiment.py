@@ -22,13 +22,17 @@ from dataclasses import dataclass
 from . import engines
 from .engine import run
 from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, VERSUS_COLUMNS, write_csv
-from .params import ParameterError, family_names, load_scenario, scenario_names
+from .params import (SAFETY_MODES, ParameterError, family_names, load_scenario,
+                     scenario_names)
 from .reference import published_fd
 from .scenario import initial_state
 
 # Densities whose mean flow is within this fraction of the capacity form the FD's plateau
 # (the critical density alone is noisy on a flat top).
 PLATEAU_FRACTION = 0.95
+
+SAFETY_LABELS = {'none': 'no safety layer', 'layer': 'with safety layer',
+                 'filter': 'with safety filter'}
 
 
 @dataclass(frozen=True)
@@ -37,7 +41,7 @@ class Point:
 
     scenario: str
     family: str
-    safety_layer: bool
+    safety: str
     n: int
     seed: int
     steps: int
@@ -50,15 +54,17 @@ def run_point(p: Point) -> dict:
     if p.engine != engines.BATCH:
         return engines.load(p.engine)(p)
     scenario = load_scenario(p.scenario, p.family,
-                             strategy={'safety_layer': p.safety_layer},
+                             strategy={'safety': p.safety},
                              measurement={'steps': p.steps, 'window': p.window})
     r = run(scenario, p.n, p.seed)
-    return {'scenario': p.scenario, 'family': p.family, 'safety_layer': p.safety_layer,
+    return {'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
             'engine': 'batch', 'n': p.n, 'seed': p.seed, 'steps': p.steps,
             'density_veh_km': r.density_veh_km, 'flow_veh_h': r.flow_veh_h,
             'space_mean_flow_veh_h': r.space_mean_flow_veh_h,
             'mean_speed_m_s': r.mean_speed_m_s, 'detector_crossings': r.detector_crossings,
             'crashes': r.crashes, 'road_exits': r.road_exits,
+            'filter_changed_share': r.filter_changed_share,
+            'unsafe_pairs': r.unsafe_pairs,
             'wall_time_s': round(r.wall_time_s, 3)}
 
 
@@ -107,7 +113,7 @@ class Sweep:
         steps = meas.steps if a.steps is None else a.steps
         window = min(meas.window, steps) if a.window is None else a.window
         for seed in a.seeds:
-            p = Point(scenario, a.family, not a.raw_strategy, n, seed, steps, window,
+            p = Point(scenario, a.family, a.safety, n, seed, steps, window,
                       a.engine)
             self.pending[pool.submit(run_point, p)] = p
             self.submitted += 1
@@ -238,9 +244,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          '[%(default)s]')
     ap.add_argument('--scenarios', nargs='+', default=None,
                     help='scenario names (default: all four of the family)')
-    ap.add_argument('--raw-strategy', action='store_true',
-                    help='the strategy exactly as the paper writes it, without the safety '
-                         'layer')
+    ap.add_argument('--safety', choices=SAFETY_MODES, default='layer',
+                    help='none: the strategy alone (as the paper writes it, or as the '
+                         'authors\' code ran it); layer: our first safety layer; filter: '
+                         'the 2-D safety filter, crash-free by construction (docs/safety.md) '
+                         '[%(default)s]')
+    ap.add_argument('--raw-strategy', dest='safety', action='store_const', const='none',
+                    help='the same as --safety none')
     ap.add_argument('--seeds', nargs='+', type=int, default=[1],
                     help='seeds per point [%(default)s]')
     ap.add_argument('--steps', type=int, default=None,
@@ -305,7 +315,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
-    variant = 'no safety layer' if args.raw_strategy else 'with safety layer'
+    variant = SAFETY_LABELS[args.safety]
     steps = args.steps or "the family's"
     window = args.window or "the family's"
     print(f'fd_sweep: family={args.family} ({variant}), scenarios={" ".join(args.scenarios)}'
@@ -339,8 +349,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f'\nwrote {fd_csv}, {summary_csv}, {versus_csv}, {png} ({len(rows)} runs, '
           f'wall {wall:.1f} s)')
     unsafe = sum(r['crashes'] + r['road_exits'] for r in rows)
-    if unsafe and not args.raw_strategy:
-        print(f'WARNING: {unsafe} crash/road-exit events with the safety layer on',
+    if unsafe and args.safety != 'none':
+        print(f'WARNING: {unsafe} crash/road-exit events with safety {args.safety}',
               file=sys.stderr)
     return 0
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 import csv
 import os
 
-FD_COLUMNS = ('scenario', 'family', 'safety_layer', 'engine', 'n', 'seed', 'steps',
+FD_COLUMNS = ('scenario', 'family', 'safety', 'engine', 'n', 'seed', 'steps',
               'density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
-              'detector_crossings', 'crashes', 'road_exits', 'wall_time_s')
+              'detector_crossings', 'crashes', 'road_exits', 'filter_changed_share',
+              'unsafe_pairs', 'wall_time_s')
 SUMMARY_COLUMNS = ('scenario', 'capacity_veh_h', 'critical_density_veh_km',
                    'max_density_veh_km', 'max_density_observed', 'plateau_min_veh_km',
                    'plateau_max_veh_km', 'points', 'seeds', 'crashes', 'road_exits',

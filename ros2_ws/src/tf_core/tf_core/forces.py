@@ -17,6 +17,7 @@ from .neighbours import RingOrder, Window, strongest, window
 from .params import Strategy
 from .potential import aura, aura_reach, nudging_aura_authors2019
 from .state import VehicleState
+from .stopping import safe_speed, stopping_distance
 
 
 def target_speed_force(vx: np.ndarray, vy: np.ndarray,
@@ -140,7 +141,9 @@ def leader_bound(state: VehicleState, ego: np.ndarray, rep: Interaction, strateg
     lambda = |f_{j;x}^rp|^eta (the x component points back: its magnitude);
     v_hat = min(dx / gap_t, v_{j;x} - margin) with dx the bumper-to-bumper gap to j (the
     paper's "longitudinal distance"), gap_t = ``Strategy.eq12_time_gap`` (T^x in the text)
-    and margin = ``leader_speed_margin`` (0 in the text). The leader is chosen by
+    and margin = ``leader_speed_margin`` (0 in the text); with ``eq12_speed =
+    'safe_distance'`` v_hat is instead the largest speed that is longitudinally safe
+    behind j (the safety filter's invariant, D(v_hat) = dx + D(v_j), docs/safety.md). The leader is chosen by
     ``Strategy.leader_rule``: the j with the tightest (smallest) bound, or the j with the
     largest lambda (the first of equal ones in the strongest-first order; none when every
     lambda is 0).
@@ -155,7 +158,11 @@ def leader_bound(state: VehicleState, ego: np.ndarray, rep: Interaction, strateg
     j = rep.index
     lam = np.abs(np.clip(rep.fx, -1.0, 1.0)) ** s.eta
     gap = rep.distance - 0.5 * (state.length[e] + state.length[j])
-    v_hat = np.minimum(gap / s.eq12_time_gap, state.vx[j] - s.leader_speed_margin)  # (12)
+    if s.eq12_speed == 'time_gap':
+        v_hat = np.minimum(gap / s.eq12_time_gap, state.vx[j] - s.leader_speed_margin)  # (12)
+    else:
+        b = -s.ux_min
+        v_hat = safe_speed(gap + stopping_distance(state.vx[j], b, t), b, t)
     vx = state.vx[e]
     zeta = (1.0 - lam) * (state.desired_speed[e] - vx) / t + lam * (v_hat - vx) / t  # (11)
     if zeta.shape[1] == 0:

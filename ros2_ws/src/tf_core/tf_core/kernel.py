@@ -47,7 +47,7 @@ _FLOATS = ('c_x_ca', 'c_y_ca', 'gamma_x', 'gamma_y', 'time_gap_x', 'time_gap_y',
 (C_X, C_Y, GAMMA_X, GAMMA_Y, TGX, TGY, OMEGA, ETA, ALPHA, BETA, UX_MIN, UX_MAX, UY_MAX,
  RANGE, HORIZON, MX, MY, RMY, EQ12, SPEED_MARGIN, SPEED_FACTOR) = range(len(_FLOATS))
 # The integer options, in this order.
-N_RP, N_NG, NUDGE_AUTHORS, LEADER_LAMBDA, ORDER_AUTHORS, LAYER = range(6)
+N_RP, N_NG, NUDGE_AUTHORS, LEADER_LAMBDA, ORDER_AUTHORS, LAYER, SAFE_SPEED = range(7)
 
 
 def coefficients(strategy: Strategy) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +63,8 @@ def coefficients(strategy: Strategy) -> tuple[np.ndarray, np.ndarray]:
     floats = np.array([values[f] for f in _FLOATS], dtype=np.float64)
     options = np.array([s.n_rp, s.n_ng, s.nudging_aura == 'authors2019',
                         s.leader_rule == 'largest_lambda',
-                        not layer and s.bound_order == 'authors2019', layer], dtype=np.int64)
+                        not layer and s.bound_order == 'authors2019', layer,
+                        s.eq12_speed == 'safe_distance'], dtype=np.int64)
     return floats, options
 
 
@@ -117,6 +118,28 @@ def _boundary_limit(distance, speed, u, t):
     if disc < 0.0:
         return -u
     return max(0.5 * (-(u + 2.0 * speed / t) + math.sqrt(disc)), -u)
+
+
+@numba.njit(**JIT)
+def _stopping_distance(v, decel, t):
+    """D(v) of the backup policy, m; see :func:`tf_core.stopping.stopping_distance`."""
+    v = max(v, 0.0)
+    bt = decel * t
+    k = math.floor(v / bt)
+    return 0.5 * k * k * bt * t + (k + 0.5) * t * (v - k * bt)
+
+
+@numba.njit(**JIT)
+def _safe_speed(budget, decel, t):
+    """Largest v with D(v) <= budget, m/s; see :func:`tf_core.stopping.safe_speed`."""
+    dt2 = decel * t * t
+    b = max(budget, 0.0)
+    k = math.floor(math.sqrt(2.0 * b / dt2))
+    if 0.5 * dt2 * (k + 1.0) ** 2 <= b:
+        k = k + 1.0
+    if k > 0.0 and 0.5 * dt2 * k * k > b:
+        k = k - 1.0
+    return k * decel * t + (b - 0.5 * dt2 * k * k) / ((k + 0.5) * t)
 
 
 @numba.njit(**JIT)
@@ -276,7 +299,11 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
             frp_y = frp_y + (m * dy / norm if norm > 0.0 else 0.0)
             lam = abs(min(max(cx, -1.0), 1.0)) ** f[ETA]
             gap = d - 0.5 * (l_e + length[j])
-            v_hat = min(gap / f[EQ12], vx[j] - f[SPEED_MARGIN])                  # eq. (12)
+            if o[SAFE_SPEED] != 0:
+                v_hat = _safe_speed(gap + _stopping_distance(vx[j], -f[UX_MIN], t),
+                                    -f[UX_MIN], t)
+            else:
+                v_hat = min(gap / f[EQ12], vx[j] - f[SPEED_MARGIN])              # eq. (12)
             zeta = (1.0 - lam) * (vd_e - vx_e) / t + lam * (v_hat - vx_e) / t     # eq. (11)
             if o[LEADER_LAMBDA] != 0:
                 if lam > 0.0 and math.isfinite(zeta) and lam > best_lam:

@@ -50,6 +50,8 @@ def _one_of(name: str, value: Any, accepted: tuple[str, ...]) -> None:
 NUDGING_AURAS = ('text', 'authors2019')
 LEADER_RULES = ('tightest', 'largest_lambda')
 BOUND_ORDERS = ('safety_first', 'authors2019')
+SAFETY_MODES = ('none', 'layer', 'filter')
+EQ12_SPEEDS = ('time_gap', 'safe_distance')
 LAYOUTS = ('uniform', 'authors2019')
 DESIRED_SPEED_RULES = ('linear_y', 'zone_quadratic')
 
@@ -96,14 +98,20 @@ class Strategy:
         interaction_range: Delta of 4.C/4.E, m: only vehicles within this forward
             (backward) ring distance repel (nudge). Left open; default 450 m as in the
             authors' code. Must be < L/2 so that no vehicle is both ahead and behind.
-        safety_layer: False runs the strategy exactly as the paper writes it (with the
-            slips of docs/model.md resolved); True adds the documented safety layer of
-            :mod:`tf_core.safety_layer` (see README). With the layer on, the road bound is
-            always the text's (``boundary_speed_factor`` 1, ``bound_order``
-            ``safety_first``): the layer's argument needs the exact bound of eq. (10) and
-            the road and side bounds winning over the rest.
-        guard_horizon: s; the safety layer guards pairs that could come to overlap
-            laterally (longitudinally) within this time. Ours; 1.0 s (README, "Safety").
+        safety: what keeps the vehicles apart on top of the strategy (README, "Safety").
+            ``none``: nothing (the strategy exactly as the paper writes it, with the slips
+            of docs/model.md resolved, or as the authors' code does). ``layer``: the
+            first safety layer, :mod:`tf_core.safety_layer` (bounds inside the
+            strategy's; the road bound is then always the text's, ``boundary_speed_factor``
+            1 and ``bound_order`` ``safety_first``, which its argument needs). ``filter``:
+            the 2-D safety filter of :mod:`tf_core.safety_filter` on the strategy's
+            output (docs/safety.md), crash-free by construction.
+        guard_horizon: s; the layer guards pairs that could come to overlap laterally
+            (longitudinally) within this time. Ours; 1.0 s (README, "Safety").
+        filter_long_accel: m/s^2; the filter keeps a pair that is safe both ways
+            longitudinally safe while the follower could still accelerate at this much,
+            and laterally safe otherwise. None: u_x^b+ (a pair keeps L only where that
+            costs the follower nothing).
         The fields below mirror what the authors' 2019 code does where it differs from
         the text (docs/model.md, "The authors' 2019 code"); each default is the text's.
         aura_margin_x: m added to the aura's flat longitudinal half-length
@@ -121,6 +129,11 @@ class Strategy:
         leader_time_gap: s, the time gap of v_hat = min(dx / gap, v_j) in eq. (12); None
             means T^x (the text); the code 0.25 s.
         leader_speed_margin: m/s taken off v_j in eq. (12). Text 0; code 0.1 m/s.
+        eq12_speed: the target speed v_hat of eq. (12). ``time_gap``: the text's
+            min(dx / gap, v_j), with the gap and margin above. ``safe_distance`` (ours, the
+            safety-aware strategy): the largest speed at which the vehicle could still stop
+            behind j if j braked at the limit, the safety filter's longitudinal condition
+            (docs/safety.md), so that car following works with the filter, not against it.
         boundary_speed_factor: the road-boundary bound of eq. (10) is computed for this
             multiple of the lateral speed towards the boundary. Text 1; code 1.05.
         bound_order: ``safety_first`` (ours: the road bound of eq. (10) wins over the
@@ -145,8 +158,9 @@ class Strategy:
     ux_max: float = 2.0
     uy_max: float = 1.5
     interaction_range: float = 450.0
-    safety_layer: bool = True
+    safety: str = 'layer'
     guard_horizon: float = 1.0
+    filter_long_accel: float | None = None
     aura_margin_x: float = 0.0
     aura_margin_y: float = 0.0
     aura_ramp_margin_y: float = 0.0
@@ -154,6 +168,7 @@ class Strategy:
     leader_rule: str = 'tightest'
     leader_time_gap: float | None = None
     leader_speed_margin: float = 0.0
+    eq12_speed: str = 'time_gap'
     boundary_speed_factor: float = 1.0
     bound_order: str = 'safety_first'
 
@@ -177,7 +192,11 @@ class Strategy:
         _positive('strategy.ux_max', self.ux_max)
         _positive('strategy.uy_max', self.uy_max)
         _positive('strategy.interaction_range', self.interaction_range)
+        _one_of('strategy.safety', self.safety, SAFETY_MODES)
         _positive('strategy.guard_horizon', self.guard_horizon)
+        if self.filter_long_accel is not None:
+            _require(math.isfinite(self.filter_long_accel), 'strategy.filter_long_accel',
+                     self.filter_long_accel, 'a finite number (m/s^2) or None')
         _non_negative('strategy.aura_margin_x', self.aura_margin_x)
         _non_negative('strategy.aura_margin_y', self.aura_margin_y)
         _non_negative('strategy.aura_ramp_margin_y', self.aura_ramp_margin_y)
@@ -186,9 +205,15 @@ class Strategy:
         if self.leader_time_gap is not None:
             _positive('strategy.leader_time_gap', self.leader_time_gap)
         _non_negative('strategy.leader_speed_margin', self.leader_speed_margin)
+        _one_of('strategy.eq12_speed', self.eq12_speed, EQ12_SPEEDS)
         _require(math.isfinite(self.boundary_speed_factor) and self.boundary_speed_factor >= 1,
                  'strategy.boundary_speed_factor', self.boundary_speed_factor, '>= 1 (finite)')
         _one_of('strategy.bound_order', self.bound_order, BOUND_ORDERS)
+
+    @property
+    def long_accel_threshold(self) -> float:
+        """``filter_long_accel`` in m/s^2, u_x^b+ when it is None."""
+        return self.ux_max if self.filter_long_accel is None else self.filter_long_accel
 
     @property
     def eq12_time_gap(self) -> float:

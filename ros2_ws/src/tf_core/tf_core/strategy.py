@@ -7,17 +7,42 @@ bit-for-bit the same accelerations either way.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from . import bounds, forces, safety_layer
+from . import bounds, forces, safety_filter, safety_layer
 from .neighbours import RingOrder
 from .params import Road, Strategy
 from .state import VehicleState
 
 
+@dataclass(frozen=True)
+class Commands:
+    """The commands of E ego vehicles; arrays (E,).
+
+    Attributes:
+        fx, fy: accelerations, m/s^2.
+        changed: the safety filter changed the strategy's command (False without it).
+        unsafe_pairs: pairs the filter found neither longitudinally nor laterally safe.
+    """
+
+    fx: np.ndarray
+    fy: np.ndarray
+    changed: np.ndarray
+    unsafe_pairs: np.ndarray
+
+
 def accelerations(state: VehicleState, strategy: Strategy, road: Road, time_step: float,
                   ego: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Bounded accelerations (f_x, f_y) in m/s^2 of the ego vehicles, eqs. (1)-(2) + 4.F.
+    """Bounded accelerations (f_x, f_y) in m/s^2 of the ego vehicles; see :func:`evaluate`."""
+    out = evaluate(state, strategy, road, time_step, ego)
+    return out.fx, out.fy
+
+
+def evaluate(state: VehicleState, strategy: Strategy, road: Road, time_step: float,
+             ego: np.ndarray | None = None) -> Commands:
+    """The commands of the ego vehicles, eqs. (1)-(2) + 4.F, then ``Strategy.safety``.
 
     Args:
         state: all vehicles the ego vehicles know of (n,).
@@ -25,9 +50,6 @@ def accelerations(state: VehicleState, strategy: Strategy, road: Road, time_step
         road: the ring road.
         time_step: T, s.
         ego: (E,) positions in ``state`` of the vehicles to compute; None for all.
-
-    Returns:
-        (fx, fy), each of shape (E,).
     """
     s = strategy
     e = np.arange(state.n) if ego is None else np.asarray(ego, dtype=np.int64)
@@ -46,7 +68,8 @@ def accelerations(state: VehicleState, strategy: Strategy, road: Road, time_step
 
     leader, _ = forces.leader_bound(state, e, rep, s, time_step)          # eqs. (11)-(12)
     side_lower = side_upper = None
-    if s.safety_layer:
+    layer = s.safety == 'layer'
+    if layer:
         leader = np.minimum(leader, safety_layer.gap_bound(state, ring, e, s, road,
                                                            time_step))
         side_lower, side_upper = safety_layer.lateral_bounds(state, ring, e, s, road,
@@ -56,10 +79,14 @@ def accelerations(state: VehicleState, strategy: Strategy, road: Road, time_step
     # The safety layer's argument needs the exact road bound of eq. (10) winning over the
     # rest: the code's 1.05 v_y loosens the bound for a vehicle moving away from the edge
     # (vehicles then graze it by up to 76 um, measured), and its order lets eq. (14) win.
-    if s.safety_layer:
+    if layer:
         speed_factor, order = 1.0, 'safety_first'
     else:
         speed_factor, order = s.boundary_speed_factor, s.bound_order
     fy = bounds.bound_lateral(fy, state.y[e], vy, vx, state.width[e], road.width, s.uy_max,
                               s.beta, time_step, side_lower, side_upper, speed_factor, order)
-    return fx, fy
+    if s.safety != 'filter':
+        return Commands(fx=fx, fy=fy, changed=np.zeros(e.size, dtype=bool),
+                        unsafe_pairs=np.zeros(e.size, dtype=np.int64))
+    out = safety_filter.apply(state, ring, e, fx, fy, s, road, time_step)
+    return Commands(fx=out.fx, fy=out.fy, changed=out.changed, unsafe_pairs=out.unsafe_pairs)

@@ -260,7 +260,7 @@ def world_state_msg(step: int, time_step: float, road_length: float, road_width:
     """A tf_msgs/WorldState rosbags object from arrays (sorted by vehicle_id).
 
     ``counters``: any other WorldState field (crashes, road_exits, steps, window,
-    detector_x, family, safety_layer, ...); the rest are zero.
+    detector_x, family, safety, ...); the rest are zero.
     """
     n = len(x)
     f8 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
@@ -289,7 +289,7 @@ def write_batch_bag(path: str | os.PathLike, scenario_name: str, n: int, seed: i
 
     Row k of the trajectory is the state at step k; WorldState ax/ay at step k are the
     accelerations applied in the step k-1 -> k (NaN at step 0), as the world node
-    publishes. The run's settings go into each WorldState (family, safety_layer, steps,
+    publishes. The run's settings go into each WorldState (family, safety, steps,
     window, detector_x, where the interface has them) and into metadata custom_data.
     Returns the engine's RunResult (with the trajectory).
     """
@@ -309,7 +309,7 @@ def write_batch_bag(path: str | os.PathLike, scenario_name: str, n: int, seed: i
               'trafficfluid.source': 'tf_metrics.bag_io.write_batch_bag'}
     tr = res.trajectory
     nan = np.full(n, np.nan)
-    settings = {'family': family, 'safety_layer': bool(sc.strategy.safety_layer),
+    settings = {'family': family, 'safety': sc.strategy.safety,
                 'steps': k_steps, 'window': min(meas.window, k_steps),
                 'detector_x': float(sc.detector_x)}
     with BagWriter(path, storage=storage, custom_data=custom, compression=compression) as bag:
@@ -362,7 +362,7 @@ class WorldFrame:
     late_commands: int
     # The run's settings, when the WorldState carries them (None otherwise or when 0/'').
     family: str | None = None
-    safety_layer: bool | None = None
+    safety: str | None = None
     run_steps: int | None = None
     run_window: int | None = None
     detector_x: float | None = None
@@ -392,7 +392,7 @@ def frame_from_msg(msg: Any, bag_time_ns: int = 0) -> WorldFrame:
     for name in _ARRAYS:
         kw[name] = np.asarray(getattr(msg, name))
     if getattr(msg, 'steps', 0):
-        kw.update(family=str(msg.family) or None, safety_layer=bool(msg.safety_layer),
+        kw.update(family=str(msg.family) or None, safety=str(msg.safety) or None,
                   run_steps=int(msg.steps), run_window=int(msg.window) or None,
                   detector_x=float(msg.detector_x))
     return WorldFrame(bag_time_ns=int(bag_time_ns),

@@ -71,7 +71,7 @@ class RunMeasurement:
         self.road_length = float(first.road_length)
         self.detector_x = float(first.detector_x)
         self.scenario, self.family = first.scenario, first.family
-        self.safety_layer, self.seed = bool(first.safety_layer), int(first.seed)
+        self.safety, self.seed = str(first.safety), int(first.seed)
         if self.steps < 1 or not 1 <= self.window <= self.steps:
             raise ValueError(f'WorldState carries no run settings (steps={first.steps}, '
                              f'window={first.window}): is the world a TrafficFluid world?')
@@ -158,7 +158,7 @@ class RunMeasurement:
         elapsed = max(self.t_last - self.t_first, 1e-9)
         gaps = self.gap_steps() + max(0, self.steps - self.last_step)
         return {'scenario': self.scenario, 'family': self.family,
-                'safety_layer': self.safety_layer, 'engine': 'ros2', 'n': self.n,
+                'safety': self.safety, 'engine': 'ros2', 'n': self.n,
                 'seed': self.seed, 'steps': self.steps,
                 'density_veh_km': f.density_veh_km, 'flow_veh_h': f.flow_veh_h,
                 'space_mean_flow_veh_h': f.space_mean_flow_veh_h,

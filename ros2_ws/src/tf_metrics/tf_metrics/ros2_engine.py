@@ -30,7 +30,7 @@ INT_COLUMNS = ('n', 'seed', 'steps', 'detector_crossings', 'crashes', 'road_exit
                'frame_resends')
 FLOAT_COLUMNS = ('density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
                  'wall_time_s', 'steps_per_s')
-BOOL_COLUMNS = ('safety_layer', 'complete')
+BOOL_COLUMNS = ('complete',)
 
 
 def repo_root() -> Path:
@@ -99,9 +99,7 @@ def launch_args(p, result: str, log_dir: str, domain: int, processes: int) -> li
             '--scenario', p.scenario, '--family', p.family, '--steps', str(p.steps),
             '--window', str(p.window), '--seed', str(p.seed),
             '--processes', str(max(1, min(processes, p.n))), '--domain-id', str(domain),
-            '--result', result, '--log-dir', log_dir, '--quiet']
-    if not p.safety_layer:
-        args.append('--raw-strategy')
+            '--result', result, '--log-dir', log_dir, '--quiet', '--safety', p.safety]
     return args
 
 

@@ -75,8 +75,8 @@ uint64 frame_resends
 # The run's settings, so that a metrics node measures exactly as the batch engine.
 # Preset family of the scenario (text, unitless).
 string family
-# True when the strategy runs with the safety layer (unitless).
-bool safety_layer
+# What keeps the vehicles apart on top of the strategy (text): none, layer or filter.
+string safety
 # K: the step at which the run ends (steps).
 uint64 steps
 # Flow window: the last `window` steps of the run are measured (steps).

@@ -19,7 +19,7 @@ the host drives every CAV node's clock.
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     first_id (int), count (int): the vehicles first_id .. first_id + count - 1 [0, 0].
     vehicle_ids (int[]): an explicit list instead of first_id/count [[]].
-    scenario, family, safety_layer, v2v_reliability: as the world's.
+    scenario, family, safety, v2v_reliability: as the world's.
     frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0].
     shared_evaluation (bool): one evaluation per frame for all of the host's CAVs [true].
     lean (bool): lean CAV nodes (no rosout, no parameter services) [true].

@@ -21,7 +21,7 @@ Its node is named ``cav_<id>`` (e.g. ``cav_007``) unless remapped. Many CAVs in 
 
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     vehicle_id (int): the vehicle, in [0, 2^32 - 1] (required).
-    scenario (str), family (str), safety_layer (bool): the strategy, as the world's
+    scenario (str), family (str), safety (str): the strategy, as the world's
         [nominal_nudging, paper, true].
     v2v_reliability (str): best_effort | reliable, as the world's [best_effort].
     frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0]

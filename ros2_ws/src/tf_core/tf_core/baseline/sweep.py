@@ -95,7 +95,7 @@ def run_job(job: Job) -> tuple[dict, dict | None]:
     model = model_by_name(job.model)
     r = run_sumo(model, job.n, job.seed, job.steps, job.window,
                  Measurement.time_step)
-    row = {'scenario': job.model, 'family': FAMILY, 'safety_layer': False,
+    row = {'scenario': job.model, 'family': FAMILY, 'safety': 'none',
            'engine': f'sumo-{require_sumo().version}', 'n': job.n, 'seed': job.seed,
            'steps': job.steps, 'density_veh_km': r.density_veh_km, 'flow_veh_h': r.flow_veh_h,
            'space_mean_flow_veh_h': r.space_mean_flow_veh_h,

@@ -78,3 +78,7 @@ differences:
 modifiers:
   common_cx:
     no_nudging: {strategy: {c_x_ca: 5.0}}
+  # The safety-aware strategy (ours, docs/safety.md): eq. (12)'s target speed from the
+  # safe distance of the safety filter instead of a time gap.
+  safe_following:
+    '*': {strategy: {eq12_speed: safe_distance}}
