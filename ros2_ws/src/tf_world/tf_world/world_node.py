@@ -48,7 +48,7 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     seed (int): seed of the initial state [1].
     steps (int): K, steps of the run; 0 = the scenario's [0].
     window (int): flow window in steps; 0 = the scenario's, capped at K [0].
-    safety_layer (bool): the strategy with the safety layer [true].
+    safety (str): none, layer or filter: what keeps the vehicles apart [filter].
     step_timeout_s, max_resends, fallback, startup_timeout_s, startup_repeat_s,
         drop_after: the policy above [2.0, 3, brake, 60.0, 1.0, 3].
     required_state_readers (str[]): node names (or /ns/name) of the WorldState readers
@@ -194,7 +194,7 @@ class WorldNode(Node):
         self._clock = ClockMsg()
         readers = ', '.join(self.required_readers) or 'none'
         self.get_logger().info(
-            f'{sc.name} ({run.family}, safety_layer={run.safety_layer}): n={n} seed={seed} '
+            f'{sc.name} ({run.family}, safety={run.safety}): n={n} seed={seed} '
             f'K={self.steps} window={self.window}; V2V {run.v2v_reliability}; waiting for '
             f'the WorldState readers [{readers}] and {n} vehicles')
 
@@ -217,7 +217,7 @@ class WorldNode(Node):
         s = self.state
         m.vehicle_id = u32(s.vehicle_id)
         m.length, m.width, m.desired_speed = f64(s.length), f64(s.width), f64(s.desired_speed)
-        m.family, m.safety_layer = self.family, bool(self.scenario.strategy.safety_layer)
+        m.family, m.safety = self.family, self.scenario.strategy.safety
         m.steps, m.window = int(self.steps), int(self.window)
         m.detector_x = float(self.scenario.detector_x)
         return m
