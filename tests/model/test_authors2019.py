@@ -183,9 +183,9 @@ def test_safety_layer_keeps_the_text_road_bound():
     state = make_state([0.0], [0.905], vx=[0.0], vy=[-0.1], width=1.8)
     from tf_core.params import Road
     from tf_core.strategy import accelerations
-    text = accelerations(state, Strategy(), Road(), T)
-    code = accelerations(state, Strategy(boundary_speed_factor=1.05, bound_order='authors2019'),
-                         Road(), T)
+    text = accelerations(state, Strategy(safety='layer'), Road(), T)
+    code = accelerations(state, Strategy(safety='layer', boundary_speed_factor=1.05,
+                                         bound_order='authors2019'), Road(), T)
     assert code[1][0] == text[1][0]
 
 

@@ -76,7 +76,7 @@ def test_short_full_run_is_safe(name, n):
     """Safety layer on: no crash, no road exit; speeds within [0, (1 + alpha) v_d];
     accelerations technically feasible (bounds.py: safety bounds stay within them)."""
     scenario = load_scenario(name)
-    assert scenario.strategy.safety == 'layer'
+    assert scenario.strategy.safety == 'filter'
     res = run(scenario, n, seed=1, steps=400, record=True)
     assert res.crashes == 0
     assert res.road_exits == 0

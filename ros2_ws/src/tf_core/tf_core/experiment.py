@@ -244,7 +244,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          '[%(default)s]')
     ap.add_argument('--scenarios', nargs='+', default=None,
                     help='scenario names (default: all four of the family)')
-    ap.add_argument('--safety', choices=SAFETY_MODES, default='layer',
+    ap.add_argument('--safety', choices=SAFETY_MODES, default='filter',
                     help='none: the strategy alone (as the paper writes it, or as the '
                          'authors\' code ran it); layer: our first safety layer; filter: '
                          'the 2-D safety filter, crash-free by construction (docs/safety.md) '

@@ -158,7 +158,7 @@ class Strategy:
     ux_max: float = 2.0
     uy_max: float = 1.5
     interaction_range: float = 450.0
-    safety: str = 'layer'
+    safety: str = 'filter'
     guard_horizon: float = 1.0
     filter_long_accel: float | None = None
     aura_margin_x: float = 0.0
