@@ -5,11 +5,13 @@ PY := python
 SEEDS ?= 1 2
 JOBS ?= $(shell nproc)
 
-.PHONY: setup run ablation baseline quick test bench help
+.PHONY: setup run safety ablation baseline quick test bench help
 
 help:
-	@echo "make run      - the main job: the four FDs as the authors ran them, with our safety"
-	@echo "                layer (results/), and the comparisons in results/*/"
+	@echo "make run      - the main job: the four FDs as the authors ran them, with the safety"
+	@echo "                filter (results/), and the comparisons in results/*/"
+	@echo "make safety   - what safety costs: each strategy with safety none / layer / filter"
+	@echo "                (results/safety/safety.md)"
 	@echo "make ablation - which differences of the authors' code carry the published FDs"
 	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
@@ -19,25 +21,25 @@ help:
 setup:
 	@bash scripts/setup.sh
 
-# The n grid of the authors' family: the paper's 50..450 plus the published 425 and 475.
-AUTHORS_GRID := 50 100 150 200 250 300 350 400 425 450 475
-
 run: setup
-	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --grid $(AUTHORS_GRID) \
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --safety filter \
 		--seeds $(SEEDS) --jobs $(JOBS) --out results
-	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --raw-strategy \
-		--grid $(AUTHORS_GRID) --seeds $(SEEDS) --jobs $(JOBS) --out results/authors2019_raw
-	@$(ENV) && $(PY) -m tf_core.experiment --family paper --seeds $(SEEDS) --jobs $(JOBS) \
-		--out results/paper
-	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019+common_cx \
-		--grid $(AUTHORS_GRID) --seeds 1 --jobs $(JOBS) --out results/common_cx
-	@$(ENV) && $(PY) -m tf_core.experiment --family paper --raw-strategy --seeds 1 \
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019+safe_following \
+		--safety filter --seeds $(SEEDS) --jobs $(JOBS) --out results/safe_following
+	@$(ENV) && $(PY) -m tf_core.experiment --family paper --safety filter --seeds $(SEEDS) \
+		--jobs $(JOBS) --out results/paper
+	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --safety none \
+		--seeds $(SEEDS) --jobs $(JOBS) --out results/authors2019_raw
+	@$(ENV) && $(PY) -m tf_core.experiment --family paper --safety none --seeds 1 \
 		--jobs $(JOBS) --out results/raw_strategy
+
+safety: setup
+	@$(ENV) && $(PY) -m tf_core.safety_table --seeds 1 --jobs $(JOBS) --out results/safety
 
 ablation: setup
 	@$(ENV) && $(PY) -m tf_core.ablation --seeds 1 --jobs $(JOBS) --out results/ablation
 	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019-widened_width_text \
-		--scenarios nominal_widened --raw-strategy --grid $(AUTHORS_GRID) --seeds $(SEEDS) \
+		--scenarios nominal_widened --safety none --seeds $(SEEDS) \
 		--jobs $(JOBS) --out results/ablation/widened_11.9
 
 quick: setup

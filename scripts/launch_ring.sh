@@ -131,6 +131,7 @@ while [ $# -gt 0 ]; do
     --result) RESULT=$val ;;
     --log-dir) LOG_DIR=$val ;;
     --dump-npz) DUMP_NPZ=$val ;;
+    --safety) SAFETY=$val ;;
     --v2v-reliability) V2V=$val ;;
     --executor) EXECUTOR=$val ;;
     --extra-vehicle) EXTRA_VEHICLES+=("$val") ;;
@@ -153,6 +154,8 @@ need_uint --startup-timeout "$STARTUP_TIMEOUT" "an integer >= 1 (seconds)" 1
 for v in "${EXTRA_VEHICLES[@]}"; do
   need_uint --extra-vehicle "$v" "an integer in [0, 4294967295]" 0 4294967295
 done
+case "$SAFETY" in none|layer|filter) ;; *)
+  die_usage "--safety=$SAFETY is invalid: accepted are none, layer, filter" ;; esac
 case "$V2V" in best_effort|reliable) ;; *)
   die_usage "--v2v-reliability=$V2V is invalid: accepted are best_effort, reliable" ;; esac
 case "$EXECUTOR" in events|single) ;; *)

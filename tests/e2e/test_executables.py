@@ -39,8 +39,12 @@ def test_ros2_engine_point_equals_the_batch_point(monkeypatch):
     p = Point('moderate_nudging', 'paper', 'layer', 25, 6, 150, 100, engine='ros2')
     got = run_point(p)
     want = run_point(Point('moderate_nudging', 'paper', 'layer', 25, 6, 150, 100))
+    # The CAVs do not report whether their safety filter changed a command: the ROS 2 row
+    # leaves the filter's two counts empty (README, "ROS 2 runtime").
+    not_reported = ('filter_changed_share', 'unsafe_pairs')
     for k in FD_COLUMNS:
-        if k not in ('engine', 'wall_time_s'):
+        if k not in ('engine', 'wall_time_s') + not_reported:
             assert got[k] == want[k], k
             assert type(got[k]) is type(want[k]), k
+    assert all(got[k] == '' for k in not_reported)
     assert got['engine'] == 'ros2' and got['complete'] is True

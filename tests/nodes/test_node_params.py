@@ -31,7 +31,7 @@ def build(cls, ctx, **kw):
     ({'step_timeout_s': 0.0}, 'step_timeout_s=0.0 is invalid: accepted range is > 0 s'),
     ({'fallback': 'stop'}, "fallback='stop' is invalid: accepted range is one of brake, coast"),
     ({'v2v_reliability': 'tcp'}, "v2v_reliability='tcp' is invalid"),
-    ({'safety': 'on'}, 'safety=on is invalid: accepted range is one of none, layer, filter'),
+    ({'safety': 'on'}, "safety='on' is invalid: accepted range is one of none, layer, filter"),
 ])
 def test_world_parameters(ros_context, kw, message):
     with pytest.raises(NodeParameterError) as err:

@@ -31,6 +31,9 @@ from .scenario import initial_state
 # (the critical density alone is noisy on a flat top).
 PLATEAU_FRACTION = 0.95
 
+# The n grid of the authors' families: the paper's 50..450 plus the published 425 and 475.
+AUTHORS_GRID = (50, 100, 150, 200, 250, 300, 350, 400, 425, 450, 475)
+
 SAFETY_LABELS = {'none': 'no safety layer', 'layer': 'with safety layer',
                  'filter': 'with safety filter'}
 
@@ -260,7 +263,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help='flow averaged over the last WINDOW steps [the family\'s: 1500, '
                          'authors2019 1498; 300 with --quick]')
     ap.add_argument('--grid', nargs='+', type=int, default=None,
-                    help='numbers of vehicles (default: 50 100 ... 450)')
+                    help='numbers of vehicles (default: 50 100 ... 450; for the authors2019 '
+                         'families also 425 and 475, the published grid)')
     ap.add_argument('--grid-step', type=int, default=50,
                     help='step of the grid extension past its end [%(default)s]')
     ap.add_argument('--no-extend', dest='extend', action='store_false',
@@ -288,7 +292,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.window = 300 if args.window is None else args.window
         args.seeds = args.seeds[:1]
         args.extend = args.refine = False
-    args.grid = sorted(set(args.grid or range(50, 451, 50)))
+    default_grid = AUTHORS_GRID if args.family.startswith('authors2019') else range(50, 451, 50)
+    args.grid = sorted(set(args.grid or default_grid))
     try:
         names = scenario_names(args.family)
     except ParameterError as exc:

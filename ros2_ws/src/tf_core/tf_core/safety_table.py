@@ -1,0 +1,186 @@
+"""What safety costs: the FDs of each strategy with no safety, the layer and the filter.
+
+For every family (strategy) and every ``Strategy.safety`` mode it runs the FD sweep of
+:mod:`tf_core.experiment` into ``OUT/<family>__<safety>/`` (skipped when that folder
+already holds a complete sweep of the same settings, unless ``--rerun``) and writes:
+
+* ``safety.csv``: per family, scenario and mode the capacity, its ratio to the published
+  capacity, the critical density, crashes, road exits, pairs found unsafe by the filter,
+  and the share of vehicle-steps whose command the filter changed (over the whole FD and
+  at the capacity point);
+* ``safety.md``: the same as a Markdown table, one row per family and scenario.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+
+from . import experiment
+from .fd_table import write_csv
+from .params import SAFETY_MODES, ParameterError, scenario_names
+
+COLUMNS = ('family', 'scenario', 'safety', 'capacity_veh_h', 'published_capacity_veh_h',
+           'capacity_vs_published_pct', 'critical_density_veh_km', 'crashes', 'road_exits',
+           'unsafe_pairs', 'filter_changed_share', 'filter_changed_share_at_capacity',
+           'runs', 'seeds')
+DEFAULT_FAMILIES = ('paper', 'authors2019', 'authors2019+safe_following')
+
+
+def folder(out: str, family: str, safety: str) -> str:
+    """The sweep folder of one family and safety mode."""
+    return os.path.join(out, f'{family}__{safety}')
+
+
+def _settings(args: argparse.Namespace, family: str, safety: str) -> list[str]:
+    argv = ['--family', family, '--safety', safety, '--seeds', *map(str, args.seeds),
+            '--jobs', str(args.jobs), '--out', folder(args.out, family, safety)]
+    return argv
+
+
+def run_sweeps(args: argparse.Namespace) -> None:
+    """Run every (family, mode) sweep not already complete with the same settings."""
+    for family in args.families:
+        for safety in args.safety:
+            argv = _settings(args, family, safety)
+            stamp = os.path.join(folder(args.out, family, safety), 'settings.json')
+            done = os.path.isfile(stamp) and json.load(open(stamp)) == argv
+            if done and not args.rerun:
+                print(f'safety_table: {family} / {safety}: complete, kept ({stamp})',
+                      flush=True)
+                continue
+            experiment.main(argv)
+            with open(stamp, 'w') as fh:
+                json.dump(argv, fh)
+
+
+def summary(out: str, families: list[str], modes: list[str]) -> list[dict]:
+    """One row per family, scenario and mode from the sweeps' fd.csv files."""
+    rows = []
+    for family in families:
+        for safety in modes:
+            path = os.path.join(folder(out, family, safety), 'fd.csv')
+            if not os.path.isfile(path):
+                continue
+            with open(path, newline='') as fh:
+                fd = [_typed(r) for r in csv.DictReader(fh)]
+            scenarios = [s for s in scenario_names(family) if any(r['scenario'] == s
+                                                                  for r in fd)]
+            for s in experiment.summarise(fd, scenarios, 0.02):
+                mine = [r for r in fd if r['scenario'] == s['scenario']]
+                at_cap = [r for r in mine
+                          if r['density_veh_km'] == s['critical_density_veh_km']]
+                pub = s.get('published_capacity_veh_h')
+                rows.append({
+                    'family': family, 'scenario': s['scenario'], 'safety': safety,
+                    'capacity_veh_h': s['capacity_veh_h'], 'published_capacity_veh_h': pub,
+                    'capacity_vs_published_pct': (round(100.0 * s['capacity_veh_h'] / pub, 1)
+                                                  if pub else ''),
+                    'critical_density_veh_km': s['critical_density_veh_km'],
+                    'crashes': s['crashes'], 'road_exits': s['road_exits'],
+                    'unsafe_pairs': sum(r['unsafe_pairs'] for r in mine),
+                    'filter_changed_share': round(_mean(r['filter_changed_share']
+                                                        for r in mine), 4),
+                    'filter_changed_share_at_capacity': round(_mean(
+                        r['filter_changed_share'] for r in at_cap), 4),
+                    'runs': len(mine), 'seeds': s['seeds']})
+    return rows
+
+
+def _mean(values) -> float:
+    v = list(values)
+    return sum(v) / len(v) if v else 0.0
+
+
+def _typed(r: dict) -> dict:
+    out = dict(r)
+    for k in ('density_veh_km', 'flow_veh_h', 'filter_changed_share'):
+        out[k] = float(r[k])
+    for k in ('n', 'seed', 'crashes', 'road_exits', 'unsafe_pairs'):
+        out[k] = int(r[k])
+    return out
+
+
+def markdown(rows: list[dict], modes: list[str]) -> str:
+    """A table: family and scenario, then per mode the capacity (% of the published one)
+    and its safety counts; the filter's share of changed commands."""
+    head = ['family', 'scenario', 'published']
+    for m in modes:
+        head += [f'{m}: capacity (% publ.)', f'{m}: crashes / exits']
+    if 'filter' in modes:
+        head += ['filter: commands changed (all / at capacity)']
+    lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    keys = sorted({(r['family'], r['scenario']) for r in rows},
+                  key=lambda k: ([r['family'] for r in rows].index(k[0]), k[1]))
+    for family, scenario in keys:
+        by = {r['safety']: r for r in rows
+              if r['family'] == family and r['scenario'] == scenario}
+        pub = next(iter(by.values()))['published_capacity_veh_h']
+        cells = [family, scenario, f'{pub:.0f}' if pub else '']
+        for m in modes:
+            r = by.get(m)
+            if r is None:
+                cells += ['', '']
+                continue
+            pct = f' ({r["capacity_vs_published_pct"]:.0f} %)' if pub else ''
+            cells += [f'{r["capacity_veh_h"]:.0f}{pct}', f'{r["crashes"]} / {r["road_exits"]}']
+        if 'filter' in modes:
+            r = by.get('filter')
+            cells += [f'{100 * r["filter_changed_share"]:.1f} % / '
+                      f'{100 * r["filter_changed_share_at_capacity"]:.1f} %' if r else '']
+        lines.append('| ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines) + '\n'
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(
+        prog='python -m tf_core.safety_table',
+        description='The FDs of each strategy with safety none, layer and filter, and a '
+                    'table of their capacities beside the published ones.')
+    ap.add_argument('--families', nargs='+', default=list(DEFAULT_FAMILIES),
+                    help='families (strategies) [%(default)s]')
+    ap.add_argument('--safety', nargs='+', default=list(SAFETY_MODES), choices=SAFETY_MODES,
+                    help='safety modes [%(default)s]')
+    ap.add_argument('--seeds', nargs='+', type=int, default=[1],
+                    help='seeds per point [%(default)s]')
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+                    help='parallel worker processes [%(default)s]')
+    ap.add_argument('--out', default='results/safety', help='output folder [%(default)s]')
+    ap.add_argument('--rerun', action='store_true',
+                    help='run sweeps again even where complete ones are there')
+    ap.add_argument('--table-only', action='store_true',
+                    help='only write the table from the sweeps already there')
+    args = ap.parse_args(argv)
+    for f in args.families:
+        try:
+            scenario_names(f)
+        except ParameterError as exc:
+            ap.error(f'--families: {exc}')
+    if args.jobs < 1:
+        ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
+    if not args.table_only:
+        run_sweeps(args)
+    rows = summary(args.out, args.families, args.safety)
+    if not rows:
+        print(f'safety_table: no sweeps in {args.out}', file=sys.stderr)
+        return 1
+    write_csv(os.path.join(args.out, 'safety.csv'), COLUMNS, rows)
+    text = markdown(rows, args.safety)
+    with open(os.path.join(args.out, 'safety.md'), 'w') as fh:
+        fh.write(text)
+    print('\n' + text)
+    print(f'wrote {args.out}/safety.csv and {args.out}/safety.md')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
