@@ -40,3 +40,6 @@ def test_summary_and_markdown(tmp_path):
     text = safety_table.markdown(rows, ['none', 'layer', 'filter'])
     assert '| authors2019 | nominal_nudging | 15700 | 15000 (96 %) | 6 / 0 |' in text
     assert '14500 (92 %) | 0 / 0 | 20.0 % / 30.0 % |' in text
+    png = tmp_path / 'changes.png'
+    safety_table.plot_changes(out, ['authors2019'], str(png))
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

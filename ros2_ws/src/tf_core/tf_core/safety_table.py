@@ -8,7 +8,9 @@ already holds a complete sweep of the same settings, unless ``--rerun``) and wri
   capacity, the critical density, crashes, road exits, pairs found unsafe by the filter,
   and the share of vehicle-steps whose command the filter changed (over the whole FD and
   at the capacity point);
-* ``safety.md``: the same as a Markdown table, one row per family and scenario.
+* ``safety.md``: the same as a Markdown table, one row per family and scenario;
+* ``filter_changes.png``: the share of commands the filter changed against density, per
+  family (one panel each) and scenario.
 """
 
 from __future__ import annotations
@@ -135,6 +137,37 @@ def markdown(rows: list[dict], modes: list[str]) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def plot_changes(out: str, families: list[str], path: str) -> None:
+    """The filter's share of changed commands (%) against density, a panel per family."""
+    from .fd_plot import STYLE, plt
+    have = [f for f in families if os.path.isfile(os.path.join(folder(out, f, 'filter'),
+                                                               'fd.csv'))]
+    if not have:
+        return
+    fig, axes = plt.subplots(1, len(have), figsize=(5.0 * len(have), 4.0), dpi=110,
+                             squeeze=False, sharey=True)
+    for ax, family in zip(axes[0], have):
+        with open(os.path.join(folder(out, family, 'filter'), 'fd.csv'), newline='') as fh:
+            fd = [_typed(r) for r in csv.DictReader(fh)]
+        for scenario in scenario_names(family):
+            pts = sorted({r['density_veh_km'] for r in fd if r['scenario'] == scenario})
+            if not pts:
+                continue
+            share = [100.0 * _mean(r['filter_changed_share'] for r in fd
+                                   if r['scenario'] == scenario and r['density_veh_km'] == d)
+                     for d in pts]
+            colour, marker, label = STYLE.get(scenario, ('k', 'x', scenario))
+            ax.plot(pts, share, color=colour, marker=marker, ms=4, label=label)
+        ax.set_title(family)
+        ax.set_xlabel('density (veh/km)')
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel('commands changed by the filter (% of vehicle-steps)')
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(
         prog='python -m tf_core.safety_table',
@@ -177,8 +210,9 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(rows, args.safety)
     with open(os.path.join(args.out, 'safety.md'), 'w') as fh:
         fh.write(text)
+    plot_changes(args.out, args.families, os.path.join(args.out, 'filter_changes.png'))
     print('\n' + text)
-    print(f'wrote {args.out}/safety.csv and {args.out}/safety.md')
+    print(f'wrote {args.out}/safety.csv, safety.md and filter_changes.png')
     return 0
 
 
