@@ -70,16 +70,20 @@ def test_recorded_trajectory_is_the_step_function():
     assert np.all(np.isnan(res.trajectory['fx'][5]))
 
 
-@pytest.mark.parametrize('name, n', [('nominal_nudging', 150), ('no_nudging', 300),
-                                     ('nominal_widened', 450)])
-def test_short_full_run_is_safe(name, n):
-    """Safety layer on: no crash, no road exit; speeds within [0, (1 + alpha) v_d];
-    accelerations technically feasible (bounds.py: safety bounds stay within them)."""
-    scenario = load_scenario(name)
+@pytest.mark.parametrize('name, family, n', [
+    ('nominal_nudging', 'paper', 150), ('no_nudging', 'paper', 300),
+    ('nominal_widened', 'paper', 450), ('nominal_nudging', 'authors2019', 250),
+    ('moderate_nudging', 'authors2019+safe_following', 400)])
+def test_short_full_run_is_safe(name, family, n):
+    """The default safety filter on: no crash, no road exit, no pair found unsafe;
+    speeds within [0, (1 + alpha) v_d]; accelerations within the technical limits."""
+    scenario = load_scenario(name, family)
     assert scenario.strategy.safety == 'filter'
     res = run(scenario, n, seed=1, steps=400, record=True)
     assert res.crashes == 0
     assert res.road_exits == 0
+    assert res.unsafe_pairs == 0
+    assert 0.0 <= res.filter_changed_share <= 1.0
     tr = res.trajectory
     for name_ in FIELDS[:4]:
         assert np.all(np.isfinite(tr[name_]))
