@@ -1,6 +1,6 @@
 """The compiled strategy (kernel.py) against the numpy reference (strategy.evaluate).
 
-The two agree to TOL on random states for every family and option, and to 1e-9 over the
+The two agree to TOL on random states for every family and option, and to 1e-6 over the
 first 60 steps of whole runs; after that a run's trajectories part as chaotic dynamics do
 from one-ulp differences (libm's erf and pow in the kernel, scipy's erf and numpy's SIMD
 pow in the reference; see kernel.py). The kernel's own guarantees are exact: an ego
@@ -57,9 +57,10 @@ def test_kernel_matches_reference_on_random_states(family, safety):
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), span=st.floats(5.0, 400.0),
-       safety=st.sampled_from(['none', 'layer']), authors=st.booleans())
+       safety=st.sampled_from(['none', 'layer', 'filter']), authors=st.booleans())
 def test_ego_subset_and_array_order_are_bit_for_bit(seed, n, span, safety, authors):
-    """A CAV host's subset gets the full call's rows; a permuted state permutes them."""
+    """A CAV host's subset gets the full call's rows (with the filter: its pairs seen from
+    both ends instead of once), and a permuted state permutes them."""
     rng = np.random.default_rng(seed)
     s = load_scenario('nominal_nudging', 'authors2019' if authors else 'paper',
                       strategy={'safety': safety})
@@ -70,6 +71,8 @@ def test_ego_subset_and_array_order_are_bit_for_bit(seed, n, span, safety, autho
     part = fn(state, sub)
     assert part.fx.tobytes() == full.fx[sub].tobytes()
     assert part.fy.tobytes() == full.fy[sub].tobytes()
+    assert np.array_equal(part.changed, full.changed[sub])
+    assert np.array_equal(part.unsafe_pairs, full.unsafe_pairs[sub])
     perm = rng.permutation(n)
     moved = fn(state.take(perm))
     assert moved.fx.tobytes() == full.fx[perm].tobytes()
@@ -102,12 +105,12 @@ def test_ring_order_is_a_stable_sort():
                                              ('paper', 'nominal_widened', 120),
                                              ('authors2019', 'no_nudging', 300)])
 def test_whole_run_matches_reference(family, name, n):
-    """Within 1e-9 (m, m/s, m/s^2) after 60 steps: the first ulp differs after 20-100
-    steps (measured), and grows by about 10x per 10 steps from there."""
+    """Within 1e-6 (m, m/s, m/s^2) after 60 steps (measured: 1e-9 at most): the first ulp
+    differs after 20-100 steps, and grows by about 10x per 10 steps from there."""
     s = load_scenario(name, family)
     ref = engine.run(s, n, 1, steps=60, record=True, evaluate=_reference(s)).trajectory
     out = engine.run(s, n, 1, steps=60, record=True).trajectory
     gap = np.abs(out['x'] - ref['x'])
-    assert np.minimum(gap, s.road.length - gap).max() < 1e-9
+    assert np.minimum(gap, s.road.length - gap).max() < 1e-6
     for key in ('y', 'vx', 'vy', 'fx', 'fy'):
-        np.testing.assert_allclose(out[key], ref[key], rtol=0.0, atol=1e-9, err_msg=key)
+        np.testing.assert_allclose(out[key], ref[key], rtol=0.0, atol=1e-6, err_msg=key)

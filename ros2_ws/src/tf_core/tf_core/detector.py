@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .neighbours import ring_offset
+
 
 def crossings(x_old: np.ndarray, x_new: np.ndarray, detector_x: float,
               road_length: float) -> int:
@@ -29,8 +31,8 @@ def crossings(x_old: np.ndarray, x_new: np.ndarray, detector_x: float,
 def _crossings(x_old, x_new, detector_x, road_length):
     count = 0
     for i in range(x_old.size):
-        moved = (x_new[i] - x_old[i]) % road_length
-        ahead = (detector_x - x_old[i]) % road_length
+        moved = ring_offset(x_new[i] - x_old[i], road_length)
+        ahead = ring_offset(detector_x - x_old[i], road_length)
         if ahead > 0.0 and ahead <= moved:
             count += 1
     return count

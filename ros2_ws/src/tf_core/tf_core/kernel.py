@@ -3,18 +3,19 @@
 :func:`accelerations_fn` gives the function that every engine calls (the batch engine for
 all vehicles, a CAV host for its own); it computes what the readable numpy reference
 :func:`tf_core.strategy.evaluate` computes, kept for the tests. One neighbour structure
-serves every term: the vehicles are sorted along the ring once per call, and each ego
+serves every term: the vehicles are sorted along the ring once per step, and each ego
 vehicle scans once downstream and once upstream in that order. Each term (repulsion and the
-leader bound, nudging, the safety layer's gap and side bounds) keeps exactly the candidates
-of the reference's window for that term (the same reach and the same comparisons, see
-:func:`tf_core.neighbours.window`), so the two differ only where libm and numpy round
-differently: erf here is libm's (scipy's cephes erf there) and lambda = |f_x|^eta libm's
-pow (numpy's SIMD pow there), each within 1 ulp (tests/model/test_kernel.py states the
-tolerance).
+leader bound, nudging, the safety layer's gap and side bounds, the safety filter's pairs)
+keeps exactly the candidates of the reference's window for that term (the same reach and
+the same comparisons, see :func:`tf_core.neighbours.window`), so the two differ only where
+libm and numpy round differently: erf here is libm's (scipy's cephes erf there) and
+lambda = |f_x|^eta libm's pow (numpy's SIMD pow there), each within 1 ulp
+(tests/model/test_kernel.py states the tolerance).
 
 The sums over neighbours run strongest first, as in the reference, and one ego vehicle's
 result never depends on which others are computed with it: a CAV host computing its own
-vehicles gets bit for bit what the batch engine gets for them, by construction. Compiled
+vehicles gets bit for bit what the batch engine gets for them, by construction (the safety
+filter's bounds are minima and maxima over the same pairs either way). Compiled
 once per machine and cached on disk (numba ``cache=True``).
 """
 
@@ -27,11 +28,11 @@ from typing import Callable
 import numba
 import numpy as np
 
-from . import safety_filter
 from .bounds import EDGE_MARGIN
-from .neighbours import REACH_MARGIN, RingOrder
+from .neighbours import REACH_MARGIN, RingOrder, ring_offset
 from .params import Road, Strategy
 from .potential import MIN_RAMP
+from .safety_filter import CHECK_TOL
 from .state import VehicleState
 from .strategy import Commands
 
@@ -43,11 +44,17 @@ JIT = dict(cache=True, nogil=True, error_model='numpy')
 _FLOATS = ('c_x_ca', 'c_y_ca', 'gamma_x', 'gamma_y', 'time_gap_x', 'time_gap_y', 'omega',
            'eta', 'alpha', 'beta', 'ux_min', 'ux_max', 'uy_max', 'interaction_range',
            'guard_horizon', 'aura_margin_x', 'aura_margin_y', 'aura_ramp_margin_y',
-           'eq12_time_gap', 'leader_speed_margin', 'speed_factor')
+           'eq12_time_gap', 'leader_speed_margin', 'speed_factor', 'long_accel_threshold')
 (C_X, C_Y, GAMMA_X, GAMMA_Y, TGX, TGY, OMEGA, ETA, ALPHA, BETA, UX_MIN, UX_MAX, UY_MAX,
- RANGE, HORIZON, MX, MY, RMY, EQ12, SPEED_MARGIN, SPEED_FACTOR) = range(len(_FLOATS))
+ RANGE, HORIZON, MX, MY, RMY, EQ12, SPEED_MARGIN, SPEED_FACTOR,
+ LONG_FREE) = range(len(_FLOATS))
+# m: a follower whose budget (gap + the leader's D) exceeds that of full acceleration by
+# this much is free (L, and its bound above u_x^b+ and the filter's threshold): its pair
+# changes no bound, so the kernel skips it. 1e-6 m is ~1e-7 m/s of speed, far above the
+# rounding of the bound (~1e-14) that would otherwise decide.
+FREE_MARGIN = 1e-6
 # The integer options, in this order.
-N_RP, N_NG, NUDGE_AUTHORS, LEADER_LAMBDA, ORDER_AUTHORS, LAYER, SAFE_SPEED = range(7)
+N_RP, N_NG, NUDGE_AUTHORS, LEADER_LAMBDA, ORDER_AUTHORS, LAYER, SAFE_SPEED, FILTER = range(8)
 
 
 def coefficients(strategy: Strategy) -> tuple[np.ndarray, np.ndarray]:
@@ -64,25 +71,30 @@ def coefficients(strategy: Strategy) -> tuple[np.ndarray, np.ndarray]:
     options = np.array([s.n_rp, s.n_ng, s.nudging_aura == 'authors2019',
                         s.leader_rule == 'largest_lambda',
                         not layer and s.bound_order == 'authors2019', layer,
-                        s.eq12_speed == 'safe_distance'], dtype=np.int64)
+                        s.eq12_speed == 'safe_distance', s.safety == 'filter'],
+                       dtype=np.int64)
     return floats, options
 
 
 @numba.njit(**JIT)
-def _ring_mod(a, length):
-    """a mod L in [0, L), m, as np.mod computes it (Python's float modulo)."""
-    return a % length
-
-
-@numba.njit(**JIT)
 def _ramp_hat(delta, d_rise, d_flat, d_fall):
-    """H of eq. (8); see :func:`tf_core.potential.ramp_hat`."""
+    """H of eq. (8); see :func:`tf_core.potential.ramp_hat`.
+
+    Outside the support the result is 0 without a division (the same 0: the quotient
+    would be <= 0, or >= 1 on the fall).
+    """
     if d_rise > MIN_RAMP:
-        rise = (d_flat + delta + d_rise) / d_rise
+        rise = d_flat + delta + d_rise
+        if rise <= 0.0:
+            return 0.0
+        rise = rise / d_rise
     else:
         rise = 1.0 if delta >= -d_flat else 0.0
     if d_fall > MIN_RAMP:
-        fall = 1.0 - (delta - d_flat) / d_fall
+        fall = delta - d_flat
+        if fall >= d_fall:
+            return 0.0
+        fall = 1.0 - fall / d_fall
     else:
         fall = 1.0 if delta <= d_flat else 0.0
     return max(0.0, min(1.0, min(fall, rise)))
@@ -140,6 +152,71 @@ def _safe_speed(budget, decel, t):
     if k > 0.0 and 0.5 * dt2 * k * k > b:
         k = k - 1.0
     return k * decel * t + (b - 0.5 * dt2 * k * k) / ((k + 0.5) * t)
+
+
+@numba.njit(**JIT)
+def _max_next_speed(budget, decel, t):
+    """Largest v' with T v' / 2 + D(v') <= budget; see :func:`tf_core.stopping.max_next_speed`."""
+    bt2 = decel * t * t
+    pos = max(budget, 0.0)
+    k = np.floor(0.5 * (math.sqrt(1.0 + 8.0 * pos / bt2) - 1.0))
+    # one correction either way for the rounding of the root
+    if 0.5 * bt2 * (k + 1.0) * (k + 2.0) <= pos:
+        k = k + 1.0
+    if k > 0.0 and 0.5 * bt2 * k * (k + 1.0) > pos:
+        k = k - 1.0
+    if budget < 0.0:
+        return 2.0 * budget / t
+    return k * decel * t + (pos - 0.5 * bt2 * (k * k + k)) / ((k + 1.0) * t)
+
+
+@numba.njit(**JIT)
+def _wall_limit(distance, speed, decel, t):
+    """Largest acceleration towards a wall, m/s^2; see safety_filter.wall_accel_limit."""
+    return (_max_next_speed(distance - 0.5 * t * speed, decel, t) - speed) / t
+
+
+@numba.njit(**JIT)
+def _filter_pair(gap, budget, vx_f, stop_f, dy, w_f, w_l, left_f, right_f, left_l, right_l,
+                 b, u, t, free):
+    """What a pair (follower f, leader l) keeps for the next step.
+
+    See :func:`tf_core.safety_filter.pair_terms`. Args: the bumper gap and the budget (gap
+    + the leader's D), m; the follower's v_x, m/s, and D(v_x), m; dy = y_l - y_f and the
+    widths, m; each one's lateral stopping distance towards a vehicle on its left (D(v_y))
+    and right (D(-v_y)), m. Returns (bounds the follower's f_x, its limit in m/s^2, walls
+    each, the follower's wall and the leader's wall in m, the leader is on the follower's
+    left, the pair is unsafe).
+    """
+    long_ok = gap >= -CHECK_TOL and stop_f <= budget + CHECK_TOL
+    long_limit = _wall_limit(budget, vx_f, b, t) if long_ok or gap >= 0.0 else -np.inf
+    left = dy > 0.0
+    h = abs(dy) - 0.5 * (w_f + w_l) - 2.0 * EDGE_MARGIN
+    s_f, s_l = (left_f, right_l) if left else (right_f, left_l)
+    total = s_f + s_l
+    lat_ok = h >= -CHECK_TOL and total <= h + CHECK_TOL
+    share = s_f / total if total > 0.0 else 0.5
+    room = max(h, 0.0)
+    wall_f = share * room
+    keep_lat = lat_ok and not (long_ok and long_limit >= free)
+    unsafe = not long_ok and not lat_ok
+    return ((not keep_lat and long_ok) or unsafe, long_limit, keep_lat or unsafe, wall_f,
+            room - wall_f, left, unsafe)
+
+
+@numba.njit(**JIT)
+def _filter_reach(vx, length, l_max, b, a, t):
+    """safety_filter.forward_reach, m: no leader farther ahead bounds a follower at vx."""
+    return (vx * t + 0.5 * a * t * t + _stopping_distance(vx + a * t, b, t)
+            + 0.5 * (length + l_max) + EDGE_MARGIN)
+
+
+@numba.njit(**JIT)
+def _add_wall(room, vy_e, left, u, t, lower, upper):
+    """A wall ``room`` m to the ego's left (right) narrows f_y's interval from above (below)."""
+    if left:
+        return lower, min(upper, _wall_limit(room, vy_e, u, t))
+    return max(lower, -_wall_limit(room, -vy_e, u, t)), upper
 
 
 @numba.njit(**JIT)
@@ -205,25 +282,31 @@ def _keep_strongest(mag, vid, j, dist, dy, count, k, b_mag, b_id, b_j, b_dist, b
 
 
 @numba.njit(**JIT)
-def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, f, o,
-                    road_length, road_width, t):
-    """Bounded accelerations (f_x, f_y), m/s^2, of the ego vehicles: eqs. (1)-(2) + 4.F.
+def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
+                    o, road_length, road_width, t):
+    """Commands, m/s^2, of the ego vehicles: eqs. (1)-(2) + 4.F, then the safety filter.
 
     Args:
         x, y, vx, vy, length, width, vd, vid: (n,) the state's arrays (m, m/s, ids).
         order, rank, sx: (n,) the state's :class:`tf_core.neighbours.RingOrder`.
         ego: (E,) positions of the ego vehicles.
+        every: ``ego`` is arange(n): the safety filter then decides each pair once, as its
+            follower sees it, for both (as :func:`tf_core.safety_filter.apply`); otherwise
+            each ego also looks back for the followers it leads, with their own windows.
         f, o: the strategy's coefficients and options (:func:`coefficients`).
         road_length, road_width: L, W in m. t: T in s.
 
     Returns:
-        (fx, fy), each (E,).
+        (fx, fy, changed, unsafe_pairs), each (E,): as :class:`tf_core.strategy.Commands`.
     """
     n = x.size
     vx_min, vx_max, l_max = vx.min(), vx.max(), length.max()
     n_rp, n_ng = o[N_RP], o[N_NG]
     layer = o[LAYER] != 0
+    filt = o[FILTER] != 0
     rng = f[RANGE]
+    # the filter's windows: one orientation per pair, within half the ring
+    half_ring = np.nextafter(0.5 * road_length, 0.0)
     b = -f[UX_MIN]
     h = f[HORIZON]
     u = f[UY_MAX]
@@ -234,6 +317,25 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
     b_mag, b_dist, b_dy = np.empty(kb), np.empty(kb), np.empty(kb)
     b_id, b_j = np.empty(kb, np.int64), np.empty(kb, np.int64)
     fx_out, fy_out = np.empty(ego.size), np.empty(ego.size)
+    changed, unsafe = np.zeros(ego.size, np.bool_), np.zeros(ego.size, np.int64)
+    # the safety filter's interval of each ego: [lo_fx, hi_fx] x [flt_lo, flt_hi]
+    hi_fx, flt_hi = np.full(ego.size, ux_max), np.full(ego.size, u)
+    flt_lo = np.full(ego.size, -u)
+    if filt:
+        stop_x, stop_left, stop_right = np.empty(n), np.empty(n), np.empty(n)
+        free_budget = np.empty(n)
+        a_free = max(f[LONG_FREE], ux_max)
+        for j in range(n):
+            stop_x[j] = _stopping_distance(vx[j], b, t)
+            stop_left[j] = _stopping_distance(vy[j], u, t)
+            stop_right[j] = _stopping_distance(-vy[j], u, t)
+            # what the follower covers this step at full acceleration, then braking
+            v_free = vx[j] + a_free * t
+            free_budget[j] = (0.5 * t * (vx[j] + v_free) + _stopping_distance(v_free, b, t)
+                              + FREE_MARGIN)
+        # the farthest any follower can be bound (the fastest, longest one), plus 1 m for
+        # rounding: the scan back only bounds the search, each follower's window decides
+        flt_back = _filter_reach(vx_max, l_max, l_max, b, ux_max, t) + REACH_MARGIN
     for a in range(ego.size):
         i = ego[a]
         x_e, y_e, vx_e, vy_e = x[i], y[i], vx[i], vy[i]
@@ -253,6 +355,11 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
             fwd_gap = x_e + (min(gap_reach, rng) + REACH_MARGIN)
             fwd_lat = x_e + (min(lat_reach, rng) + REACH_MARGIN)
             fwd_end = max(fwd_end, max(fwd_gap, fwd_lat))
+        fwd_flt = bwd_flt = 0.0
+        if filt:
+            fwd_flt = x_e + (min(_filter_reach(vx_e, l_e, l_max, b, ux_max, t), half_ring)
+                             + REACH_MARGIN)
+            fwd_end = max(fwd_end, fwd_flt)
         # downstream: repulsion (4.C, 4.E), the gap bound, the side bounds ahead
         count = 0
         gap_limit = np.inf
@@ -264,8 +371,31 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
             if ext > fwd_end:
                 break
             j = order[pos - n] if wrapped else order[pos]
-            d = _ring_mod(x[j] - x_e, road_length)
-            if not (d <= rng and (d > 0.0 or not wrapped)):
+            d = ring_offset(x[j] - x_e, road_length)
+            if wrapped and not d > 0.0:
+                continue
+            # the ego as the follower of j (and, for every vehicle, j as its leader); a
+            # free pair (FREE_MARGIN) changes no bound
+            gap = d - 0.5 * (l_e + length[j]) - EDGE_MARGIN
+            if (filt and ext <= fwd_flt and d <= half_ring
+                    and not (gap >= 0.0 and gap + stop_x[j] >= free_budget[i])):
+                bound_x, limit, walls, wall, wall_j, left, bad = _filter_pair(
+                    gap, gap + stop_x[j], vx_e, stop_x[i], y[j] - y_e, w_e, width[j],
+                    stop_left[i], stop_right[i], stop_left[j], stop_right[j], b, u, t,
+                    f[LONG_FREE])
+                if bound_x:
+                    hi_fx[a] = min(hi_fx[a], limit)
+                if walls:
+                    flt_lo[a], flt_hi[a] = _add_wall(wall, vy_e, left, u, t, flt_lo[a],
+                                                     flt_hi[a])
+                    if every:
+                        flt_lo[j], flt_hi[j] = _add_wall(wall_j, vy[j], not left, u, t,
+                                                         flt_lo[j], flt_hi[j])
+                if bad:
+                    unsafe[a] += 1
+                    if every:
+                        unsafe[j] += 1
+            if d > rng:
                 continue
             dy = y_e - y[j]
             if ext <= fwd_rep and n_rp > 0:
@@ -312,7 +442,7 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
                 leader = min(leader, zeta)
         # upstream: nudging (4.C, 4.E), the side bounds behind
         fng_x = fng_y = 0.0
-        if n_ng > 0 or layer:
+        if n_ng > 0 or layer or (filt and not every):
             authors = o[NUDGE_AUTHORS] != 0
             if authors:
                 # the support |dx| < L_x + D_x + margin_x, with the fastest nudger's D_x
@@ -327,6 +457,9 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
             if layer:
                 bwd_lat = x_e - (min(lat_reach, rng) + REACH_MARGIN)
                 bwd_end = min(bwd_end, bwd_lat)
+            if filt and not every:
+                bwd_flt = x_e - (min(flt_back, half_ring) + REACH_MARGIN)
+                bwd_end = min(bwd_end, bwd_flt)
             count = 0
             for k in range(1, n):
                 pos = p - k
@@ -335,8 +468,26 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
                 if ext < bwd_end:
                     break
                 j = order[pos + n] if wrapped else order[pos]
-                d = _ring_mod(x_e - x[j], road_length)
-                if not (d <= rng and (d > 0.0 or not wrapped)):
+                d = ring_offset(x_e - x[j], road_length)
+                if wrapped and not d > 0.0:
+                    continue
+                # the ego as the leader of j, in j's own window; its wall is away from j
+                gap = d - 0.5 * (length[j] + l_e) - EDGE_MARGIN
+                if (filt and not every and ext >= bwd_flt and d <= half_ring
+                        and not (gap >= 0.0 and gap + stop_x[i] >= free_budget[j])
+                        and (x_e + road_length if wrapped else x_e)
+                        <= x[j] + (min(_filter_reach(vx[j], length[j], l_max, b, ux_max, t),
+                                       half_ring) + REACH_MARGIN)):
+                    _, _, walls, _, wall, left, bad = _filter_pair(
+                        gap, gap + stop_x[i], vx[j], stop_x[j], y_e - y[j], width[j], w_e,
+                        stop_left[j], stop_right[j], stop_left[i], stop_right[i], b, u, t,
+                        f[LONG_FREE])
+                    if walls:
+                        flt_lo[a], flt_hi[a] = _add_wall(wall, vy_e, not left, u, t,
+                                                         flt_lo[a], flt_hi[a])
+                    if bad:
+                        unsafe[a] += 1
+                if d > rng:
                     continue
                 dy = y_e - y[j]
                 if n_ng > 0 and ext >= bwd_ng:
@@ -369,7 +520,7 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
         fx = min(max(fx, f[UX_MIN]), ux_max)
         fx = min(fx, leader)                                                    # (11)-(12)
         fx = min(fx, ((1.0 + f[ALPHA]) * vd_e - vx_e) / t)                      # (13)
-        fx_out[a] = max(fx, max(f[UX_MIN], -vx_e / t))                          # (13)
+        fx = max(fx, max(f[UX_MIN], -vx_e / t))                                 # (13)
         # the lateral bounds of 4.F (bounds.bound_lateral)
         half = 0.5 * w_e
         sf = f[SPEED_FACTOR]
@@ -379,17 +530,33 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
         if o[ORDER_AUTHORS] != 0:
             fy = min(max(fy, lower), upper)
             fy = min(max(fy, -u), u)
-            fy_out[a] = min(max(fy, cap_lo), cap_hi)
-            continue
-        fy = min(max(fy, cap_lo), cap_hi)
-        fy = min(max(fy, -u), u)
-        lo = max(lower, min(side_lo, upper))
-        hi = min(upper, max(side_hi, lower))
-        if lo <= hi:
-            fy_out[a] = min(max(fy, lo), hi)
+            fy = min(max(fy, cap_lo), cap_hi)
         else:
-            fy_out[a] = hi if vy_e >= 0.0 else lo
-    return fx_out, fy_out
+            fy = min(max(fy, cap_lo), cap_hi)
+            fy = min(max(fy, -u), u)
+            lo = max(lower, min(side_lo, upper))
+            hi = min(upper, max(side_hi, lower))
+            if lo <= hi:
+                fy = min(max(fy, lo), hi)
+            else:
+                fy = hi if vy_e >= 0.0 else lo
+        fx_out[a], fy_out[a] = fx, fy
+    if not filt:
+        return fx_out, fy_out, changed, unsafe
+    for a in range(ego.size):
+        i = ego[a]
+        half = 0.5 * width[i]
+        # the road edges are walls; then widen to the backup command (safety_filter.apply)
+        lo, hi = _add_wall(road_width - (y[i] + half) - EDGE_MARGIN, vy[i], True, u, t,
+                           flt_lo[a], flt_hi[a])
+        lo, hi = _add_wall(y[i] - half - EDGE_MARGIN, vy[i], False, u, t, lo, hi)
+        lo_x = max(-b, -vx[i] / t)
+        a_y = min(max(-vy[i] / t, -u), u)
+        fx = min(max(fx_out[a], lo_x), max(hi_fx[a], lo_x))
+        fy = min(max(fy_out[a], min(lo, a_y)), max(hi, a_y))
+        changed[a] = fx != fx_out[a] or fy != fy_out[a]
+        fx_out[a], fy_out[a] = fx, fy
+    return fx_out, fy_out, changed, unsafe
 
 
 def accelerations_fn(strategy: Strategy, road: Road,
@@ -398,27 +565,20 @@ def accelerations_fn(strategy: Strategy, road: Road,
 
     ``ego``: (E,) positions in ``state`` of the vehicles to compute, None for all;
     ``ring``: the state's :class:`tf_core.neighbours.RingOrder` when the caller has it. The
-    safety filter (``safety='filter'``) is applied by :func:`tf_core.safety_filter.apply`
-    to the compiled strategy's commands.
+    safety filter (``safety='filter'``) is compiled in too.
     """
     floats, options = coefficients(strategy)
-    filtered = strategy.safety == 'filter'
 
     def fn(state: VehicleState, ego: np.ndarray | None = None,
            ring: RingOrder | None = None) -> Commands:
         e = (np.arange(state.n, dtype=np.int64) if ego is None
              else np.asarray(ego, dtype=np.int64))
         ring = RingOrder.of(state.x) if ring is None else ring
-        fx, fy = strategy_kernel(state.x, state.y, state.vx, state.vy, state.length,
-                                 state.width, state.desired_speed, state.vehicle_id,
-                                 ring.order, ring.rank, ring.sorted_x, e, floats, options,
-                                 road.length, road.width, time_step)
-        if not filtered:
-            return Commands(fx=fx, fy=fy, changed=np.zeros(e.size, dtype=bool),
-                            unsafe_pairs=np.zeros(e.size, dtype=np.int64))
-        out = safety_filter.apply(state, ring, e, fx, fy, strategy, road, time_step)
-        return Commands(fx=out.fx, fy=out.fy, changed=out.changed,
-                        unsafe_pairs=out.unsafe_pairs)
+        fx, fy, changed, unsafe = strategy_kernel(
+            state.x, state.y, state.vx, state.vy, state.length, state.width,
+            state.desired_speed, state.vehicle_id, ring.order, ring.rank, ring.sorted_x, e,
+            ego is None, floats, options, road.length, road.width, time_step)
+        return Commands(fx=fx, fy=fy, changed=changed, unsafe_pairs=unsafe)
 
     return fn
 

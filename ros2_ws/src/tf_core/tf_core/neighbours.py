@@ -55,6 +55,18 @@ class RingOrder:
 
 
 @numba.njit(cache=True, nogil=True)
+def ring_offset(a, road_length):
+    """a mod L in [0, L), m, for a in (-L, L): a difference of two positions on the ring.
+
+    Exactly np.mod's result there (fmod(a, L) is a itself, then L is added to a negative
+    one), without fmod's cost; compiled code calls it once per pair.
+    """
+    if a < 0.0:
+        return a + road_length
+    return a if a != 0.0 else 0.0
+
+
+@numba.njit(cache=True, nogil=True)
 def _sort_ring(x):
     """(order, rank, sorted x) of positions x; a stable sort (numba's mergesort)."""
     order = np.argsort(x, kind='mergesort')

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from .neighbours import RingOrder
+from .neighbours import RingOrder, ring_offset
 from .state import VehicleState
 
 
@@ -37,7 +37,7 @@ def _overlaps(x, y, length, width, vid, order, rank, road_length):
             pos = p + k
             wrapped = pos >= n
             j = order[pos - n] if wrapped else order[pos]
-            d = (x[j] - x[i]) % road_length
+            d = ring_offset(x[j] - x[i], road_length)
             if d > reach or d > 0.5 * road_length:
                 break
             if d == 0.0 and wrapped:
