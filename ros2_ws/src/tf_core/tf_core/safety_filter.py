@@ -45,6 +45,9 @@ from .stopping import (backup_lateral, backup_longitudinal, max_next_speed,
 # not flip a pair that is safe in exact arithmetic. EDGE_MARGIN (1e-6 m) is the physical
 # clearance every bound keeps on top, so that the tolerance can never become an overlap.
 CHECK_TOL = 1e-9
+# A command counts as changed by the filter when a component moved by more than this
+# (m/s^2): a vehicle riding a bound gets it back recomputed within rounding (1e-16).
+CHANGE_TOL = 1e-9
 
 
 def wall_accel_limit(distance: np.ndarray, speed: np.ndarray, decel: float,
@@ -138,7 +141,8 @@ class Filtered:
 
     Attributes:
         fx, fy: the safe accelerations, m/s^2.
-        changed: the filter changed the nominal command (either component).
+        changed: the filter changed the nominal command (either component, by more
+            than ``CHANGE_TOL``).
         unsafe_pairs: pairs of this ego found neither L nor Y (0 from a safe start).
     """
 
@@ -240,8 +244,8 @@ def apply(state: VehicleState, ring: RingOrder, ego: np.ndarray, fx: np.ndarray,
     lo_y, hi_y = np.minimum(bounds.lower, a_y), np.maximum(bounds.upper, a_y)
     out_x = np.clip(fx, lo_x, hi_x)
     out_y = np.clip(fy, lo_y, hi_y)
-    return Filtered(fx=out_x, fy=out_y, changed=(out_x != fx) | (out_y != fy),
-                    unsafe_pairs=unsafe)
+    changed = (np.abs(out_x - fx) > CHANGE_TOL) | (np.abs(out_y - fy) > CHANGE_TOL)
+    return Filtered(fx=out_x, fy=out_y, changed=changed, unsafe_pairs=unsafe)
 
 
 class _Walls:
