@@ -32,7 +32,7 @@ from .bounds import EDGE_MARGIN
 from .neighbours import REACH_MARGIN, RingOrder, ring_offset
 from .params import Road, Strategy
 from .potential import MIN_RAMP
-from .safety_filter import CHECK_TOL
+from .safety_filter import CHANGE_TOL, CHECK_TOL
 from .state import VehicleState
 from .strategy import Commands
 
@@ -554,7 +554,7 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
         a_y = min(max(-vy[i] / t, -u), u)
         fx = min(max(fx_out[a], lo_x), max(hi_fx[a], lo_x))
         fy = min(max(fy_out[a], min(lo, a_y)), max(hi, a_y))
-        changed[a] = fx != fx_out[a] or fy != fy_out[a]
+        changed[a] = abs(fx - fx_out[a]) > CHANGE_TOL or abs(fy - fy_out[a]) > CHANGE_TOL
         fx_out[a], fy_out[a] = fx, fy
     return fx_out, fy_out, changed, unsafe
 
