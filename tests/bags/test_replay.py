@@ -111,19 +111,21 @@ def test_gaps_and_partial_runs_are_reported(tmp_path, run80):
     assert not r.complete and r.missing_steps == tuple(range(61, 81))
 
 
-def test_window_metrics_equal_flowwindow(run80):
+def test_flow_log_window_equals_flowwindow(run80):
     """The per-step log reproduces FlowWindow exactly (same additions, same order)."""
-    from tf_core.detector import FlowWindow, crossings
+    from tf_core.detector import FlowLog, FlowWindow
     sc, res = run80
     x, vx = res.trajectory['x'], res.trajectory['vx']
-    cross = {k: crossings(x[k - 1], x[k], sc.detector_x, 1000.0) for k in range(1, 81)}
-    mean = {k: float(np.mean(vx[k])) for k in range(1, 81)}
+    log = FlowLog(time_step=0.2, road_length=1000.0, detector_x=sc.detector_x, n=40)
+    for k in range(1, 81):
+        log.observe(k, x[k - 1], x[k], vx[k])
     for step, w in ((80, 30), (55, 55), (20, 1)):
         fw = FlowWindow(steps=step, window=w, time_step=0.2, road_length=1000.0,
                         detector_x=sc.detector_x, n=40)
         for k in range(1, step + 1):
             fw.observe(k, x[k - 1], x[k], vx[k])
-        got = replay.window_metrics(step, w, cross, mean, 0.2, 1000.0, sc.detector_x, 40)
+        got, gaps = log.window(step, w)
+        assert gaps == 0
         assert (got.crossings, got.speed_sum, got.samples) == (fw.crossings, fw.speed_sum,
                                                                fw.samples)
 

@@ -75,3 +75,21 @@ def test_flow_window_counts_only_the_last_steps():
 def test_empty_window_is_nan():
     fw = FlowWindow(steps=10, window=2, time_step=0.2, road_length=L, detector_x=0.0, n=1)
     assert np.isnan(fw.flow_veh_h) and np.isnan(fw.mean_speed_m_s)
+
+
+def test_flow_log_window_leaves_gaps_out():
+    """FlowLog.window: the FlowWindow of any end step from the steps observed; a step not
+    observed (a gap in a recording) is left out and counted."""
+    from tf_core.detector import FlowLog
+    log = FlowLog(time_step=0.2, road_length=L, detector_x=500.0, n=1)
+    x = [480.0 + 5.0 * k for k in range(10)]              # crosses x = 500 into step 4
+    for k in range(1, 10):
+        if k != 6:
+            log.observe(k, np.array([x[k - 1]]), np.array([x[k]]), np.array([25.0]))
+    f, gaps = log.window(9, 9)
+    assert (f.crossings, f.samples, gaps) == (1, 8, 1)
+    assert f.mean_speed_m_s == 25.0
+    f, gaps = log.window(5, 2)                            # steps 4 and 5
+    assert (f.crossings, f.samples, gaps) == (1, 2, 0)
+    f, gaps = log.window(7, 2)                            # steps 6 (a gap) and 7
+    assert (f.crossings, f.samples, gaps) == (0, 1, 1)

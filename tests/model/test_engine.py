@@ -112,3 +112,18 @@ def test_raw_paper_strategy_is_measured():
 def test_bad_steps_refused():
     with pytest.raises(ValueError, match='steps'):
         run(load_scenario('no_nudging'), 10, seed=1, steps=0)
+
+
+def test_run_record_of_a_batch_run():
+    """record.from_run: rows are steps 0..K; ax, ay are the accelerations of the step into
+    each row (the world's convention), NaN at step 0."""
+    from tf_core.engine import init
+    from tf_core.record import from_run
+    sc = load_scenario('moderate_nudging')
+    res = run(sc, 20, seed=3, steps=6, record=True)
+    rec = from_run(sc, 3, init(sc, 20, 3), res.trajectory)
+    assert rec.steps.tolist() == list(range(7)) and rec.n == 20
+    assert np.array_equal(rec.x, res.trajectory['x'])
+    assert np.isnan(rec.ax[0]).all()
+    assert np.array_equal(rec.ax[1:], res.trajectory['fx'][:-1])
+    assert rec.live(3).all() and rec.row(None) == 6 and rec.detector_x == sc.detector_x

@@ -1,12 +1,15 @@
 """The flow detector and the fundamental-diagram point of Section 4.G.
 
-Both engines (batch and ROS 2 metrics node) measure from consecutive states with these
-functions, so they count the same crossings.
+Both engines (batch and ROS 2 metrics node) and the bag replay measure from consecutive
+states with these: :class:`FlowWindow` accumulates the window of a run as it goes (the
+batch engine's observer); :class:`FlowLog` keeps every step's terms, from which the
+FlowWindow of any end step follows with the same additions in the same order (the metrics
+node's periodic messages, the replay's checks), so all of them give the same floats.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -89,3 +92,41 @@ class FlowWindow:
     def space_mean_flow_veh_h(self) -> float:
         """Density times mean speed, the cross-check of the detector flow."""
         return self.density_veh_km * self.mean_speed_m_s * 3.6
+
+
+@dataclass
+class FlowLog:
+    """Every step's crossings and space-mean speed, for the FlowWindow of any end step.
+
+    ``observe(k, x_old, x_new, vx_new)`` takes the transition into step k (those not
+    observed, a gap in a recording, are missing); :meth:`window` then gives the FlowWindow
+    of a run that ends at a step, as FlowWindow.observe would have accumulated it.
+    """
+
+    time_step: float
+    road_length: float
+    detector_x: float
+    n: int
+    crossings: dict[int, int] = field(default_factory=dict)
+    mean_speed: dict[int, float] = field(default_factory=dict)
+
+    def observe(self, step: int, x_old: np.ndarray, x_new: np.ndarray,
+                vx_new: np.ndarray) -> None:
+        """Keep the transition into ``step``: its crossings and float(mean(vx_new))."""
+        self.crossings[step] = crossings(x_old, x_new, self.detector_x, self.road_length)
+        self.mean_speed[step] = float(np.mean(vx_new))
+
+    def window(self, step: int, window: int) -> tuple[FlowWindow, int]:
+        """(the FlowWindow of a run of K = ``step`` steps and this window, its steps not
+        observed); the missing ones are left out of it."""
+        flow = FlowWindow(steps=max(step, 1), window=max(window, 1), time_step=self.time_step,
+                          road_length=self.road_length, detector_x=self.detector_x, n=self.n)
+        gaps = 0
+        for k in range(step - window + 1, step + 1):
+            if k not in self.crossings:
+                gaps += 1
+                continue
+            flow.crossings += self.crossings[k]
+            flow.speed_sum += self.mean_speed[k]
+            flow.samples += 1
+        return flow, gaps

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from tf_common import topics
+from tf_core.record import RunRecord
 
 # The run's topics and types, re-exported for the bag tools.
 BEACONS, COMMANDS, WORLD_STATE, METRICS = (topics.BEACONS, topics.COMMANDS,
@@ -483,40 +484,9 @@ class BagReader:
         return out
 
 
-@dataclass
-class Trajectory:
-    """A recorded run as arrays: rows are the recorded steps (sorted), columns the vehicles.
-
-    ``steps`` (m,) holds the step indices; x, y, vx, vy, ax, ay, status are (m, n);
-    vehicle_id, length, width, desired_speed are (n,) (from the first frame).
-    """
-
-    scenario: str
-    seed: int
-    time_step: float
-    road_length: float
-    road_width: float
-    steps: np.ndarray
-    vehicle_id: np.ndarray
-    length: np.ndarray
-    width: np.ndarray
-    desired_speed: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    vx: np.ndarray
-    vy: np.ndarray
-    ax: np.ndarray
-    ay: np.ndarray
-    status: np.ndarray
-
-    @property
-    def n(self) -> int:
-        return int(self.vehicle_id.shape[0])
-
-
 def load_trajectory(path: str | os.PathLike, start: int | None = None,
-                    stop: int | None = None, every: int = 1) -> Trajectory:
-    """The WorldStates of a bag stacked into a Trajectory (steps start..stop, every k-th).
+                    stop: int | None = None, every: int = 1) -> RunRecord:
+    """The WorldStates of a bag as the run's record (steps start..stop, every k-th).
 
     The vehicle set must not change during the run (the world keeps removed vehicles in
     WorldState with STATUS_REMOVED); a frame with another set raises BagError.
@@ -544,13 +514,15 @@ def load_trajectory(path: str | os.PathLike, start: int | None = None,
         raise BagError(f'{path}: no WorldState in the requested steps')
     order = np.argsort(np.asarray(steps), kind='stable')
     stacked = {k: np.stack(v)[order] for k, v in rows.items()}
-    return Trajectory(scenario=first.scenario, seed=first.seed, time_step=first.time_step,
-                      road_length=first.road_length, road_width=first.road_width,
-                      steps=np.asarray(steps, dtype=np.int64)[order],
-                      vehicle_id=np.asarray(first.vehicle_id, dtype=np.int64),
-                      length=np.array(first.length, dtype=float),
-                      width=np.array(first.width, dtype=float),
-                      desired_speed=np.array(first.desired_speed, dtype=float), **stacked)
+    return RunRecord(scenario=first.scenario, seed=first.seed, time_step=first.time_step,
+                     road_length=first.road_length, road_width=first.road_width,
+                     detector_x=detector_x_of(path, first.road_length, first.scenario),
+                     steps=np.asarray(steps, dtype=np.int64)[order],
+                     vehicle_id=np.asarray(first.vehicle_id, dtype=np.int64),
+                     length=np.array(first.length, dtype=float),
+                     width=np.array(first.width, dtype=float),
+                     desired_speed=np.array(first.desired_speed, dtype=float),
+                     origin=f'bag {path}', **stacked)
 
 
 def detector_x_of(path: str | os.PathLike, road_length: float, scenario: str) -> float:

@@ -1,19 +1,19 @@
 """The metrics node: flow, density and speed of a run, measured from its WorldStates.
 
 It measures exactly as the batch engine (:func:`tf_core.engine.run`): a
-:class:`tf_core.detector.FlowWindow` with the run's K, window, T, L, detector position and
-n (all read from the WorldState messages, which carry the run's settings) observes the
-transition into every step k = 1..K. Crashes and road exits are the world's counters (its
-SafetyMonitor is the engine's).
+:class:`tf_core.detector.FlowLog` with the run's T, L, detector position and n (all read
+from the WorldState messages, which carry the run's settings) observes the transition into
+every step k = 1..K, and gives the FlowWindow of the run's K and window. Crashes and road
+exits are the world's counters (its SafetyMonitor is the engine's).
 
 While the run goes, every ``publish_every`` steps it publishes a Metrics message over the
 last ``window`` steps (fewer at the start: ``complete`` is False until the window is full
-and whenever a step of it was not received; ``gap_steps`` counts those). Each is computed
-like ``FlowWindow.observe`` would for a run ending at that step (the same additions in
-the same order), so ``tf_replay`` reproduces it bit for bit; the one at step K is the
-run's FD point. After step K it publishes that final Metrics, writes the FD point as one
-CSV row (the columns of tf_core.fd_table.FD_COLUMNS, then the run's lock-step counters)
-to ``result`` atomically (temporary file + os.replace) and exits 0.
+and whenever a step of it was not received; ``gap_steps`` counts those). Each is the
+FlowLog's window of a run ending at that step, so ``tf_replay`` reproduces it bit for bit;
+the one at step K is the run's FD point. After step K it publishes that final Metrics,
+writes the FD point as one CSV row (the columns of tf_core.fd_table.FD_COLUMNS, then the
+run's lock-step counters) to ``result`` atomically (temporary file + os.replace) and exits
+0.
 
 A missing step (a gap) is never interpolated: its transition is not observed, the
 run's row gets ``complete`` False and ``gap_steps`` > 0. A node (re)started mid-run
@@ -47,7 +47,7 @@ from tf_common import qos, topics
 from tf_common.node_params import NodeParameterError, declare
 from tf_common.runtime import EXECUTORS, resolve, run_main
 from tf_common.status import EXIT_FAILURE, EXIT_OK
-from tf_core.detector import FlowWindow, crossings
+from tf_core.detector import FlowLog, FlowWindow
 from tf_core.fd_table import FD_COLUMNS
 
 # The row: FD_COLUMNS first (the sweep reads them), then the run's own counts.
@@ -59,8 +59,8 @@ RESULT_COLUMNS = tuple(FD_COLUMNS) + EXTRA_COLUMNS
 class RunMeasurement:
     """The measurement of one run from its WorldStates (pure: no ROS).
 
-    Feed every WorldState in arrival order to :meth:`observe`; it keeps per-step crossings
-    and mean speeds for the windows of the periodic messages and the FlowWindow of the run.
+    Feed every WorldState in arrival order to :meth:`observe`; its FlowLog gives the
+    windows of the periodic messages and the FlowWindow of the run.
     """
 
     def __init__(self, first: WorldState) -> None:
@@ -75,14 +75,9 @@ class RunMeasurement:
         if self.steps < 1 or not 1 <= self.window <= self.steps:
             raise ValueError(f'WorldState carries no run settings (steps={first.steps}, '
                              f'window={first.window}): is the world a TrafficFluid world?')
-        self.flow = FlowWindow(steps=self.steps, window=self.window,
-                               time_step=self.time_step, road_length=self.road_length,
-                               detector_x=self.detector_x, n=self.n)
-        size = self.steps + 1
-        self.cross = np.zeros(size, dtype=np.int64)
-        self.mean_vx = np.zeros(size)
-        self.seen = np.zeros(size, dtype=bool)       # transition into step k observed
-        self.received = np.zeros(size, dtype=bool)   # WorldState of step k received
+        self.log = FlowLog(time_step=self.time_step, road_length=self.road_length,
+                           detector_x=self.detector_x, n=self.n)
+        self.received = np.zeros(self.steps + 1, dtype=bool)   # WorldState of step k
         self.last_step = -1
         self.last_x: np.ndarray | None = None
         self.last: WorldState | None = None
@@ -99,10 +94,7 @@ class RunMeasurement:
         x = np.frombuffer(msg.x, dtype=np.float64)
         vx = np.frombuffer(msg.vx, dtype=np.float64)
         if k == self.last_step + 1 and self.last_x is not None:
-            self.flow.observe(k, self.last_x, x, vx)
-            self.cross[k] = crossings(self.last_x, x, self.detector_x, self.road_length)
-            self.mean_vx[k] = float(np.mean(vx))
-            self.seen[k] = True
+            self.log.observe(k, self.last_x, x, vx)
         self.received[k] = True
         self.last_step, self.last_x, self.last = k, x, msg
         self.t_last = time.monotonic()
@@ -114,23 +106,14 @@ class RunMeasurement:
 
     def window_at(self, step: int) -> tuple[FlowWindow, int, int]:
         """(FlowWindow over the last min(window, step) steps ending at ``step``, steps in
-        it, steps of it not observed). The additions are FlowWindow.observe's, in order."""
+        it, steps of it not observed)."""
         w = min(self.window, step)
-        f = FlowWindow(steps=max(step, 1), window=max(w, 1), time_step=self.time_step,
-                       road_length=self.road_length, detector_x=self.detector_x, n=self.n)
-        gaps = 0
-        for k in range(step - w + 1, step + 1):
-            if not self.seen[k]:
-                gaps += 1
-                continue
-            f.crossings += int(self.cross[k])
-            f.speed_sum += float(self.mean_vx[k])
-            f.samples += 1
+        f, gaps = self.log.window(step, w)
         return f, w, gaps
 
     def gap_steps(self) -> int:
         """Steps 1..last whose transition was not observed (missing or after a gap)."""
-        return int(np.count_nonzero(~self.seen[1:self.last_step + 1]))
+        return sum(1 for k in range(1, self.last_step + 1) if k not in self.log.crossings)
 
     def metrics(self, step: int) -> Metrics:
         """The Metrics message at ``step`` (the run's FD point when step == K)."""
@@ -154,7 +137,7 @@ class RunMeasurement:
 
     def row(self) -> dict:
         """The run's FD point (RESULT_COLUMNS) from the FlowWindow of the whole run."""
-        f, last = self.flow, self.last
+        f, last = self.log.window(self.steps, self.window)[0], self.last
         elapsed = max(self.t_last - self.t_first, 1e-9)
         gaps = self.gap_steps() + max(0, self.steps - self.last_step)
         return {'scenario': self.scenario, 'family': self.family,

@@ -17,21 +17,15 @@ import argparse
 import sys
 
 from tf_core.pictures import cli
-from tf_core.pictures.source import RunData
+from tf_core.record import RunRecord
 
 from . import bag_io
 
 
 def from_bag(path: str, start: int | None = None, stop: int | None = None,
-             every: int = 1) -> RunData:
-    """The WorldStates of a bag (steps start..stop, every k-th) as the pictures' RunData."""
-    tr = bag_io.load_trajectory(path, start=start, stop=stop, every=every)
-    det = bag_io.detector_x_of(path, tr.road_length, tr.scenario)
-    return RunData(scenario=tr.scenario, n=tr.n, seed=tr.seed, time_step=tr.time_step,
-                   road_length=tr.road_length, road_width=tr.road_width, detector_x=det,
-                   steps=tr.steps, vehicle_id=tr.vehicle_id, length=tr.length,
-                   width=tr.width, desired_speed=tr.desired_speed, x=tr.x, y=tr.y,
-                   vx=tr.vx, vy=tr.vy, status=tr.status, origin=f'bag {path}')
+             every: int = 1) -> RunRecord:
+    """The WorldStates of a bag (steps start..stop, every k-th): the run's record."""
+    return bag_io.load_trajectory(path, start=start, stop=stop, every=every)
 
 
 def _bag_args(g: argparse._ArgumentGroup) -> None:
@@ -39,7 +33,7 @@ def _bag_args(g: argparse._ArgumentGroup) -> None:
 
 
 def _bag_load(a: argparse.Namespace, start: int | None, stop: int | None,
-              every: int) -> RunData:
+              every: int) -> RunRecord:
     if not a.bag:
         raise SystemExit('--source bag needs --bag PATH')
     return from_bag(a.bag, start=start, stop=stop, every=every)

@@ -1,8 +1,8 @@
 """``tf_replay``: recompute a recorded run's metrics from its WorldState messages.
 
 The measurement is the batch engine's (:func:`tf_core.engine.run`), step for step: the
-SafetyMonitor observes the state at step 0 and then every step 1..K; the FlowWindow of K
-steps and window W observes the transitions k-1 -> k for k in 1..K (only the last W count).
+SafetyMonitor observes the state at step 0 and then every step 1..K; a FlowLog observes the
+transitions k-1 -> k for k in 1..K and gives the FlowWindow of K steps and window W.
 WorldState carries float64 values, so a complete recording gives the live run's numbers
 exactly (bit for bit).
 
@@ -19,14 +19,11 @@ import argparse
 import json
 import math
 import sys
-from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from tf_core.detector import FlowWindow, crossings
+from tf_core.detector import FlowLog
 from tf_core.safety import SafetyMonitor
 
 from . import bag_io
@@ -149,11 +146,7 @@ def replay(path: str | Path, steps: int | None = None, window: int | None = None
         L, n = first.road_length, first.n
         monitor = SafetyMonitor(L, first.road_width)
         monitor.observe(first.vehicle_state())
-        # The transitions of the last W steps, for the FlowWindow (all when W is unknown).
-        tail: deque = deque([(first.step, first.x, first.vx)],
-                            maxlen=None if w_req is None else w_req + 1)
-        cross = {}      # step -> detector crossings of the transition into it
-        mean_vx = {}    # step -> float(np.mean(vx))
+        log = FlowLog(time_step=first.time_step, road_length=L, detector_x=det, n=n)
         safety = {first.step: (monitor.crashes, monitor.road_exits)}
         missing: list[int] = list(range(0, first.step))
         repeated: list[int] = []
@@ -168,25 +161,18 @@ def replay(path: str | Path, steps: int | None = None, window: int | None = None
             if fr.step != prev.step + 1:
                 missing.extend(range(prev.step + 1, fr.step))
             else:
-                cross[fr.step] = crossings(prev.x, fr.x, det, L)
-                mean_vx[fr.step] = float(np.mean(fr.vx))
+                log.observe(fr.step, prev.x, fr.x, fr.vx)
             monitor.observe(fr.vehicle_state())
             safety[fr.step] = (monitor.crashes, monitor.road_exits)
-            tail.append((fr.step, fr.x, fr.vx))
             prev = last_world = fr
     last = prev.step
     k_steps = last if k_req is None else k_req
     if last < k_steps:
         missing.extend(range(last + 1, k_steps + 1))
     w = min(w_req if w_req is not None else k_steps, k_steps) if k_steps > 0 else 1
-    flow = FlowWindow(steps=max(k_steps, 1), window=max(w, 1), time_step=first.time_step,
-                      road_length=L, detector_x=det, n=n)
-    items = list(tail)
-    for (s0, x0, _), (s1, x1, vx1) in zip(items, items[1:]):
-        if s1 == s0 + 1:
-            flow.observe(s1, x0, x1, vx1)
+    flow = log.window(max(k_steps, 1), max(w, 1))[0]
     complete = not missing and not repeated and first.step == 0 and last == k_steps
-    checks = tuple(_check(m, cross, mean_vx, safety, first, det, n) for m in metrics
+    checks = tuple(_check(m, log, safety) for m in metrics
                    if m['complete'] and m['step'] <= last)
     return ReplayResult(
         bag=str(path), scenario=first.scenario, n=n, seed=first.seed, steps=k_steps,
@@ -200,34 +186,12 @@ def replay(path: str | Path, steps: int | None = None, window: int | None = None
         metrics_checks=checks)
 
 
-def window_metrics(step: int, window: int, cross: dict[int, int], mean_vx: dict[int, float],
-                   time_step: float, road_length: float, detector_x: float,
-                   n: int) -> FlowWindow | None:
-    """The FlowWindow a run of K=step steps and this window ends with, from per-step logs.
-
-    FlowWindow.observe adds, for each step of the window in order, the step's crossings and
-    float(np.mean(vx)); the same additions in the same order give the same floats. None
-    when a step of the window is missing.
-    """
-    flow = FlowWindow(steps=step, window=window, time_step=time_step,
-                      road_length=road_length, detector_x=detector_x, n=n)
-    for k in range(step - window + 1, step + 1):
-        if k not in cross:
-            return None
-        flow.crossings += cross[k]
-        flow.speed_sum += mean_vx[k]
-        flow.samples += 1
-    return flow
-
-
-def _check(m: dict[str, Any], cross: dict[int, int], mean_vx: dict[int, float],
-           safety: dict[int, tuple[int, int]], first: bag_io.WorldFrame, det: float,
-           n: int) -> MetricsCheck:
+def _check(m: dict[str, Any], log: FlowLog,
+           safety: dict[int, tuple[int, int]]) -> MetricsCheck:
     step, w = int(m['step']), int(m['window_steps'])
     recorded = {k: m[k] for k in COMPARED}
-    flow = window_metrics(step, w, cross, mean_vx, first.time_step, first.road_length,
-                          float(m['detector_x']), n) if w > 0 else None
-    if flow is None or step not in safety:
+    flow, gaps = log.window(step, w) if w > 0 else (None, 0)
+    if flow is None or gaps or step not in safety:
         return MetricsCheck(step, w, recorded, {}, False, math.inf)
     crashes, exits = safety[step]
     replayed = {'density_veh_km': flow.density_veh_km, 'flow_veh_h': flow.flow_veh_h,

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from .colors import speed_cmap, speed_norm
 from .snapshot import draw_road, place_in_stretch
-from .source import RunData
+from ..record import RunRecord
 
 
-def frame_rows(run: RunData, start: int | None, stop: int | None, every: int) -> list[int]:
+def frame_rows(run: RunRecord, start: int | None, stop: int | None, every: int) -> list[int]:
     """Row indices of the frames: steps start..stop (inclusive), every ``every``-th row."""
     r0 = 0 if start is None else run.row(start)
     r1 = len(run.steps) - 1 if stop is None else run.row(stop)
@@ -21,7 +21,7 @@ def frame_rows(run: RunData, start: int | None, stop: int | None, every: int) ->
     return list(range(r0, r1 + 1, max(1, int(every))))
 
 
-def animate(run: RunData, out: str, x0: float = 0.0, span: float = 200.0,
+def animate(run: RunRecord, out: str, x0: float = 0.0, span: float = 200.0,
             start: int | None = None, stop: int | None = None, every: int = 1,
             fps: float = 10.0, dpi: int = 80, follow: float = 0.0,
             labels: bool = False, width_in: float = 10.0) -> str:

@@ -17,14 +17,15 @@ import sys
 from pathlib import Path
 from typing import Callable, NamedTuple
 
-from .source import RunData, from_batch
+from ..record import RunRecord
+from .source import from_batch
 
 
 class Source(NamedTuple):
     """A source of run data for the command line: its options and its loader."""
 
     add_args: Callable[[argparse._ArgumentGroup], None]
-    load: Callable[[argparse.Namespace, int | None, int | None, int], RunData]
+    load: Callable[[argparse.Namespace, int | None, int | None, int], RunRecord]
     # True when load() already keeps only every k-th step (the pictures then show all).
     thins: bool = False
 
@@ -38,7 +39,7 @@ def _batch_args(g: argparse._ArgumentGroup) -> None:
 
 
 def _batch_load(a: argparse.Namespace, start: int | None, stop: int | None,
-                every: int) -> RunData:
+                every: int) -> RunRecord:
     return from_batch(a.scenario, a.n, a.seed, a.steps, family=a.family)
 
 
@@ -55,7 +56,7 @@ def _source_args(p: argparse.ArgumentParser, sources: dict[str, Source]) -> None
     p.add_argument('--dpi', type=int, help='resolution (default: 110 PNG, 80 GIF)')
 
 
-def _out(a: argparse.Namespace, run: RunData, kind: str, ext: str) -> str:
+def _out(a: argparse.Namespace, run: RunRecord, kind: str, ext: str) -> str:
     if a.out:
         out = Path(a.out)
     else:
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None, sources: dict[str, Source] = SOURCES,
     a = build_parser(sources, prog).parse_args(argv)
     src = sources[a.source]
 
-    def _load(start: int | None = None, stop: int | None = None, every: int = 1) -> RunData:
+    def _load(start: int | None = None, stop: int | None = None, every: int = 1) -> RunRecord:
         return src.load(a, start, stop, every)
 
     if a.kind == 'snapshot':

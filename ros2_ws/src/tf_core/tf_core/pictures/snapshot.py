@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .colors import DETECTOR_RGB, ROAD_EDGE_RGB, speed_cmap, speed_norm, speed_pct
-from .source import RunData
+from ..record import RunRecord
 
 ROAD_RGB = (0.90, 0.90, 0.88)
 
@@ -31,7 +31,7 @@ class Placed:
     pct: np.ndarray
 
 
-def place_in_stretch(run: RunData, row: int, a: float, b: float) -> Placed:
+def place_in_stretch(run: RunRecord, row: int, a: float, b: float) -> Placed:
     """The vehicles at ``row`` that overlap the stretch [a, b) of road, once per overlap.
 
     x is taken modulo L and copies shifted by -L, 0, +L, ... are tried, so a stretch that
@@ -59,7 +59,7 @@ def place_in_stretch(run: RunData, row: int, a: float, b: float) -> Placed:
                   run.width[idx], pct[idx])
 
 
-def draw_road(ax, run: RunData, a: float, b: float, edge_width: float = 2.0) -> None:
+def draw_road(ax, run: RunRecord, a: float, b: float, edge_width: float = 2.0) -> None:
     """Road surface, both edges and the detector (when in [a, b)) on one axes."""
     W, L = run.road_width, run.road_length
     ax.set_facecolor('white')
@@ -97,7 +97,7 @@ def add_vehicles(ax, placed: Placed, labels: bool, fontsize: float = 6.0) -> lis
     return patches
 
 
-def draw_snapshot(run: RunData, step: int | None = None, x0: float = 0.0,
+def draw_snapshot(run: RunRecord, step: int | None = None, x0: float = 0.0,
                   span: float = 100.0, rows: int = 3, labels: bool | None = None,
                   width_in: float = 12.0, title: str | None = None):
     """The figure of one step: ``rows`` stacked rows of ``span`` m from ``x0``.
@@ -160,7 +160,7 @@ def vehicle_patches(fig) -> list:
             if isinstance(p, Rectangle) and str(p.get_gid()).startswith('vehicle:')]
 
 
-def save_snapshot(run: RunData, out: str, dpi: int = 110, **kwargs) -> str:
+def save_snapshot(run: RunRecord, out: str, dpi: int = 110, **kwargs) -> str:
     """Draw and save (PNG in full colour: snapshots are small); returns the path."""
     from .output import save_figure
     return save_figure(draw_snapshot(run, **kwargs), out, dpi=dpi, palette=False)

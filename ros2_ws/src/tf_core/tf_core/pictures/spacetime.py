@@ -11,18 +11,18 @@ from __future__ import annotations
 import numpy as np
 
 from .colors import speed_cmap, speed_norm, speed_pct
-from .source import RunData
+from ..record import RunRecord
 
 COLOURS = ('speed', 'pct')
 
 
-def _rows(run: RunData, start: int | None, stop: int | None, every: int) -> np.ndarray:
+def _rows(run: RunRecord, start: int | None, stop: int | None, every: int) -> np.ndarray:
     r0 = 0 if start is None else run.row(start)
     r1 = len(run.steps) - 1 if stop is None else run.row(stop)
     return np.arange(r0, r1 + 1, max(1, int(every)))
 
 
-def spacetime_segments(run: RunData, start: int | None = None, stop: int | None = None,
+def spacetime_segments(run: RunRecord, start: int | None = None, stop: int | None = None,
                        every: int = 1, x0: float = 0.0, span: float | None = None,
                        y_min: float | None = None, y_max: float | None = None,
                        colour: str = 'speed') -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +54,7 @@ def spacetime_segments(run: RunData, start: int | None = None, stop: int | None 
     return np.stack([a, b], axis=1), val[:-1][ok]
 
 
-def draw_spacetime(run: RunData, start: int | None = None, stop: int | None = None,
+def draw_spacetime(run: RunRecord, start: int | None = None, stop: int | None = None,
                    every: int = 1, x0: float = 0.0, span: float | None = None,
                    y_min: float | None = None, y_max: float | None = None,
                    colour: str = 'speed', line_width: float = 0.6,
@@ -95,7 +95,7 @@ def draw_spacetime(run: RunData, start: int | None = None, stop: int | None = No
     return fig
 
 
-def save_spacetime(run: RunData, out: str, dpi: int = 110, **kwargs) -> str:
+def save_spacetime(run: RunRecord, out: str, dpi: int = 110, **kwargs) -> str:
     """Draw and save (PNG: palette-quantised, see output.save_figure); returns the path."""
     from .output import save_figure
     return save_figure(draw_spacetime(run, **kwargs), out, dpi=dpi)
