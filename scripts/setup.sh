@@ -160,5 +160,12 @@ fi
 # --symlink-install: edits to the Python packages take effect without a rebuild (a new
 # executable or package still needs one).
 (cd "$ROOT/ros2_ws" && "${COLCON[@]}" build --symlink-install "$@")
-log "workspace built ($(since "$t")); total $(since "$T0")"
+log "workspace built ($(since "$t"))"
+
+# --- the compiled kernels --------------------------------------------------------------------
+# numba compiles tf_core's kernels once per machine and caches them on disk (seconds; make
+# bench measures it); doing it here keeps it out of the first run and out of many vehicle
+# nodes that start at once. Loading the cache afterwards takes a fraction of a second.
+(cd "$ROOT" && source scripts/env.sh && python -m tf_core.engine)
+log "total $(since "$T0")"
 log "next: source scripts/env.sh"

@@ -180,3 +180,20 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
         unsafe_pairs=counts.unsafe_pairs, wall_time_s=time.perf_counter() - start,
         safety=scenario.strategy.safety,
         trajectory=None if recorder is None else recorder.arrays)
+
+
+def main() -> int:
+    """Compile the core's numba functions into their disk cache (or load them from it).
+
+    ``scripts/setup.sh`` runs this, so that the first run after a fresh install does not
+    compile, nor do many CAV nodes that start at once.
+    """
+    from .params import load_scenario
+    start = time.perf_counter()
+    run(load_scenario('nominal_nudging'), 20, seed=1, steps=2)
+    print(f'[setup] compiled kernels ready ({time.perf_counter() - start:.1f} s)')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
