@@ -143,10 +143,10 @@ def leader_bound(state: VehicleState, ego: np.ndarray, rep: Interaction, strateg
     paper's "longitudinal distance"), gap_t = ``Strategy.eq12_time_gap`` (T^x in the text)
     and margin = ``leader_speed_margin`` (0 in the text); with ``eq12_speed =
     'safe_distance'`` v_hat is instead the largest speed that is longitudinally safe
-    behind j (the safety filter's invariant, D(v_hat) = dx + D(v_j), docs/safety.md). The leader is chosen by
-    ``Strategy.leader_rule``: the j with the tightest (smallest) bound, or the j with the
-    largest lambda (the first of equal ones in the strongest-first order; none when every
-    lambda is 0).
+    behind j (the safety filter's invariant, D(v_hat) = dx + D(v_j), docs/safety.md). The
+    leader is chosen by ``Strategy.leader_rule``: the j with the tightest (smallest) bound,
+    or the j with the largest lambda (the first of equal ones in the strongest-first order;
+    none when every lambda is 0).
 
     Returns:
         bound: (E,) zeta_j*, m/s^2, +inf where there is no leader.
