@@ -69,12 +69,13 @@ def micro(ns: list[int]) -> list[dict]:
     from tf_core.params import load_scenario
     from tf_core.safety import SafetyMonitor
     from tf_core.scenario import initial_state
-    from tf_core.strategy import accelerations
+    from tf_core.kernel import accelerations_fn
     from tf_msgs.msg import AccelCommand, BeaconFrame
     from tf_common.arrays import f64, u32
     from tf_common.cdr import decode_accel_command
 
     sc = load_scenario('nominal_nudging')
+    evaluate = accelerations_fn(sc.strategy, sc.road, 0.2)   # what the CAVs call
     out = []
     c = AccelCommand()
     c.header.frame_id, c.sender = 'ring', '/cav_007@host:12345'
@@ -90,21 +91,19 @@ def micro(ns: list[int]) -> list[dict]:
         raw = serialize_message(m)
         half = np.arange(0, n, 2)
         mon = SafetyMonitor(sc.road.length, sc.road.width)
-        fx, fy = accelerations(st, sc.strategy, sc.road, 0.2)
+        cmd = evaluate(st)
 
         def world_step():
-            new = advance(st, fx, fy, 0.2, sc.road.length)
+            new = advance(st, cmd.fx, cmd.fy, 0.2, sc.road.length)
             mon.observe(new)
-        per_vehicle = timeit(lambda: accelerations(st, sc.strategy, sc.road, 0.2,
-                                                   ego=[3]), 50)
+        per_vehicle = timeit(lambda: evaluate(st, np.array([3])), 50)
         out.append({
             'n': n, 'frame_bytes': len(raw),
             'frame_deserialise_us': 1e6 * timeit(lambda: deserialize_message(raw, BeaconFrame),
                                                  500),
             'command_deserialise_rclpy_us': 1e6 * cmd_rclpy,
             'command_decode_cdr_us': 1e6 * cmd_cdr,
-            'shared_eval_half_ms': 1e3 * timeit(
-                lambda: accelerations(st, sc.strategy, sc.road, 0.2, ego=half), 20),
+            'shared_eval_half_ms': 1e3 * timeit(lambda: evaluate(st, half), 20),
             'per_vehicle_eval_half_ms': 1e3 * per_vehicle * half.size,
             'world_step_ms': 1e3 * timeit(world_step, 50)})
     return out

@@ -10,7 +10,7 @@ lean (``enable_rosout=False, start_parameter_services=False``, ~0.4 MB each inst
 
 With ``shared_evaluation`` (default) the CAV nodes of the host share one vectorised
 evaluation per frame (:class:`tf_vehicle.cav.SharedEvaluator`: bit-identical results, one
-``accelerations`` call instead of one per vehicle); each node still answers from its own
+kernel call instead of one per vehicle); each node still answers from its own
 callback with its own publisher. With ``use_sim_time:=true`` one /clock subscription of
 the host drives every CAV node's clock.
 

@@ -6,9 +6,9 @@ AccelCommand per vehicle for step k (the barrier and its timeout policy are
 :mod:`tf_world.lockstep`), integrates k -> k+1 with :func:`tf_core.engine.step`,
 and publishes /clock and the WorldState of step k+1. The order of operations is the batch
 engine's (:func:`tf_core.engine.run`): same initial state, same accelerations (each CAV
-calls :func:`tf_core.strategy.accelerations` for itself from the same snapshot), same
-integration, same SafetyMonitor, so a distributed run reproduces the batch trajectories bit
-for bit.
+calls the engine's compiled strategy, :mod:`tf_core.kernel`, for itself from the same
+snapshot), the same step and observers (SafetyMonitor, Recorder), so a distributed run
+reproduces the batch trajectories bit for bit.
 
 Lock-step policy (declared; counters in every WorldState):
 
