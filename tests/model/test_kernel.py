@@ -93,12 +93,18 @@ def test_same_x_and_single_vehicle():
         np.testing.assert_allclose(out.fy, ref.fy, rtol=0.0, atol=TOL)
 
 
-def test_ring_order_is_a_stable_sort():
-    x = np.array([5.0, 1.0, 5.0, 0.0, 1.0, 5.0])
-    ring = RingOrder.of(x)
-    np.testing.assert_array_equal(ring.order, np.argsort(x, kind='stable'))
-    np.testing.assert_array_equal(ring.rank[ring.order], np.arange(x.size))
-    np.testing.assert_array_equal(ring.sorted_x, np.sort(x))
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), decimals=st.integers(0, 2))
+def test_ring_order_is_a_stable_sort(seed, n, decimals):
+    """The one order of (x, position), also when sorted on from a previous order (ties
+    made likely by rounding)."""
+    rng = np.random.default_rng(seed)
+    x = np.round(rng.uniform(0.0, 1000.0, n), decimals)
+    previous = RingOrder.of(rng.uniform(0.0, 1000.0, n))
+    for ring in (RingOrder.of(x), RingOrder.of(x, previous)):
+        np.testing.assert_array_equal(ring.order, np.argsort(x, kind='stable'))
+        np.testing.assert_array_equal(ring.rank[ring.order], np.arange(x.size))
+        np.testing.assert_array_equal(ring.sorted_x, np.sort(x))
 
 
 @pytest.mark.parametrize('family, name, n', [('authors2019', 'nominal_nudging', 200),

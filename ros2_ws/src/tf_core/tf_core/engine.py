@@ -77,10 +77,11 @@ def step(state: VehicleState, commands: Commands, scenario: Scenario) -> Vehicle
 
 
 def observe(observers: Iterable[Observer], k: int, old: VehicleState, commands: Commands,
-            new: VehicleState) -> RingOrder:
+            new: VehicleState, previous: RingOrder | None = None) -> RingOrder:
     """Hand the transition into step k to every observer; returns the ring order of ``new``
-    (built here once, for the observers and the next evaluation of the strategy)."""
-    ring = RingOrder.of(new.x)
+    (built here once, for the observers and the next evaluation of the strategy; from
+    ``previous``, the order of ``old``, when given)."""
+    ring = RingOrder.of(new.x, previous)
     for obs in observers:
         obs.on_step(k, old, commands, new, ring)
     return ring
@@ -166,7 +167,7 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     for k in range(1, k_steps + 1):
         cmd = evaluate(state, ring=ring)
         new = step(state, cmd, scenario)
-        ring = observe(observers, k, state, cmd, new)
+        ring = observe(observers, k, state, cmd, new, ring)
         state = new
         if progress is not None and k % 100 == 0:
             progress(k, k_steps)

@@ -48,9 +48,18 @@ class RingOrder:
     sorted_x: np.ndarray  # (n,) x[order]
 
     @classmethod
-    def of(cls, x: np.ndarray) -> 'RingOrder':
-        """The ring order of positions x (n,), m; ties keep their array order (stable)."""
-        order, rank, sorted_x = _sort_ring(np.ascontiguousarray(x, dtype=np.float64))
+    def of(cls, x: np.ndarray, previous: 'RingOrder | None' = None) -> 'RingOrder':
+        """The ring order of positions x (n,), m; ties keep their array order (stable).
+
+        ``previous``: the order of the same vehicles a step earlier, as the start of an
+        insertion sort (nearly sorted already: O(n) instead of a full sort); the same
+        order either way.
+        """
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        if previous is None or previous.order.size != x.size:
+            order, rank, sorted_x = _sort_ring(x)
+        else:
+            order, rank, sorted_x = _resort_ring(x, previous.order)
         return cls(order=order, rank=rank, sorted_x=sorted_x)
 
 
@@ -70,6 +79,25 @@ def ring_offset(a, road_length):
 def _sort_ring(x):
     """(order, rank, sorted x) of positions x; a stable sort (numba's mergesort)."""
     order = np.argsort(x, kind='mergesort')
+    rank = np.empty(x.size, np.int64)
+    for r in range(x.size):
+        rank[order[r]] = r
+    return order, rank, x[order]
+
+
+@numba.njit(cache=True, nogil=True)
+def _resort_ring(x, start):
+    """:func:`_sort_ring` by insertion from the permutation ``start``: the stable order is
+    the one order of the keys (x, position), whatever the start."""
+    order = start.copy()
+    for r in range(1, order.size):
+        q = order[r]
+        xq = x[q]
+        s = r - 1
+        while s >= 0 and (x[order[s]] > xq or (x[order[s]] == xq and order[s] > q)):
+            order[s + 1] = order[s]
+            s -= 1
+        order[s + 1] = q
     rank = np.empty(x.size, np.int64)
     for r in range(x.size):
         rank[order[r]] = r
