@@ -54,16 +54,21 @@ def _overlaps(x, y, length, width, vid, order, rank, road_length):
     return out
 
 
+def _pair_rows(state: VehicleState, road_length: float, ring: RingOrder | None) -> np.ndarray:
+    """(k, 2) ids (a, b), a < b, of the overlapping pairs, sorted (a, then b)."""
+    ring = RingOrder.of(state.x) if ring is None else ring
+    return _sorted_rows(_overlaps(state.x, state.y, state.length, state.width,
+                                  np.asarray(state.vehicle_id, dtype=np.int64), ring.order,
+                                  ring.rank, road_length))
+
+
 def overlapping_pairs(state: VehicleState, road_length: float,
                       ring: RingOrder | None = None) -> set[tuple[int, int]]:
     """Ids (a, b), a < b, of every pair of overlapping vehicles.
 
     ``ring``: the state's ring order when the caller has it (one sort per step).
     """
-    ring = RingOrder.of(state.x) if ring is None else ring
-    pairs = _overlaps(state.x, state.y, state.length, state.width, state.vehicle_id,
-                      ring.order, ring.rank, road_length)
-    return {(int(a), int(b)) for a, b in pairs}
+    return {(int(a), int(b)) for a, b in _pair_rows(state, road_length, ring)}
 
 
 def off_road(state: VehicleState, road_width: float) -> np.ndarray:
@@ -80,6 +85,44 @@ def _off_road(y, width, road_width):
     return off
 
 
+@numba.njit(cache=True, nogil=True)
+def _sorted_rows(rows):
+    """The rows of an int (k, 2) array in lexicographic order (a stable sort by b, then a)."""
+    by_b = np.argsort(rows[:, 1], kind='mergesort')
+    by_a = by_b[np.argsort(rows[by_b, 0], kind='mergesort')]
+    out = np.empty_like(rows)
+    for r in range(by_a.size):
+        out[r] = rows[by_a[r]]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _new_rows(current, previous):
+    """How many rows of ``current`` are not in ``previous``; both (k, w) ints, their rows
+    unique and in lexicographic order (one merge)."""
+    count = 0
+    j = 0
+    w = current.shape[1]
+    for i in range(current.shape[0]):
+        while j < previous.shape[0]:
+            c = 0
+            while c < w and previous[j, c] == current[i, c]:
+                c += 1
+            if c == w or previous[j, c] > current[i, c]:
+                break
+            j += 1
+        same = j < previous.shape[0]
+        for c in range(w):
+            same = same and previous[j, c] == current[i, c]
+        if not same:
+            count += 1
+    return count
+
+
+def _no_rows(width: int) -> np.ndarray:
+    return np.empty((0, width), dtype=np.int64)
+
+
 @dataclass
 class SafetyMonitor:
     """Counts crash and road-exit events over a run (an observer of states).
@@ -93,20 +136,19 @@ class SafetyMonitor:
     crashes: int = 0
     road_exits: int = 0
     overlap_steps: int = 0
-    _pairs: set = field(default_factory=set)
-    _off: set = field(default_factory=set)
+    _pairs: np.ndarray = field(default_factory=lambda: _no_rows(2))   # sorted (a, b) ids
+    _off: np.ndarray = field(default_factory=lambda: _no_rows(1))     # sorted ids
 
     def observe(self, state: VehicleState, ring: RingOrder | None = None) -> None:
         """Take one step's state (and its ring order, when known) into the counts."""
-        pairs = overlapping_pairs(state, self.road_length, ring)
-        self.crashes += len(pairs - self._pairs)
-        self.overlap_steps += len(pairs)
+        pairs = _pair_rows(state, self.road_length, ring)
+        self.crashes += int(_new_rows(pairs, self._pairs))
+        self.overlap_steps += pairs.shape[0]
         self._pairs = pairs
-        off_ids = state.vehicle_id[off_road(state, self.road_width)]
-        if off_ids.size or self._off:
-            off = set(off_ids.tolist())
-            self.road_exits += len(off - self._off)
-            self._off = off
+        ids = np.asarray(state.vehicle_id, dtype=np.int64)[off_road(state, self.road_width)]
+        off = np.sort(ids).reshape(-1, 1)
+        self.road_exits += int(_new_rows(off, self._off))
+        self._off = off
 
     def on_step(self, k: int, old: VehicleState, commands, new: VehicleState,
                 ring: RingOrder) -> None:
