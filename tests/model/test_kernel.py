@@ -23,7 +23,8 @@ from .helpers import T, make_state, random_state
 # m/s^2; measured worst case 9e-15 (one ulp of erf or pow, times c_x^ca and 1/T)
 TOL = 1e-12
 
-FAMILIES = (['paper', 'authors2019', 'authors2019+common_cx']
+FAMILIES = (['paper', 'authors2019', 'authors2019+common_cx', 'paper+safe_following',
+             'authors2019+safe_following']
             + [f'paper+{d}' for d in difference_names()]
             + [f'authors2019-{d}_text' for d in difference_names()])
 
