@@ -5,13 +5,14 @@
   <version>0.1.0</version>
   <description>
     TrafficFluid model core: the lane-free nudging movement strategy, bounds, kinematics,
-    scenario generator, safety check, detector and the in-process batch engine. Pure numpy,
-    no rclpy: shared by the ROS 2 nodes and the batch sweeps.
+    scenario generator, safety check, detector and the in-process batch engine. numpy, and
+    numba for the compiled kernels; no rclpy: shared by the ROS 2 nodes and the batch sweeps.
   </description>
   <maintainer email="dev@trafficfluid.invalid">TrafficFluid developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -11,11 +11,11 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml'],
+    install_requires=['setuptools', 'numpy', 'numba', 'scipy', 'pyyaml'],
     zip_safe=True,
     maintainer='TrafficFluid developers',
     maintainer_email='dev@trafficfluid.invalid',
-    description='TrafficFluid model core (pure numpy): strategy, bounds, kinematics, engine.',
+    description='TrafficFluid model core (numpy, numba kernels): strategy, kinematics, engine.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
