@@ -10,8 +10,8 @@ JOBS ?= $(shell nproc)
 help:
 	@echo "make run      - the main job: the four FDs as the authors ran them, with the safety"
 	@echo "                filter (results/), and the comparisons in results/*/"
-	@echo "make safety   - what safety costs: each strategy with safety none / layer / filter"
-	@echo "                (results/safety/safety.md)"
+	@echo "make safety   - what safety costs: each strategy (the text, the authors' code, the"
+	@echo "                safety-aware one) with safety none / layer / filter (results/safety/)"
 	@echo "make ablation - which differences of the authors' code carry the published FDs"
 	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
@@ -24,14 +24,10 @@ setup:
 run: setup
 	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --safety filter \
 		--seeds $(SEEDS) --jobs $(JOBS) --out results
-	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019+safe_following \
-		--safety filter --seeds $(SEEDS) --jobs $(JOBS) --out results/safe_following
-	@$(ENV) && $(PY) -m tf_core.experiment --family paper --safety filter --seeds $(SEEDS) \
-		--jobs $(JOBS) --out results/paper
 	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019 --safety none \
 		--seeds $(SEEDS) --jobs $(JOBS) --out results/authors2019_raw
-	@$(ENV) && $(PY) -m tf_core.experiment --family paper --safety none --seeds 1 \
-		--jobs $(JOBS) --out results/raw_strategy
+	@$(ENV) && $(PY) -m tf_core.experiment --family paper --safety filter --seeds 1 \
+		--jobs $(JOBS) --out results/paper
 
 safety: setup
 	@$(ENV) && $(PY) -m tf_core.safety_table --seeds 1 --jobs $(JOBS) --out results/safety
