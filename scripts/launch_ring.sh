@@ -222,34 +222,45 @@ start_node() {  # ROLE NAME PKG EXE [ARGS...]: start in its own process group; r
   NODE_PIDS+=($!) NODE_NAMES+=("$name") NODE_ROLES+=("$role")
 }
 
-alive_pids() {  # pids of started nodes whose exit has not been collected
+# The helpers below run no subshell or external command: bash drops a SIGINT that arrives
+# while it waits for a foreground child that does not itself die of it (here: a signal sent
+# to this script alone, e.g. kill -INT), so the waiting loop must never have one.
+alive_pids() {  # ALIVE := pids of started nodes whose exit has not been collected
   local i
+  ALIVE=""
   for i in "${!NODE_PIDS[@]}"; do
-    [ -z "${NODE_RC[$i]+x}" ] && printf '%s ' "${NODE_PIDS[$i]}"
+    [ -z "${NODE_RC[$i]+x}" ] && ALIVE+="${NODE_PIDS[$i]} "
   done
 }
 
 running() {  # pid is alive and not a zombie
-  local st
-  st=$(sed -E 's/^.*\) (.).*$/\1/' "/proc/$1/stat" 2>/dev/null) || return 1
+  local stat st
+  { read -r stat < "/proc/$1/stat"; } 2>/dev/null || return 1
+  st=${stat##*) }
+  st=${st%% *}
   [ -n "$st" ] && [ "$st" != Z ]
 }
 
-index_of() { local i; for i in "${!NODE_PIDS[@]}"; do
-  [ "${NODE_PIDS[$i]}" = "$1" ] && { echo "$i"; return; }; done; }
+index_of() {  # IDX := the index of node pid $1
+  local i
+  IDX=""
+  for i in "${!NODE_PIDS[@]}"; do
+    [ "${NODE_PIDS[$i]}" = "$1" ] && { IDX=$i; return; }
+  done
+}
 
 reap() {  # wait for one node (up to $1 s, 0 = no limit); sets REAPED to its index or ''
-  local limit=$1 pid rc pids
+  local limit=$1 pid rc
   REAPED=""
-  pids=$(alive_pids)
-  [ -n "$pids" ] || return 1
+  alive_pids
+  [ -n "$ALIVE" ] || return 1
   if [ "$limit" -gt 0 ]; then
     local t_end=$((SECONDS + limit))
     while [ $SECONDS -lt $t_end ]; do
-      for pid in $pids; do
+      for pid in $ALIVE; do
         if ! running "$pid"; then
           wait "$pid"; rc=$?
-          REAPED=$(index_of "$pid"); NODE_RC[$REAPED]=$rc
+          index_of "$pid"; REAPED=$IDX; NODE_RC[$REAPED]=$rc
           return 0
         fi
       done
@@ -258,28 +269,31 @@ reap() {  # wait for one node (up to $1 s, 0 = no limit); sets REAPED to its ind
     return 1
   fi
   # shellcheck disable=SC2086
-  wait -n -p pid $pids; rc=$?
+  wait -n -p pid $ALIVE; rc=$?
   [ -n "${pid:-}" ] || return 1
-  REAPED=$(index_of "$pid"); NODE_RC[$REAPED]=$rc
+  index_of "$pid"; REAPED=$IDX; NODE_RC[$REAPED]=$rc
   return 0
 }
 
 stop_nodes() {  # SIGTERM to every live node's process group, SIGKILL after STOP_GRACE_S
   # (SIGTERM, not SIGINT: background jobs of a script start with SIGINT ignored, so a node
   # still importing would miss it; rclpy shuts down cleanly on either once initialised.)
-  local pid pids t_end
-  pids=$(alive_pids)
-  [ -n "$pids" ] || return 0
-  for pid in $pids; do kill -TERM -- "-$pid" 2>/dev/null; done
+  local pid t_end
+  alive_pids
+  [ -n "$ALIVE" ] || return 0
+  for pid in $ALIVE; do kill -TERM -- "-$pid" 2>/dev/null; done
   t_end=$((SECONDS + STOP_GRACE_S))
-  while [ -n "$(alive_pids)" ] && [ $SECONDS -lt $t_end ]; do
+  alive_pids
+  while [ -n "$ALIVE" ] && [ $SECONDS -lt $t_end ]; do
     reap 1 || true
+    alive_pids
   done
-  for pid in $(alive_pids); do
-    log "node ${NODE_NAMES[$(index_of "$pid")]} did not stop: SIGKILL"
+  for pid in $ALIVE; do
+    index_of "$pid"
+    log "node ${NODE_NAMES[$IDX]} did not stop: SIGKILL"
     kill -KILL -- "-$pid" 2>/dev/null
     wait "$pid" 2>/dev/null
-    NODE_RC[$(index_of "$pid")]=137
+    NODE_RC[$IDX]=137
   done
 }
 
@@ -295,7 +309,8 @@ on_signal() {
 on_exit() {
   local rc=$?
   trap - EXIT
-  [ -n "$(alive_pids)" ] && stop_nodes
+  alive_pids
+  [ -n "$ALIVE" ] && stop_nodes
   exit "$rc"
 }
 trap 'on_signal INT' INT

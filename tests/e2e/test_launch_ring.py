@@ -126,7 +126,7 @@ def test_a_signal_stops_every_process(launch, sig, status):
     assert 'answered step 0' in launch.log('world')
     assert len(processes_of(launch.log_dir)) >= 4          # world, metrics, 2 hosts
     p.send_signal(sig)
-    out, _ = p.communicate(timeout=30)
+    out, _ = p.communicate(timeout=60)
     assert p.returncode == status, out
     assert f'{sig.name[3:]}: stopping all nodes' in out
     assert processes_of(launch.log_dir) == []

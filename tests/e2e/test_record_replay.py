@@ -6,6 +6,7 @@ import csv
 import json
 import subprocess
 import sys
+from collections import Counter
 
 import pytest
 import yaml
@@ -47,7 +48,11 @@ def test_recorded_150_vehicle_run_replays_to_the_live_metrics(launch, tmp_path):
     got = read_with_mcap(bag)
     assert {t: len(v) for t, v in got.items()} == {t: c for t, (_, c) in topics.items() if c}
     commands = [(m.step, m.vehicle_id) for m in got[bag_io.COMMANDS]]
-    assert sorted(commands) == [(k, v) for k in range(300) for v in range(150)]
+    assert sorted(set(commands)) == [(k, v) for k in range(300) for v in range(150)]
+    # the world repeats frame 0 until every vehicle has answered it (slow starts), and the
+    # CAVs answer each repeat: only step 0 may have more than one command per vehicle
+    repeated = [c for c, k in Counter(commands).items() if k > 1]
+    assert all(step == 0 for step, _ in repeated), repeated
     assert sorted(m.step for m in got[bag_io.WORLD_STATE]) == list(range(301))
     assert [m.event for m in got[bag_io.RUN_EVENTS]] == [1]          # EVENT_FINISHED
 

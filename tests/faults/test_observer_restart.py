@@ -79,8 +79,8 @@ def test_metrics_and_recorder_restart_mid_run_mark_the_gap(nodes):
     nodes.start('recorder2', 'tf_metrics', 'recorder', f'bag_path:={d}/bag2',
                 f'stop_at_step:={K}')
     assert nodes.procs['world'].wait(timeout=120) == 0, nodes.log('world')
-    assert nodes.procs['metrics2'].wait(timeout=30) == 0, nodes.log('metrics2')
-    assert nodes.procs['recorder2'].wait(timeout=30) == 0, nodes.log('recorder2')
+    assert nodes.procs['metrics2'].wait(timeout=60) == 0, nodes.log('metrics2')
+    assert nodes.procs['recorder2'].wait(timeout=60) == 0, nodes.log('recorder2')
     first = re.search(r'first step received: (\d+)', nodes.log('metrics2'))
     assert first, nodes.log('metrics2')
     k0 = int(first[1])

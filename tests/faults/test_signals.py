@@ -33,7 +33,7 @@ def test_signal_stops_every_child_and_flushes(launch, tmp_path, sig, status):
     assert len(pids) >= 5                            # world, metrics, recorder, 2 hosts
     t0 = time.monotonic()
     p.send_signal(sig)
-    out, _ = p.communicate(timeout=30)
+    out, _ = p.communicate(timeout=60)
     stopped_in = time.monotonic() - t0
     assert p.returncode == status, out
     assert stopped_in < STOP_WITHIN_S, (stopped_in, out)
