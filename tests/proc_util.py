@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 
@@ -24,3 +25,13 @@ def processes_of(log_dir: Path) -> list[int]:
         if tag in env.split(b'\0') and state != 'Z':
             out.append(int(p.name))
     return out
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` that gives the child the default SIGINT disposition.
+
+    A test suite started as a background job of a non-interactive shell runs with SIGINT
+    ignored, every child inherits that, and bash cannot trap a signal ignored on entry:
+    the tests that send SIGINT to the launch script would then test nothing but a hang.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -21,6 +21,8 @@ import pytest
 from tf_core.engine import run
 from tf_core.params import load_scenario
 
+from proc_util import default_sigint
+
 from .conftest import ROOT, processes_of
 
 pytestmark = pytest.mark.e2e
@@ -119,7 +121,8 @@ def test_help(launch):
 @pytest.mark.parametrize('sig, status', [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_stops_every_process(launch, sig, status):
     p = subprocess.Popen(launch.args('--vehicles', '20', '--steps', '100000'),
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         preexec_fn=default_sigint)
     t_end = time.monotonic() + 60
     while 'answered step 0' not in launch.log('world') and time.monotonic() < t_end:
         time.sleep(0.2)

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from proc_util import processes_of  # noqa: F401 (the tests import it from here)
+from proc_util import default_sigint, processes_of  # noqa: F401 (tests import it here)
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / 'scripts' / 'launch_ring.sh'
@@ -86,7 +86,8 @@ class Launch:
 
     def start(self, *extra: str) -> subprocess.Popen:
         self.proc = subprocess.Popen(self.args(*extra), stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True)
+                                     stderr=subprocess.STDOUT, text=True,
+                                     preexec_fn=default_sigint)
         return self.proc
 
     def run(self, *extra: str, timeout: float = 120) -> subprocess.CompletedProcess:
