@@ -27,7 +27,8 @@ def test_summary_and_markdown(tmp_path):
         (tmp_path / f'authors2019__{safety}').mkdir()
         changed = {200: 0.1, 250: 0.3} if safety == 'filter' else {200: 0.0, 250: 0.0}
         write_csv(f'{folder}/fd.csv', FD_COLUMNS, _rows('authors2019', safety, flows, changed))
-    rows = safety_table.summary(out, ['authors2019'], ['none', 'layer', 'filter'])
+    fds = safety_table.load(out, ['authors2019'], ['none', 'layer', 'filter'])
+    rows = safety_table.summary(fds)
     by = {r['safety']: r for r in rows}
     assert set(by) == {'none', 'filter'}                       # no layer sweep there
     assert by['none']['capacity_veh_h'] == 15000.0 and by['none']['crashes'] == 6
@@ -41,5 +42,5 @@ def test_summary_and_markdown(tmp_path):
     assert '| authors2019 | nominal_nudging | 15700 | 15000 (96 %) | 6 / 0 |' in text
     assert '14500 (92 %) | 0 / 0 | 20.0 % / 30.0 % |' in text
     png = tmp_path / 'changes.png'
-    safety_table.plot_changes(out, ['authors2019'], str(png))
+    safety_table.plot_changes(fds, str(png))
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

@@ -30,6 +30,8 @@ from .scenario import initial_state
 # Densities whose mean flow is within this fraction of the capacity form the FD's plateau
 # (the critical density alone is noisy on a flat top).
 PLATEAU_FRACTION = 0.95
+# A flow at or below this fraction of the capacity counts as "back to ~0" (--jam-fraction).
+JAM_FRACTION = 0.02
 
 # The n grid of the authors' families: the paper's 50..450 plus the published 425 and 475.
 AUTHORS_GRID = (50, 100, 150, 200, 250, 300, 350, 400, 425, 450, 475)
@@ -271,7 +273,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help='do not extend the grid until flow is back to ~0')
     ap.add_argument('--no-refine', dest='refine', action='store_false',
                     help='do not add the point half a grid step below the jam')
-    ap.add_argument('--jam-fraction', type=float, default=0.02,
+    ap.add_argument('--jam-fraction', type=float, default=JAM_FRACTION,
                     help='flow <= this fraction of capacity counts as "back to ~0" '
                          '[%(default)s]')
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,

@@ -99,8 +99,8 @@ def pair_terms(distance: np.ndarray, f: dict[str, np.ndarray], lead: dict[str, n
 
     Args:
         distance: (E, m) ring distance from the follower's centre to the leader's, m.
-        f, lead: the follower's and leader's arrays x, y, vx, vy, length, width,
-            broadcastable to (E, m).
+        f, lead: the follower's and leader's arrays y, vx, vy, length, width,
+            broadcastable to (E, m) (x enters through ``distance``).
         strategy: the limits b = -u_x^b-, u_x^b+, u = u_y^b and ``filter_long_accel``.
         time_step: T, s.
     """
@@ -152,7 +152,7 @@ class Filtered:
     unsafe_pairs: np.ndarray
 
 
-_FIELDS = ('x', 'y', 'vx', 'vy', 'length', 'width')
+_FIELDS = ('y', 'vx', 'vy', 'length', 'width')
 
 
 def _arrays(state: VehicleState, index: np.ndarray) -> dict[str, np.ndarray]:

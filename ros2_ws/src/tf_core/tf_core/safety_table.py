@@ -16,13 +16,12 @@ already holds a complete sweep of the same settings, unless ``--rerun``) and wri
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import sys
 
 from . import experiment
-from .fd_table import write_csv
+from .fd_table import read_rows, write_csv
 from .params import SAFETY_MODES, ParameterError, scenario_names
 
 COLUMNS = ('family', 'scenario', 'safety', 'capacity_veh_h', 'published_capacity_veh_h',
@@ -59,51 +58,45 @@ def run_sweeps(args: argparse.Namespace) -> None:
                 json.dump(argv, fh)
 
 
-def summary(out: str, families: list[str], modes: list[str]) -> list[dict]:
-    """One row per family, scenario and mode from the sweeps' fd.csv files."""
-    rows = []
+def load(out: str, families: list[str], modes: list[str]) -> dict[tuple[str, str], list]:
+    """The typed rows of every sweep there, by (family, mode)."""
+    fds = {}
     for family in families:
         for safety in modes:
             path = os.path.join(folder(out, family, safety), 'fd.csv')
-            if not os.path.isfile(path):
-                continue
-            with open(path, newline='') as fh:
-                fd = [_typed(r) for r in csv.DictReader(fh)]
-            scenarios = [s for s in scenario_names(family) if any(r['scenario'] == s
-                                                                  for r in fd)]
-            for s in experiment.summarise(fd, scenarios, 0.02):
-                mine = [r for r in fd if r['scenario'] == s['scenario']]
-                at_cap = [r for r in mine
-                          if r['density_veh_km'] == s['critical_density_veh_km']]
-                pub = s.get('published_capacity_veh_h')
-                rows.append({
-                    'family': family, 'scenario': s['scenario'], 'safety': safety,
-                    'capacity_veh_h': s['capacity_veh_h'], 'published_capacity_veh_h': pub,
-                    'capacity_vs_published_pct': (round(100.0 * s['capacity_veh_h'] / pub, 1)
-                                                  if pub else ''),
-                    'critical_density_veh_km': s['critical_density_veh_km'],
-                    'crashes': s['crashes'], 'road_exits': s['road_exits'],
-                    'unsafe_pairs': sum(r['unsafe_pairs'] for r in mine),
-                    'filter_changed_share': round(_mean(r['filter_changed_share']
-                                                        for r in mine), 4),
-                    'filter_changed_share_at_capacity': round(_mean(
-                        r['filter_changed_share'] for r in at_cap), 4),
-                    'runs': len(mine), 'seeds': s['seeds']})
+            if os.path.isfile(path):
+                fds[(family, safety)] = read_rows(path)
+    return fds
+
+
+def summary(fds: dict[tuple[str, str], list]) -> list[dict]:
+    """One row per family, scenario and mode from the sweeps' rows (:func:`load`)."""
+    rows = []
+    for (family, safety), fd in fds.items():
+        scenarios = [s for s in scenario_names(family) if any(r['scenario'] == s for r in fd)]
+        for s in experiment.summarise(fd, scenarios, experiment.JAM_FRACTION):
+            mine = [r for r in fd if r['scenario'] == s['scenario']]
+            at_cap = [r for r in mine if r['density_veh_km'] == s['critical_density_veh_km']]
+            pub = s.get('published_capacity_veh_h')
+            rows.append({
+                'family': family, 'scenario': s['scenario'], 'safety': safety,
+                'capacity_veh_h': s['capacity_veh_h'], 'published_capacity_veh_h': pub,
+                'capacity_vs_published_pct': (round(100.0 * s['capacity_veh_h'] / pub, 1)
+                                              if pub else ''),
+                'critical_density_veh_km': s['critical_density_veh_km'],
+                'crashes': s['crashes'], 'road_exits': s['road_exits'],
+                'unsafe_pairs': sum(r['unsafe_pairs'] for r in mine),
+                'filter_changed_share': round(_mean(r['filter_changed_share']
+                                                    for r in mine), 4),
+                'filter_changed_share_at_capacity': round(_mean(
+                    r['filter_changed_share'] for r in at_cap), 4),
+                'runs': len(mine), 'seeds': s['seeds']})
     return rows
 
 
 def _mean(values) -> float:
     v = list(values)
     return sum(v) / len(v) if v else 0.0
-
-
-def _typed(r: dict) -> dict:
-    out = dict(r)
-    for k in ('density_veh_km', 'flow_veh_h', 'filter_changed_share'):
-        out[k] = float(r[k])
-    for k in ('n', 'seed', 'crashes', 'road_exits', 'unsafe_pairs'):
-        out[k] = int(r[k])
-    return out
 
 
 def markdown(rows: list[dict], modes: list[str]) -> str:
@@ -137,18 +130,15 @@ def markdown(rows: list[dict], modes: list[str]) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def plot_changes(out: str, families: list[str], path: str) -> None:
+def plot_changes(fds: dict[tuple[str, str], list], path: str) -> None:
     """The filter's share of changed commands (%) against density, a panel per family."""
     from .fd_plot import STYLE, plt
-    have = [f for f in families if os.path.isfile(os.path.join(folder(out, f, 'filter'),
-                                                               'fd.csv'))]
+    have = [(family, fd) for (family, safety), fd in fds.items() if safety == 'filter']
     if not have:
         return
     fig, axes = plt.subplots(1, len(have), figsize=(5.0 * len(have), 4.0), dpi=110,
                              squeeze=False, sharey=True)
-    for ax, family in zip(axes[0], have):
-        with open(os.path.join(folder(out, family, 'filter'), 'fd.csv'), newline='') as fh:
-            fd = [_typed(r) for r in csv.DictReader(fh)]
+    for ax, (family, fd) in zip(axes[0], have):
         for scenario in scenario_names(family):
             pts = sorted({r['density_veh_km'] for r in fd if r['scenario'] == scenario})
             if not pts:
@@ -202,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     os.makedirs(args.out, exist_ok=True)
     if not args.table_only:
         run_sweeps(args)
-    rows = summary(args.out, args.families, args.safety)
+    fds = load(args.out, args.families, args.safety)
+    rows = summary(fds)
     if not rows:
         print(f'safety_table: no sweeps in {args.out}', file=sys.stderr)
         return 1
@@ -210,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(rows, args.safety)
     with open(os.path.join(args.out, 'safety.md'), 'w') as fh:
         fh.write(text)
-    plot_changes(args.out, args.families, os.path.join(args.out, 'filter_changes.png'))
+    plot_changes(fds, os.path.join(args.out, 'filter_changes.png'))
     print('\n' + text)
     print(f'wrote {args.out}/safety.csv, safety.md and filter_changes.png')
     return 0

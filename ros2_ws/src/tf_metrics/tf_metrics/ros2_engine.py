@@ -25,12 +25,7 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
-INT_COLUMNS = ('n', 'seed', 'steps', 'detector_crossings', 'crashes', 'road_exits',
-               'gap_steps', 'fallback_commands', 'rejected_commands', 'late_commands',
-               'frame_resends')
-FLOAT_COLUMNS = ('density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
-                 'wall_time_s', 'steps_per_s')
-BOOL_COLUMNS = ('complete',)
+from tf_core.fd_table import typed_row
 
 
 def repo_root() -> Path:
@@ -76,21 +71,6 @@ def domain_id() -> Iterator[int]:
         return
     raise RuntimeError('no free ROS_DOMAIN_ID in TF_ROS2_DOMAIN_IDS='
                        + os.environ.get('TF_ROS2_DOMAIN_IDS', '10-59'))
-
-
-def typed_row(raw: dict[str, str]) -> dict:
-    """A result CSV row with the batch engine's types."""
-    row: dict = dict(raw)
-    for k in INT_COLUMNS:
-        if k in row and row[k] != '':
-            row[k] = int(row[k])
-    for k in FLOAT_COLUMNS:
-        if k in row and row[k] != '':
-            row[k] = float(row[k])
-    for k in BOOL_COLUMNS:
-        if k in row:
-            row[k] = row[k] == 'True'
-    return row
 
 
 def launch_args(p, result: str, log_dir: str, domain: int, processes: int) -> list[str]:
