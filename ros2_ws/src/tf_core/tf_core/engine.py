@@ -18,17 +18,20 @@ the observers of that step and the strategy's next evaluation.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Protocol
 
 import numpy as np
 
+from .aged_filter import Receivers
 from .detector import FlowWindow
 from .kernel import accelerations_fn
 from .kinematics import advance
 from .neighbours import RingOrder
 from .params import Scenario
+from .radio import Channel, Memory
 from .safety import SafetyMonitor
 from .scenario import initial_state
 from .state import VehicleState
@@ -41,7 +44,13 @@ RECORDED = ('x', 'y', 'vx', 'vy', 'fx', 'fy')
 
 @dataclass(frozen=True)
 class RunResult:
-    """One run's fundamental-diagram point and safety counts."""
+    """One run's fundamental-diagram point and safety counts.
+
+    With an imperfect radio, ``unsafe_pairs`` counts the pairs of the true state that are
+    neither longitudinally nor laterally safe (the invariant of docs/safety.md, checked on
+    the world's state, which no vehicle sees), and ``fallbacks`` the (vehicle, neighbour,
+    step) cases where the aged filter could show neither and froze.
+    """
 
     scenario: str
     n: int
@@ -58,6 +67,7 @@ class RunResult:
     unsafe_pairs: int
     wall_time_s: float
     safety: str
+    fallbacks: int = 0
     trajectory: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
@@ -99,6 +109,46 @@ def step_once(state: VehicleState, scenario: Scenario) -> tuple[VehicleState, Co
     s = scenario
     cmd = accelerations_fn(s.strategy, s.road, s.measurement.time_step)(state)
     return step(state, cmd, s), cmd
+
+
+class AgedStrategy:
+    """The strategy of every vehicle on an imperfect radio: the channel, each receiver's
+    memory, and the aged filter (:mod:`tf_core.radio`, :mod:`tf_core.aged_filter`).
+
+    Called once per step, in order from k = 0, as ``evaluate(state, ring=ring)``: the
+    beacons of step k go on the air, the delivery due at k is stored, and each vehicle
+    computes its command from its own memory. The returned ``unsafe_pairs`` are those of
+    the true state (the invariant's check, :class:`RunResult`), per vehicle.
+    """
+
+    def __init__(self, scenario: Scenario, n: int, seed: int) -> None:
+        s = scenario
+        radio, t = s.radio, s.measurement.time_step
+        self.channel = Channel(radio, s.strategy, s.road, n, seed)
+        self.memory = Memory(np.arange(n), n, radio)
+        l_long = max(length for length, _ in s.placement.classes)
+        self.receivers = Receivers(s.strategy, s.road, radio, t, l_long)
+        check = s.strategy if s.strategy.safety == 'filter' else dataclasses.replace(
+            s.strategy, safety='filter')
+        self.check = accelerations_fn(check, s.road, t)
+        self.k = 0
+        self.fallbacks = 0
+
+    def __call__(self, state: VehicleState, ego: np.ndarray | None = None,
+                 ring: RingOrder | None = None) -> Commands:
+        k = self.k
+        delivery = self.channel.transmit(k, state)
+        if delivery is not None:
+            self.memory.receive(delivery, delivery.mask)
+        self.memory.record_own(k, state.x)
+        own = {'x': state.x, 'y': state.y, 'vx': state.vx, 'vy': state.vy}
+        fx, fy, changed, fallbacks = self.receivers.commands(
+            self.memory, k, own, state.length, state.width, state.desired_speed,
+            state.vehicle_id)
+        self.fallbacks += int(fallbacks.sum())
+        self.k += 1
+        return Commands(fx=fx, fy=fy, changed=changed,
+                        unsafe_pairs=self.check(state, ring=ring).unsafe_pairs)
 
 
 class Recorder:
@@ -144,17 +194,20 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
         record: keep every step's x, y, vx, vy, fx, fy (arrays (steps + 1, n)).
         progress: called as progress(step, steps) every 100 steps.
         evaluate: the strategy, ``evaluate(state, ego=None, ring=None) -> Commands``;
-            None: the compiled kernel (the tests pass the numpy reference here).
+            None: the compiled kernel (the tests pass the numpy reference here), or on an
+            imperfect radio (``scenario.radio``) the vehicles' :class:`AgedStrategy`.
     """
     meas = scenario.measurement
     k_steps = meas.steps if steps is None else int(steps)
     if k_steps <= 0:
         raise ValueError(f'steps={k_steps} is invalid: accepted range is an integer > 0')
     road = scenario.road
-    if evaluate is None:
-        evaluate = accelerations_fn(scenario.strategy, road, meas.time_step)
     start = time.perf_counter()
     state = init(scenario, n, seed)
+    if evaluate is None:
+        evaluate = (accelerations_fn(scenario.strategy, road, meas.time_step)
+                    if scenario.radio.perfect(scenario.strategy)
+                    else AgedStrategy(scenario, n, seed))
     flow = FlowWindow(steps=k_steps, window=min(meas.window, k_steps),
                       time_step=meas.time_step, road_length=road.length,
                       detector_x=scenario.detector_x, n=n)
@@ -180,6 +233,7 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
         filter_changed_share=counts.changed / (n * k_steps),
         unsafe_pairs=counts.unsafe_pairs, wall_time_s=time.perf_counter() - start,
         safety=scenario.strategy.safety,
+        fallbacks=getattr(evaluate, 'fallbacks', 0),
         trajectory=None if recorder is None else recorder.arrays)
 
 

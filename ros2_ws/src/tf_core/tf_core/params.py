@@ -54,6 +54,10 @@ SAFETY_MODES = ('none', 'layer', 'filter')
 EQ12_SPEEDS = ('time_gap', 'safe_distance')
 LAYOUTS = ('uniform', 'authors2019')
 DESIRED_SPEED_RULES = ('linear_y', 'zone_quadratic')
+LOSS_MODELS = ('bernoulli', 'gilbert_elliott')
+# The hold H of an imperfect radio (Radio.hold) defaults to the smallest H whose chance of
+# H beacons in a row lost on one link is at most this (docs/safety.md, assumption H).
+HOLD_RISK = 1e-6
 
 
 @dataclass(frozen=True)
@@ -221,6 +225,81 @@ class Strategy:
         return self.time_gap_x if self.leader_time_gap is None else self.leader_time_gap
 
 
+@dataclass(frozen=True)
+class Radio:
+    """The V2V channel: who hears whose beacon, and when (docs/safety.md, "The radio").
+
+    Every vehicle broadcasts its beacon (its state) every step. A receiver gets the beacon
+    of a sender within ``range_m`` (ring distance at the sending step) unless the link
+    loses it, ``latency`` steps after it was sent. The defaults are a perfect radio: every
+    beacon of every vehicle within Delta, at once, which is what the vehicles knew before
+    the radio existed (bit for bit).
+
+    Attributes:
+        range_m: m, the ring distance a beacon reaches; None: Delta
+            (``Strategy.interaction_range``).
+        loss: the chance that a beacon is lost on a link, in [0, 1). ``bernoulli``: each
+            beacon on each link independently; ``gilbert_elliott``: the stationary loss of
+            a two-state chain per link that loses every beacon in its bad state and none in
+            its good one, with bad runs of ``burst`` steps on average.
+        latency: steps between a beacon's sending and its delivery (an integer >= 0).
+        loss_model: ``bernoulli`` or ``gilbert_elliott``.
+        burst: mean length of a loss burst of ``gilbert_elliott``, steps (>= 1).
+        hold: H, steps: the filter assumes a sender within range of a receiver for H
+            sending steps in a row is heard at least once among them (assumption H of
+            docs/safety.md). None: 1 for a loss-free radio (exact: a beacon not received
+            was out of range), else the smallest H whose chance of H losses in a row on
+            a link is at most ``HOLD_RISK`` (1e-6).
+    """
+
+    range_m: float | None = None
+    loss: float = 0.0
+    latency: int = 0
+    loss_model: str = 'bernoulli'
+    burst: float = 4.0
+    hold: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.range_m is not None:
+            _positive('radio.range_m', self.range_m)
+        _require(math.isfinite(self.loss) and 0.0 <= self.loss < 1.0, 'radio.loss', self.loss,
+                 '[0, 1)')
+        _require(isinstance(self.latency, int) and not isinstance(self.latency, bool)
+                 and self.latency >= 0, 'radio.latency', self.latency, 'an integer >= 0')
+        _one_of('radio.loss_model', self.loss_model, LOSS_MODELS)
+        _require(math.isfinite(self.burst) and self.burst >= 1.0, 'radio.burst', self.burst,
+                 '>= 1 (steps)')
+        if self.hold is not None:
+            _require(isinstance(self.hold, int) and not isinstance(self.hold, bool)
+                     and self.hold >= 1, 'radio.hold', self.hold, 'an integer >= 1 (steps)')
+
+    def reach(self, strategy: Strategy) -> float:
+        """The range in m (Delta when ``range_m`` is None)."""
+        return strategy.interaction_range if self.range_m is None else self.range_m
+
+    def perfect(self, strategy: Strategy) -> bool:
+        """Every vehicle gets every beacon within Delta at once (the frame is common
+        knowledge: the safety filter's cooperative split of docs/safety.md applies)."""
+        return (self.loss == 0.0 and self.latency == 0
+                and self.reach(strategy) >= strategy.interaction_range)
+
+    @property
+    def hold_steps(self) -> int:
+        """H in steps (see ``hold``)."""
+        if self.hold is not None:
+            return self.hold
+        if self.loss == 0.0:
+            return 1
+        if self.loss_model == 'bernoulli':
+            # loss^H <= risk
+            return max(1, math.ceil(math.log(HOLD_RISK) / math.log(self.loss) - 1e-9))
+        # a bad run of H or more steps starts with chance loss (1 - 1/burst)^(H - 1)
+        stay = 1.0 - 1.0 / self.burst
+        if stay <= 0.0:
+            return 2 if self.loss > HOLD_RISK else 1
+        return max(1, 1 + math.ceil(math.log(HOLD_RISK / self.loss) / math.log(stay) - 1e-9))
+
+
 # Table 1 of the paper: (length, width) in m of the six dimension classes.
 VEHICLE_CLASSES: tuple[tuple[float, float], ...] = (
     (3.20, 1.60), (3.90, 1.70), (4.25, 1.80), (4.55, 1.82), (4.60, 1.77), (5.15, 1.84),
@@ -321,8 +400,13 @@ class Scenario:
     road: Road = field(default_factory=Road)
     placement: Placement = field(default_factory=Placement)
     measurement: Measurement = field(default_factory=Measurement)
+    radio: Radio = field(default_factory=Radio)
 
     def __post_init__(self) -> None:
+        _require(self.radio.perfect(self.strategy) or self.strategy.safety != 'layer',
+                 'strategy.safety', self.strategy.safety,
+                 "none or filter with an imperfect radio (the safety layer assumes every "
+                 "vehicle sees the same frame)")
         _require(self.strategy.interaction_range < 0.5 * self.road.length,
                  'strategy.interaction_range', self.strategy.interaction_range,
                  f'(0, L/2 = {0.5 * self.road.length}) m')
@@ -343,9 +427,9 @@ class Scenario:
             if key == 'name':
                 kwargs['name'] = value
                 continue
-            if key not in ('strategy', 'road', 'placement', 'measurement'):
+            if key not in ('strategy', 'road', 'placement', 'measurement', 'radio'):
                 raise ParameterError(f'unknown parameter group {key!r}: accepted are '
-                                     'name, strategy, road, placement, measurement')
+                                     'name, strategy, road, placement, measurement, radio')
             current = getattr(self, key)
             kwargs[key] = _replace_fields(current, key, value)
         return dataclasses.replace(self, **kwargs)

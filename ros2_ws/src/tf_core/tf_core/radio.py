@@ -1,0 +1,180 @@
+"""The V2V radio: the channel (who receives which beacon, when) and each receiver's memory.
+
+The channel (:class:`Channel`) is what the world node runs in place of a perfect radio,
+and what the batch engine runs in the same way: every step k each vehicle sends its beacon
+(its state at k); the link from a sender to a receiver delivers it ``latency`` steps later
+if the two were within ``range_m`` (ring distance) at step k and the link did not lose it
+(:class:`tf_core.params.Radio`). All draws come from one ``numpy.random.Generator`` seeded
+by the run's seed, one uniform per ordered pair of vehicles per step, in the frame's order,
+so that both engines draw the same receptions. The beacons of step 0 reach every receiver
+within range without loss: a vehicle joins the ring with a reliable view of its
+surroundings (docs/safety.md, "The radio").
+
+A receiver's memory (:class:`Memory`) keeps, per sender, the last beacon it received and
+the step it was sent (its age is the difference to now), and its own positions since the
+hold window began (for the range rule of :mod:`tf_core.aged_filter`). An entry older than
+the hold window (``Radio.hold_steps`` sending steps) is not used: under assumption H the
+sender was out of range at some step of the window, and the range rule covers it.
+
+The cost per step is one frame for all receivers plus one bit per (receiver, sender): the
+receptions travel as a packed bit mask (:func:`pack`, :func:`unpack_row`), n^2 / 8 bytes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import Radio, Road, Strategy
+from .state import VehicleState
+
+# The radio's own random stream: seeded by (run seed, RADIO_STREAM), apart from the
+# initial placement's draws.
+RADIO_STREAM = 0x7261646F
+
+BEACON_FIELDS = ('x', 'y', 'vx', 'vy')
+
+
+@dataclass(frozen=True)
+class Delivery:
+    """The beacons delivered at one step: those sent at ``sent``, to the receivers of
+    ``mask``.
+
+    Attributes:
+        sent: the step the beacons were sent at (their state's step).
+        x, y, vx, vy: (n,) the beacons, m and m/s, in the frame's order.
+        mask: (n, n) bool, [receiver, sender]: the receiver got the sender's beacon.
+    """
+
+    sent: int
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    mask: np.ndarray
+
+
+def in_range(x: np.ndarray, road_length: float, range_m: float) -> np.ndarray:
+    """(n, n) bool: ring distance between vehicles i and j at most ``range_m`` (i != j)."""
+    d = np.mod(x[None, :] - x[:, None], road_length)
+    near = np.minimum(d, road_length - d) <= range_m
+    np.fill_diagonal(near, False)
+    return near
+
+
+class Channel:
+    """The channel of one run (n vehicles, fixed order): draws, latency, and the join.
+
+    Args:
+        radio: the radio's parameters.
+        strategy: for Delta (the default range).
+        road: the ring road.
+        n: number of vehicles.
+        seed: the run's seed.
+    """
+
+    def __init__(self, radio: Radio, strategy: Strategy, road: Road, n: int,
+                 seed: int) -> None:
+        self.radio = radio
+        self.range_m = radio.reach(strategy)
+        self.road_length = road.length
+        self.n = n
+        self.rng = np.random.default_rng([int(seed), RADIO_STREAM])
+        self.bursty = radio.loss_model == 'gilbert_elliott'
+        if self.bursty:
+            # bad -> good with 1 / burst; good -> bad so that the bad share is ``loss``
+            self.p_bg = 1.0 / radio.burst
+            self.p_gb = min(1.0, radio.loss * self.p_bg / (1.0 - radio.loss))
+            self.bad = self.rng.random((n, n)) < radio.loss      # the stationary start
+        self._sent: dict[int, Delivery] = {}
+
+    def _lost(self) -> np.ndarray:
+        """(n, n) bool: the links that lose this step's beacons (one draw per link)."""
+        u = self.rng.random((self.n, self.n))
+        if not self.bursty:
+            return u < self.radio.loss
+        self.bad = np.where(self.bad, u >= self.p_bg, u < self.p_gb)
+        return self.bad
+
+    def transmit(self, k: int, state: VehicleState) -> Delivery | None:
+        """Send the beacons of step k (``state``); the delivery that arrives at step k.
+
+        Called once per step, in order, from k = 0. At k = 0 the join delivers the step-0
+        beacons to every receiver within range; later, the beacons sent ``latency`` steps
+        ago arrive where their links did not lose them (None before the first arrives).
+        """
+        near = in_range(state.x, self.road_length, self.range_m)
+        beacons = {name: getattr(state, name).copy() for name in BEACON_FIELDS}
+        self._sent[k] = Delivery(sent=k, mask=near & ~self._lost(), **beacons)
+        due = self._sent.pop(k - self.radio.latency, None)
+        if k == 0:
+            return Delivery(sent=0, mask=near, **beacons)
+        return due
+
+
+def pack(mask: np.ndarray) -> np.ndarray:
+    """(n, n) bool -> (n * ceil(n / 8),) uint8, row by row (receiver by receiver)."""
+    return np.packbits(mask, axis=1).ravel()
+
+
+def unpack_row(packed: np.ndarray, n: int, row: int) -> np.ndarray:
+    """Receiver ``row``'s (n,) bool mask out of :func:`pack`'s bytes."""
+    width = (n + 7) // 8
+    if packed.size != n * width:
+        raise ValueError(f'a reception mask of {packed.size} bytes does not fit {n} vehicles '
+                         f'({n * width} bytes expected)')
+    return np.unpackbits(packed[row * width:(row + 1) * width], count=n).astype(bool)
+
+
+class Memory:
+    """What the radio of each of E receivers delivered: per sender, its last beacon.
+
+    Arrays (E, n) in the frame's order: ``x, y, vx, vy`` (the beacon), ``sent`` (its step;
+    -1: never received). A receiver's own column is never used (it knows its own state).
+
+    Args:
+        receivers: (E,) the receivers' positions in the frame.
+        n: number of vehicles in the frame.
+        radio: the radio (its latency and hold window).
+    """
+
+    def __init__(self, receivers: np.ndarray, n: int, radio: Radio) -> None:
+        self.receivers = np.asarray(receivers, dtype=np.int64)
+        e = self.receivers.size
+        self.latency, self.hold = radio.latency, radio.hold_steps
+        self.sent = np.full((e, n), -1, dtype=np.int64)
+        self.x, self.y, self.vx, self.vy = (np.zeros((e, n)) for _ in range(4))
+        self._own_x: dict[int, np.ndarray] = {}
+
+    def anchor(self, k: int) -> int:
+        """The first sending step of the hold window that serves step k."""
+        return max(0, k - self.latency - self.hold + 1)
+
+    def receive(self, delivery: Delivery, mask: np.ndarray) -> None:
+        """Store the beacons that ``mask`` ((E, n) bool) says each receiver got."""
+        fresh = mask & (delivery.sent > self.sent)
+        rows, cols = np.nonzero(fresh)
+        self.sent[rows, cols] = delivery.sent
+        for name in BEACON_FIELDS:
+            getattr(self, name)[rows, cols] = getattr(delivery, name)[cols]
+
+    def record_own(self, k: int, own_x: np.ndarray) -> None:
+        """The receivers' own positions at step k ((E,), m); forgets those before the
+        hold window of step k (they serve no later step)."""
+        self._own_x[k] = np.array(own_x, dtype=np.float64)
+        for old in [s for s in self._own_x if s < self.anchor(k)]:
+            del self._own_x[old]
+
+    def obstacle(self, k: int, own_x: np.ndarray, range_m: float,
+                 road_length: float) -> np.ndarray:
+        """(E,) m: how far ahead of each receiver (at step k) a vehicle it does not hear
+        may be stopped: the range beyond its position at the window's anchor step."""
+        if 2.0 * range_m >= road_length:
+            return np.full(self.receivers.size, np.inf)
+        a = self.anchor(k)
+        start = self._own_x.get(a)
+        if start is None:
+            raise ValueError(f'no own position of step {a} recorded (needed at step {k})')
+        travelled = (np.asarray(own_x) - start) % road_length
+        return range_m - travelled

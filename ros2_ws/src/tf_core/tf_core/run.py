@@ -1,0 +1,106 @@
+"""One batch run, with the options of ``scripts/launch_ring.sh``; the last line printed is
+exactly ``flow_veh_h=<value>``, the value the launch script prints for the same options.
+
+    python -m tf_core.run --vehicles 150 --scenario nominal_nudging --family authors2019 \\
+        --steps 600 --seed 1 --v2v-loss 0.3 --v2v-latency 1
+
+The radio's receptions are drawn from the seed (:mod:`tf_core.radio`), so the distributed
+run, whose world node draws them the same way, gives the same flow.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from .engine import run
+from .params import LOSS_MODELS, SAFETY_MODES, ParameterError, Radio, family_names, \
+    load_scenario, scenario_names
+
+
+def radio_options(ap: argparse.ArgumentParser) -> None:
+    """The V2V radio's options (shared with the radio study)."""
+    g = ap.add_argument_group('V2V radio (defaults: a perfect radio, every beacon within '
+                              'Delta at once)')
+    g.add_argument('--v2v-range', type=float, default=None, metavar='METRES',
+                   help='beacons reach receivers within this ring distance [Delta]')
+    g.add_argument('--v2v-loss', type=float, default=0.0, metavar='P',
+                   help='chance that a beacon is lost on a link, in [0, 1) [0]')
+    g.add_argument('--v2v-latency', type=int, default=0, metavar='K',
+                   help='beacons are delivered K steps after sending [0]')
+    g.add_argument('--v2v-loss-model', choices=LOSS_MODELS, default='bernoulli',
+                   help='bernoulli (independent losses) or gilbert_elliott (bursts) '
+                   '[%(default)s]')
+    g.add_argument('--v2v-burst', type=float, default=4.0, metavar='STEPS',
+                   help='mean loss burst of gilbert_elliott, steps [%(default)s]')
+    g.add_argument('--v2v-hold', type=int, default=None, metavar='H',
+                   help='assumption H of docs/safety.md: a sender in range for H sending '
+                   'steps is heard at least once [1 without loss, else from a 1e-6 risk]')
+
+
+def radio_of(args: argparse.Namespace) -> Radio:
+    """The Radio of the parsed options (ParameterError for bad values)."""
+    return Radio(range_m=args.v2v_range, loss=args.v2v_loss, latency=args.v2v_latency,
+                 loss_model=args.v2v_loss_model, burst=args.v2v_burst, hold=args.v2v_hold)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='python -m tf_core.run', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--vehicles', type=int, default=150, help='n [%(default)s]')
+    ap.add_argument('--scenario', default='nominal_nudging', help='preset [%(default)s]')
+    ap.add_argument('--family', default='paper',
+                    help='preset family: ' + ', '.join(family_names()) + ' [%(default)s]')
+    ap.add_argument('--steps', type=int, default=0,
+                    help="K; 0 = the scenario's [%(default)s]")
+    ap.add_argument('--window', type=int, default=0,
+                    help="flow window in steps; 0 = the scenario's, capped at K "
+                    '[%(default)s]')
+    ap.add_argument('--seed', type=int, default=1, help='seed [%(default)s]')
+    ap.add_argument('--safety', choices=SAFETY_MODES, default='filter',
+                    help='what keeps the vehicles apart [%(default)s]')
+    radio_options(ap)
+    ap.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    args = ap.parse_args(argv)
+    try:
+        if args.scenario not in scenario_names(args.family):
+            raise ParameterError(f'scenario={args.scenario!r} is invalid: accepted are '
+                                 + ', '.join(scenario_names(args.family)))
+        base = load_scenario(args.scenario, args.family)
+        k = args.steps or base.measurement.steps
+        w = args.window or min(base.measurement.window, k)
+        if args.vehicles < 1 or args.steps < 0 or args.window < 0 or w > k:
+            raise ParameterError(f'vehicles={args.vehicles}, steps={args.steps}, window='
+                                 f'{args.window} are invalid: accepted range is vehicles '
+                                 '>= 1, steps >= 0, 0 <= window <= steps')
+        radio = radio_of(args)
+        scenario = load_scenario(args.scenario, args.family, strategy={'safety': args.safety},
+                                 measurement={'steps': k, 'window': w},
+                                 radio=vars(radio))
+    except ParameterError as err:
+        print(f'{ap.prog}: error: {err}', file=sys.stderr)
+        return 2
+    start = time.monotonic()
+
+    def progress(step: int, steps: int) -> None:
+        if not args.quiet and (step % max(100, steps // 10) == 0):
+            rate = step / max(time.monotonic() - start, 1e-9)
+            print(f'[run] step {step}/{steps} ({rate:.0f} steps/s)', file=sys.stderr)
+
+    try:
+        r = run(scenario, args.vehicles, args.seed, progress=progress)
+    except ParameterError as err:
+        print(f'{ap.prog}: error: {err}', file=sys.stderr)
+        return 2
+    print(f'[run] {scenario.name} n={r.n} seed={r.seed} K={r.steps}: density '
+          f'{r.density_veh_km:.1f} veh/km, speed {r.mean_speed_m_s:.2f} m/s, crossings '
+          f'{r.detector_crossings}, crashes {r.crashes}, road exits {r.road_exits}, unsafe '
+          f'pairs {r.unsafe_pairs}, filter changed {100 * r.filter_changed_share:.1f} % of '
+          f'commands, froze {r.fallbacks} times ({r.wall_time_s:.1f} s)', file=sys.stderr)
+    print(f'flow_veh_h={r.flow_veh_h}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
