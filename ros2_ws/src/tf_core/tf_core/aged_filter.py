@@ -39,7 +39,7 @@ import numpy as np
 from .bounds import EDGE_MARGIN
 from .kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, _add_wall, \
     _stopping_distance, _wall_limit, coefficients, strategy_kernel
-from .neighbours import _sort_ring
+from .neighbours import _resort_ring
 from .params import Radio, Road, Strategy
 from .safety_filter import CHANGE_TOL, CHECK_TOL
 
@@ -173,7 +173,8 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
 
 @numba.njit(**JIT)
 def receivers_kernel(mx, my, mvx, mvy, msent, length, width, vd, vid, ego, ox, oy, ovx, ovy,
-                     k, anchor, obstacle, l_long, filt, f, o, road_length, road_width, t):
+                     k, anchor, obstacle, l_long, filt, f, o, road_length, road_width, t,
+                     start, nominal_x, nominal_y):
     """The commands of E receivers, each from its own memory.
 
     Args:
@@ -195,13 +196,16 @@ def receivers_kernel(mx, my, mvx, mvy, msent, length, width, vd, vid, ego, ox, o
     fx_out, fy_out = np.empty(e_n), np.empty(e_n)
     changed, fallbacks = np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64)
     idx = np.empty(n, np.int64)
+    in_view = np.empty(n, np.int64)
     one = np.zeros(1, np.int64)
     for r in range(e_n):
         i = ego[r]
         m = 0
         for j in range(n):
+            in_view[j] = -1
             if j == i or msent[r, j] >= anchor:
                 idx[m] = j
+                in_view[j] = m
                 m += 1
         x_dr, y_dr = np.empty(m), np.empty(m)
         bx, by, bvx, bvy = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
@@ -221,10 +225,20 @@ def receivers_kernel(mx, my, mvx, mvy, msent, length, width, vd, vid, ego, ox, o
                 y_dr[c] = by[c] + bvy[c] * age * t
                 hs[c] = age + 1
         vl, vw, vvd, vvid = length[idx[:m]], width[idx[:m]], vd[idx[:m]], vid[idx[:m]]
-        order, rank, sx = _sort_ring(x_dr)
+        first = np.empty(m, np.int64)
+        c = 0
+        for j in start:
+            if in_view[j] >= 0:
+                first[c] = in_view[j]
+                c += 1
+        order, rank, sx = _resort_ring(x_dr, first)
         one[0] = p
-        fx, fy, _, _ = strategy_kernel(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, order, rank,
-                                       sx, one, False, f, o, road_length, road_width, t)
+        if nominal_x.size:
+            fx, fy = nominal_x[r:r + 1], nominal_y[r:r + 1]
+        else:
+            fx, fy, _, _ = strategy_kernel(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, order,
+                                           rank, sx, one, False, f, o, road_length,
+                                           road_width, t)
         if filt:
             fx_out[r], fy_out[r], changed[r], fallbacks[r] = aged_filter(
                 ox[r], oy[r], ovx[r], ovy[r], length[i], width[i], fx[0], fy[0], bx, by, bvx,
@@ -258,16 +272,27 @@ class Receivers:
 
     def commands(self, memory, k: int, own: dict[str, np.ndarray], length: np.ndarray,
                  width: np.ndarray, desired_speed: np.ndarray, vehicle_id: np.ndarray,
+                 start: np.ndarray | None = None,
+                 nominal: tuple[np.ndarray, np.ndarray] | None = None,
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(fx, fy, changed, fallbacks), each (E,), of the receivers of ``memory``
-        (:class:`tf_core.radio.Memory`) at step k; ``own``: their own x, y, vx, vy (E,)."""
+        (:class:`tf_core.radio.Memory`) at step k; ``own``: their own x, y, vx, vy (E,).
+
+        ``start``: (n,) the ring order of the frame (any permutation gives the same
+        result; a nearly sorted one is faster); None: the order of the vehicles' last
+        beacons as the first receiver holds them. ``nominal``: (fx, fy), each (E,) m/s^2,
+        commands of another strategy to filter instead of this one's."""
         road = self.road
         obstacle = memory.obstacle(k, own['x'], self.range_m, road.length)
         f64 = np.float64
+        if start is None:
+            start = np.argsort(memory.x[0], kind='stable')
         return receivers_kernel(
             memory.x, memory.y, memory.vx, memory.vy, memory.sent, length, width,
             desired_speed, vehicle_id, memory.receivers,
             *(np.ascontiguousarray(own[name], dtype=f64) for name in ('x', 'y', 'vx', 'vy')),
             k, memory.anchor(k), np.ascontiguousarray(obstacle, dtype=f64), self.l_long,
-            self.filt, self.floats, self.options, road.length, road.width, self.time_step)
+            self.filt, self.floats, self.options, road.length, road.width, self.time_step,
+            np.ascontiguousarray(start, dtype=np.int64),
+            *(np.ascontiguousarray(a, dtype=f64) for a in (nominal or (np.empty(0),) * 2)))
 

@@ -144,7 +144,7 @@ class AgedStrategy:
         own = {'x': state.x, 'y': state.y, 'vx': state.vx, 'vy': state.vy}
         fx, fy, changed, fallbacks = self.receivers.commands(
             self.memory, k, own, state.length, state.width, state.desired_speed,
-            state.vehicle_id)
+            state.vehicle_id, (ring if ring is not None else RingOrder.of(state.x)).order)
         self.fallbacks += int(fallbacks.sum())
         self.k += 1
         return Commands(fx=fx, fy=fy, changed=changed,

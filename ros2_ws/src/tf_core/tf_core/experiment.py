@@ -22,9 +22,10 @@ from dataclasses import dataclass
 from . import engines
 from .engine import run
 from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, VERSUS_COLUMNS, write_csv
-from .params import (SAFETY_MODES, ParameterError, family_names, load_scenario,
+from .params import (SAFETY_MODES, ParameterError, Radio, family_names, load_scenario,
                      scenario_names)
 from .reference import published_fd
+from .run import radio_of, radio_options
 from .scenario import initial_state
 
 # Densities whose mean flow is within this fraction of the capacity form the FD's plateau
@@ -52,6 +53,26 @@ class Point:
     steps: int
     window: int
     engine: str = 'batch'
+    radio: Radio = Radio()
+
+
+# The columns a sweep on an imperfect radio adds to fd.csv.
+RADIO_COLUMNS = ('radio', 'fallbacks')
+
+
+def radio_label(radio: Radio) -> str:
+    """The radio in words, e.g. 'loss 0.3, latency 1, range 100 m' ('perfect')."""
+    parts = []
+    if radio.loss:
+        model = '' if radio.loss_model == 'bernoulli' else f' (bursts of {radio.burst:g})'
+        parts.append(f'loss {radio.loss:g}{model}')
+    if radio.latency:
+        parts.append(f'latency {radio.latency}')
+    if radio.range_m is not None:
+        parts.append(f'range {radio.range_m:g} m')
+    if radio.hold is not None:
+        parts.append(f'hold {radio.hold}')
+    return ', '.join(parts) or 'perfect'
 
 
 def run_point(p: Point) -> dict:
@@ -60,9 +81,10 @@ def run_point(p: Point) -> dict:
         return engines.load(p.engine)(p)
     scenario = load_scenario(p.scenario, p.family,
                              strategy={'safety': p.safety},
-                             measurement={'steps': p.steps, 'window': p.window})
+                             measurement={'steps': p.steps, 'window': p.window},
+                             radio=vars(p.radio))
     r = run(scenario, p.n, p.seed)
-    return {'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
+    return {'radio': radio_label(p.radio), 'fallbacks': r.fallbacks,'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
             'engine': 'batch', 'n': p.n, 'seed': p.seed, 'steps': p.steps,
             'density_veh_km': r.density_veh_km, 'flow_veh_h': r.flow_veh_h,
             'space_mean_flow_veh_h': r.space_mean_flow_veh_h,
@@ -119,7 +141,7 @@ class Sweep:
         window = min(meas.window, steps) if a.window is None else a.window
         for seed in a.seeds:
             p = Point(scenario, a.family, a.safety, n, seed, steps, window,
-                      a.engine)
+                      a.engine, a.radio)
             self.pending[pool.submit(run_point, p)] = p
             self.submitted += 1
 
@@ -287,7 +309,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--quick', action='store_true',
                     help='smoke run: n = 50 150 250 350 450, K = 600, window 300 (unless '
                          'given), one seed, no extension')
+    radio_options(ap)
     args = ap.parse_args(argv)
+    try:
+        args.radio = radio_of(args)
+    except ParameterError as exc:
+        ap.error(str(exc))
+    if args.radio != Radio() and args.engine != engines.BATCH:
+        ap.error('the --v2v-* options need --engine batch (a distributed run with a radio: '
+                 'scripts/launch_ring.sh --v2v-...)')
     if args.quick:
         args.grid = args.grid or [50, 150, 250, 350, 450]
         args.steps = 600 if args.steps is None else args.steps
@@ -327,7 +357,8 @@ def main(argv: list[str] | None = None) -> int:
     window = args.window or "the family's"
     print(f'fd_sweep: family={args.family} ({variant}), scenarios={" ".join(args.scenarios)}'
           f', grid={args.grid}, seeds={args.seeds}, K={steps}, window={window}, '
-          f'jobs={args.jobs}, engine={args.engine}', flush=True)
+          f'jobs={args.jobs}, engine={args.engine}, radio: {radio_label(args.radio)}',
+          flush=True)
     start = time.perf_counter()
     rows = Sweep(args).run()
     wall = time.perf_counter() - start
@@ -336,11 +367,12 @@ def main(argv: list[str] | None = None) -> int:
     summary_csv = os.path.join(args.out, 'fd_summary.csv')
     png = os.path.join(args.out, 'fd.png')
     versus_csv = os.path.join(args.out, 'fd_vs_published.csv')
-    write_csv(fd_csv, FD_COLUMNS, rows)
+    write_csv(fd_csv, FD_COLUMNS + (RADIO_COLUMNS if args.radio != Radio() else ()), rows)
     write_csv(summary_csv, SUMMARY_COLUMNS, summary)
     write_csv(versus_csv, VERSUS_COLUMNS, versus_published(rows, args.scenarios))
     from .fd_plot import plot_fds
-    title = args.title or (f'TrafficFluid FDs ({args.family} presets, {variant}, '
+    radio = '' if args.radio == Radio() else f', radio: {radio_label(args.radio)}'
+    title = args.title or (f'TrafficFluid FDs ({args.family} presets, {variant}{radio}, '
                            f'K={rows[0]["steps"]}, {len(args.seeds)} seed(s))')
     plot_fds(rows, args.scenarios, png, title)
     print(f'\n{"scenario":<18} {"capacity":>10} {"crit. dens.":>12} {"max dens.":>10} '

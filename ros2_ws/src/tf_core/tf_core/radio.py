@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .params import Radio, Road, Strategy
@@ -55,11 +56,16 @@ class Delivery:
     mask: np.ndarray
 
 
-def in_range(x: np.ndarray, road_length: float, range_m: float) -> np.ndarray:
+@numba.njit(cache=True, nogil=True)
+def in_range(x, road_length, range_m):
     """(n, n) bool: ring distance between vehicles i and j at most ``range_m`` (i != j)."""
-    d = np.mod(x[None, :] - x[:, None], road_length)
-    near = np.minimum(d, road_length - d) <= range_m
-    np.fill_diagonal(near, False)
+    n = x.size
+    near = np.zeros((n, n), np.bool_)
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                d = (x[j] - x[i]) % road_length
+                near[i, j] = min(d, road_length - d) <= range_m
     return near
 
 
@@ -127,6 +133,16 @@ def unpack_row(packed: np.ndarray, n: int, row: int) -> np.ndarray:
     return np.unpackbits(packed[row * width:(row + 1) * width], count=n).astype(bool)
 
 
+@numba.njit(cache=True, nogil=True)
+def _store(sent, mx, my, mvx, mvy, mask, step, x, y, vx, vy):
+    """Memory.receive: the beacons of ``step`` where ``mask`` is set and newer."""
+    for r in range(mask.shape[0]):
+        for j in range(mask.shape[1]):
+            if mask[r, j] and step > sent[r, j]:
+                sent[r, j] = step
+                mx[r, j], my[r, j], mvx[r, j], mvy[r, j] = x[j], y[j], vx[j], vy[j]
+
+
 class Memory:
     """What the radio of each of E receivers delivered: per sender, its last beacon.
 
@@ -153,11 +169,9 @@ class Memory:
 
     def receive(self, delivery: Delivery, mask: np.ndarray) -> None:
         """Store the beacons that ``mask`` ((E, n) bool) says each receiver got."""
-        fresh = mask & (delivery.sent > self.sent)
-        rows, cols = np.nonzero(fresh)
-        self.sent[rows, cols] = delivery.sent
-        for name in BEACON_FIELDS:
-            getattr(self, name)[rows, cols] = getattr(delivery, name)[cols]
+        d = delivery
+        _store(self.sent, self.x, self.y, self.vx, self.vy, np.ascontiguousarray(mask),
+               d.sent, d.x, d.y, d.vx, d.vy)
 
     def record_own(self, k: int, own_x: np.ndarray) -> None:
         """The receivers' own positions at step k ((E,), m); forgets those before the

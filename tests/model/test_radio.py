@@ -1,0 +1,240 @@
+"""The V2V radio: the reception model, the receivers' memory, and the aged filter's safety."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tf_core import engine
+from tf_core.aged_filter import Receivers
+from tf_core.params import ParameterError, Radio, load_scenario
+from tf_core.radio import Channel, Delivery, Memory, in_range, pack, unpack_row
+from tf_core.state import VehicleState
+
+FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
+
+
+def _scenario(**radio):
+    return load_scenario(SCENARIO, FAMILY, radio=radio)
+
+
+def _ring(n, length=1000.0, seed=0):
+    """n vehicles spread round the ring, moving at 20-30 m/s."""
+    rng = np.random.default_rng(seed)
+    x = np.sort(rng.uniform(0.0, length, n))
+    return VehicleState(vehicle_id=np.arange(n), x=x, y=rng.uniform(1.0, 9.0, n),
+                        vx=rng.uniform(20.0, 30.0, n), vy=np.zeros(n), length=np.full(n, 4.0),
+                        width=np.full(n, 1.8), desired_speed=np.full(n, 30.0))
+
+
+def _binomial_ok(lost, links, p, z=5.0):
+    """``lost`` of ``links`` within z standard deviations of the binomial mean."""
+    mean, sd = links * p, math.sqrt(links * p * (1.0 - p))
+    return abs(lost - mean) <= z * sd
+
+
+@pytest.mark.parametrize('loss', [0.1, 0.3, 0.5])
+def test_seeded_loss_rate_is_inside_its_binomial_interval(loss):
+    sc = _scenario(loss=loss)
+    state = _ring(60)
+    ch = Channel(sc.radio, sc.strategy, sc.road, state.n, seed=7)
+    ch.transmit(0, state)                                  # the join: no loss
+    near = in_range(state.x, sc.road.length, sc.radio.reach(sc.strategy))
+    lost = links = 0
+    for k in range(1, 41):
+        d = ch.transmit(k, state)
+        lost += int((near & ~d.mask).sum())
+        links += int(near.sum())
+    assert links > 50_000
+    assert _binomial_ok(lost, links, loss)
+
+
+def test_receptions_are_drawn_from_the_seed():
+    sc = _scenario(loss=0.3)
+    state = _ring(30)
+
+    def masks(seed):
+        ch = Channel(sc.radio, sc.strategy, sc.road, state.n, seed)
+        return [ch.transmit(k, state).mask for k in range(5)]
+
+    same, again, other = masks(3), masks(3), masks(4)
+    assert all(np.array_equal(a, b) for a, b in zip(same, again))
+    assert not all(np.array_equal(a, b) for a, b in zip(same[1:], other[1:]))
+
+
+def test_range_cuts_receptions_and_a_loss_free_link_delivers_every_beacon():
+    sc = _scenario(range_m=50.0)
+    state = _ring(80)
+    d = np.mod(state.x[None, :] - state.x[:, None], sc.road.length)
+    dist = np.minimum(d, sc.road.length - d)
+    ch = Channel(sc.radio, sc.strategy, sc.road, state.n, seed=1)
+    for k in range(3):
+        mask = ch.transmit(k, state).mask
+        assert not mask[dist > 50.0].any()
+        off_diagonal = ~np.eye(state.n, dtype=bool)
+        assert mask[(dist <= 50.0) & off_diagonal].all()
+        assert not mask.diagonal().any()
+
+
+def test_latency_delivers_each_beacon_k_steps_late_after_the_join():
+    sc = _scenario(latency=2)
+    ch = Channel(sc.radio, sc.strategy, sc.road, 20, seed=1)
+    states = [_ring(20, seed=s) for s in range(6)]
+    out = [ch.transmit(k, s) for k, s in enumerate(states)]
+    assert out[0].sent == 0 and np.array_equal(out[0].x, states[0].x)   # the join
+    assert out[1] is None
+    for k in range(2, 6):
+        assert out[k].sent == k - 2
+        assert np.array_equal(out[k].x, states[k - 2].x)
+
+
+def test_gilbert_elliott_keeps_its_loss_and_bursts():
+    radio = dict(loss=0.3, loss_model='gilbert_elliott', burst=5.0)
+    sc = _scenario(**radio)
+    state = _ring(40, length=80.0)         # everyone within range of everyone
+    sc = sc.replace(road={'length': 80.0}, strategy={'interaction_range': 39.0})
+    ch = Channel(sc.radio, sc.strategy, sc.road, state.n, seed=2)
+    lost = np.array([~ch.transmit(k, state).mask for k in range(1, 301)])
+    off = ~np.eye(state.n, dtype=bool)
+    share = lost[:, off].mean()
+    assert abs(share - 0.3) < 0.02
+    # mean run of losses on a link: burst steps
+    runs = []
+    for link in lost[:, off].T[:200]:
+        edges = np.diff(np.concatenate(([0], link.astype(int), [0])))
+        runs += list(np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1))
+    assert 4.0 < np.mean(runs) < 6.0
+
+
+def test_pack_round_trip_and_wrong_size():
+    rng = np.random.default_rng(0)
+    mask = rng.random((13, 13)) < 0.5
+    packed = pack(mask)
+    assert packed.dtype == np.uint8 and packed.size == 13 * 2
+    for r in range(13):
+        assert np.array_equal(unpack_row(packed, 13, r), mask[r])
+    with pytest.raises(ValueError, match='does not fit'):
+        unpack_row(packed[:-1], 13, 0)
+
+
+def test_memory_keeps_the_newest_beacon_and_the_hold_window():
+    radio = Radio(latency=1, loss=0.5, hold=3)
+    mem = Memory(np.array([0, 1]), 3, radio)
+    beacons = {name: np.array([1.0, 2.0, 3.0]) + k for k, name in
+               enumerate(('x', 'y', 'vx', 'vy'))}
+    mask = np.array([[False, True, True], [True, False, False]])
+    mem.receive(Delivery(sent=4, mask=mask, **beacons), mask)
+    older = {name: a + 100.0 for name, a in beacons.items()}
+    mem.receive(Delivery(sent=2, mask=np.ones((3, 3), bool), **older), np.ones((2, 3), bool))
+    assert mem.sent.tolist() == [[2, 4, 4], [4, 2, 2]]
+    assert mem.x[0, 1] == 2.0 and mem.x[0, 0] == 101.0
+    assert mem.anchor(10) == 10 - 1 - 3 + 1
+    with pytest.raises(ParameterError, match='radio.loss'):
+        Radio(loss=1.0)
+    with pytest.raises(ParameterError, match='radio.latency'):
+        Radio(latency=-1)
+
+
+def test_hold_defaults_follow_the_stated_risk():
+    assert Radio().hold_steps == 1 and Radio(range_m=50.0).hold_steps == 1
+    for p in (0.1, 0.3, 0.5):
+        h = Radio(loss=p).hold_steps
+        assert p ** h <= 1e-6 * (1 + 1e-9) < p ** (h - 1)
+
+
+def test_range_rule_obstacle_is_measured_from_the_window_start():
+    radio = Radio(range_m=100.0, latency=1)
+    mem = Memory(np.array([0]), 2, radio)
+    mem.record_own(0, np.array([990.0]))
+    mem.record_own(1, np.array([5.0]))
+    # H = 1, K = 1: the window of step k starts at sending step k - 1
+    assert mem.obstacle(1, np.array([5.0]), 100.0, 1000.0)[0] == pytest.approx(85.0)
+    mem.record_own(2, np.array([20.0]))
+    assert mem.obstacle(2, np.array([20.0]), 100.0, 1000.0)[0] == pytest.approx(85.0)
+    assert np.isinf(mem.obstacle(2, np.array([20.0]), 500.0, 1000.0)[0])
+
+
+def test_the_default_radio_is_perfect_and_delta_range_is_the_default():
+    sc = load_scenario(SCENARIO, FAMILY)
+    assert sc.radio.perfect(sc.strategy)
+    assert _scenario(range_m=sc.strategy.interaction_range).radio.perfect(sc.strategy)
+    assert not _scenario(latency=1).radio.perfect(sc.strategy)
+    a = engine.run(sc, 60, 1, steps=150, record=True)
+    b = engine.run(_scenario(range_m=sc.strategy.interaction_range), 60, 1, steps=150,
+                   record=True)
+    for name in a.trajectory:
+        assert np.array_equal(a.trajectory[name], b.trajectory[name], equal_nan=True)
+
+
+def test_the_safety_layer_needs_a_perfect_radio():
+    with pytest.raises(ParameterError, match='imperfect radio'):
+        load_scenario(SCENARIO, FAMILY, strategy={'safety': 'layer'}, radio={'loss': 0.1})
+
+
+def test_a_subset_of_receivers_computes_what_the_batch_computes_for_them():
+    """The basis of distributed = batch: a host's memory and kernel call give its rows."""
+    sc = _scenario(loss=0.3, latency=1, range_m=100.0)
+    n = 40
+    state = engine.init(sc, n, 5)
+    ag = engine.AgedStrategy(sc, n, 5)
+    subset = np.array([3, 17, 18, 39])
+    host = Memory(subset, n, sc.radio)
+    for k in range(60):
+        delivery = ag.channel.transmit(k, state)
+        if delivery is not None:
+            ag.memory.receive(delivery, delivery.mask)
+            host.receive(delivery, delivery.mask[subset])
+        ag.memory.record_own(k, state.x)
+        host.record_own(k, state.x[subset])
+        fixed = (state.length, state.width, state.desired_speed, state.vehicle_id)
+        own = {name: getattr(state, name) for name in ('x', 'y', 'vx', 'vy')}
+        fx, fy, _, _ = ag.receivers.commands(ag.memory, k, own, *fixed)
+        mine = {name: a[subset] for name, a in own.items()}
+        hx, hy, _, _ = ag.receivers.commands(host, k, mine, *fixed)
+        assert np.array_equal(hx, fx[subset]) and np.array_equal(hy, fy[subset])
+        state = engine.step(state, engine.applied(fx, fy), sc)
+
+
+@pytest.mark.parametrize('radio', [dict(loss=0.5), dict(loss=0.5, latency=2, range_m=50.0),
+                                   dict(loss=0.5, loss_model='gilbert_elliott', burst=8.0)])
+def test_half_the_beacons_lost_no_overlap_and_the_invariant_holds(radio):
+    sc = _scenario(**radio)
+    for n, seed in ((150, 1), (300, 2)):
+        r = engine.run(sc, n, seed, steps=400)
+        assert (r.crashes, r.road_exits, r.unsafe_pairs) == (0, 0, 0)
+        assert r.fallbacks > 0          # the radio did bite
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), n=st.integers(20, 90),
+       loss=st.sampled_from([0.3, 0.5, 0.8]), latency=st.integers(0, 3),
+       range_m=st.sampled_from([30.0, 60.0, None]))
+def test_random_commands_through_the_aged_filter_never_overlap(seed, n, loss, latency,
+                                                              range_m):
+    """Closed loop: adversarial nominal commands (uniform in the technical range) on a lossy,
+    late, short radio; the true state stays pairwise L or Y, on the road, without overlap."""
+    sc = _scenario(loss=loss, latency=latency, range_m=range_m)
+    s, t = sc.strategy, sc.measurement.time_step
+    state = engine.init(sc, n, seed)
+    ag = engine.AgedStrategy(sc, n, seed)
+    rng = np.random.default_rng(seed)
+    monitor = engine.SafetyMonitor(sc.road.length, sc.road.width)
+    for k in range(80):
+        delivery = ag.channel.transmit(k, state)
+        if delivery is not None:
+            ag.memory.receive(delivery, delivery.mask)
+        ag.memory.record_own(k, state.x)
+        own = {name: getattr(state, name) for name in ('x', 'y', 'vx', 'vy')}
+        nominal = (rng.uniform(s.ux_min, s.ux_max, n), rng.uniform(-s.uy_max, s.uy_max, n))
+        fx, fy, _, _ = ag.receivers.commands(ag.memory, k, own, state.length, state.width,
+                                             state.desired_speed, state.vehicle_id,
+                                             nominal=nominal)
+        assert np.all(fx >= s.ux_min - 1e-12) and np.all(fx <= s.ux_max + 1e-12)
+        assert np.all(np.abs(fy) <= s.uy_max + 1e-12)
+        cmd = engine.applied(np.maximum(fx, -state.vx / t), fy)
+        assert int(ag.check(state).unsafe_pairs.sum()) == 0
+        state = engine.step(state, cmd, sc)
+        monitor.observe(state)
+    assert (monitor.crashes, monitor.road_exits) == (0, 0)
