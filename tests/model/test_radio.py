@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from tf_core import engine
 from tf_core.aged_filter import Receivers
-from tf_core.params import ParameterError, Radio, load_scenario
+from tf_core.params import HOLD_RISK, ParameterError, Radio, load_scenario
 from tf_core.radio import Channel, Delivery, Memory, in_range, pack, unpack_row
 from tf_core.state import VehicleState
 
@@ -141,7 +141,7 @@ def test_hold_defaults_follow_the_stated_risk():
     assert Radio().hold_steps == 1 and Radio(range_m=50.0).hold_steps == 1
     for p in (0.1, 0.3, 0.5):
         h = Radio(loss=p).hold_steps
-        assert p ** h <= 1e-6 * (1 + 1e-9) < p ** (h - 1)
+        assert p ** h <= HOLD_RISK * (1 + 1e-9) < p ** (h - 1)
 
 
 def test_range_rule_obstacle_is_measured_from_the_window_start():
@@ -203,7 +203,7 @@ def test_half_the_beacons_lost_no_overlap_and_the_invariant_holds(radio):
     sc = _scenario(**radio)
     for n, seed in ((150, 1), (300, 2)):
         r = engine.run(sc, n, seed, steps=400)
-        assert (r.crashes, r.road_exits, r.unsafe_pairs) == (0, 0, 0)
+        assert (r.crashes, r.road_exits, r.unsafe_pairs, r.blind_pairs) == (0, 0, 0, 0)
         assert r.fallbacks > 0          # the radio did bite
 
 

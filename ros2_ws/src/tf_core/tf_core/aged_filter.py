@@ -38,7 +38,7 @@ import numpy as np
 
 from .bounds import EDGE_MARGIN
 from .kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, _add_wall, \
-    _stopping_distance, _wall_limit, coefficients, strategy_kernel
+    _filter_reach, _stopping_distance, _wall_limit, coefficients, strategy_kernel
 from .neighbours import _resort_ring
 from .params import Radio, Road, Strategy
 from .safety_filter import CHANGE_TOL, CHECK_TOL
@@ -247,6 +247,33 @@ def receivers_kernel(mx, my, mvx, mvy, msent, length, width, vd, vid, ego, ox, o
         else:
             fx_out[r], fy_out[r] = fx[0], fy[0]
     return fx_out, fy_out, changed, fallbacks
+
+
+@numba.njit(**JIT)
+def blind_pairs(x, vx, length, msent, anchor, order, rank, road_length, b, a, t):
+    """Pairs of the true state that are not longitudinally safe while one of the two holds
+    no valid beacon of the other (assumption H of docs/safety.md fails for them).
+
+    Args: the true x, vx, length (n,); msent (n, n), the memory of every receiver; the
+    hold window's first sending step; the true ring order; L, m; b, a: -u_x^b-, u_x^b+,
+    m/s^2; T, s.
+    """
+    n = x.size
+    l_max = length.max()
+    count = 0
+    for i in range(n):
+        reach = _filter_reach(vx[i], length[i], l_max, b, a, t) + 1.0
+        d_i = _stopping_distance(vx[i], b, t)
+        for step in range(1, n):
+            j = order[(rank[i] + step) % n]
+            d = (x[j] - x[i]) % road_length
+            if d > reach or d >= 0.5 * road_length:
+                break
+            gap = d - 0.5 * (length[i] + length[j]) - EDGE_MARGIN
+            safe = gap >= -CHECK_TOL and d_i <= gap + _stopping_distance(vx[j], b, t) + CHECK_TOL
+            if not safe and (msent[i, j] < anchor or msent[j, i] < anchor):
+                count += 1
+    return count
 
 
 class Receivers:

@@ -25,7 +25,7 @@ from typing import Callable, Iterable, Protocol
 
 import numpy as np
 
-from .aged_filter import Receivers
+from .aged_filter import Receivers, blind_pairs
 from .detector import FlowWindow
 from .kernel import accelerations_fn
 from .kinematics import advance
@@ -48,8 +48,10 @@ class RunResult:
 
     With an imperfect radio, ``unsafe_pairs`` counts the pairs of the true state that are
     neither longitudinally nor laterally safe (the invariant of docs/safety.md, checked on
-    the world's state, which no vehicle sees), and ``fallbacks`` the (vehicle, neighbour,
-    step) cases where the aged filter could show neither and froze.
+    the world's state, which no vehicle sees), ``fallbacks`` the (vehicle, neighbour,
+    step) cases where the aged filter could show neither and froze, and ``blind_pairs``
+    the (pair, step) cases of a pair not longitudinally safe while one of the two held no
+    valid beacon of the other (assumption H failed: :func:`tf_core.aged_filter.blind_pairs`).
     """
 
     scenario: str
@@ -68,6 +70,7 @@ class RunResult:
     wall_time_s: float
     safety: str
     fallbacks: int = 0
+    blind_pairs: int = 0
     trajectory: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
@@ -133,6 +136,8 @@ class AgedStrategy:
         self.check = accelerations_fn(check, s.road, t)
         self.k = 0
         self.fallbacks = 0
+        self.blind_pairs = 0
+        self._limits = (-s.strategy.ux_min, s.strategy.ux_max, t)
 
     def __call__(self, state: VehicleState, ego: np.ndarray | None = None,
                  ring: RingOrder | None = None) -> Commands:
@@ -146,6 +151,10 @@ class AgedStrategy:
             self.memory, k, own, state.length, state.width, state.desired_speed,
             state.vehicle_id, (ring if ring is not None else RingOrder.of(state.x)).order)
         self.fallbacks += int(fallbacks.sum())
+        ring = ring if ring is not None else RingOrder.of(state.x)
+        self.blind_pairs += blind_pairs(state.x, state.vx, state.length, self.memory.sent,
+                                        self.memory.anchor(k), ring.order, ring.rank,
+                                        self.channel.road_length, *self._limits)
         self.k += 1
         return Commands(fx=fx, fy=fy, changed=changed,
                         unsafe_pairs=self.check(state, ring=ring).unsafe_pairs)
@@ -234,6 +243,7 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
         unsafe_pairs=counts.unsafe_pairs, wall_time_s=time.perf_counter() - start,
         safety=scenario.strategy.safety,
         fallbacks=getattr(evaluate, 'fallbacks', 0),
+        blind_pairs=getattr(evaluate, 'blind_pairs', 0),
         trajectory=None if recorder is None else recorder.arrays)
 
 

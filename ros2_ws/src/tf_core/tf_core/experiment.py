@@ -57,7 +57,7 @@ class Point:
 
 
 # The columns a sweep on an imperfect radio adds to fd.csv.
-RADIO_COLUMNS = ('radio', 'fallbacks')
+RADIO_COLUMNS = ('radio', 'fallbacks', 'blind_pairs')
 
 
 def radio_label(radio: Radio) -> str:
@@ -84,7 +84,9 @@ def run_point(p: Point) -> dict:
                              measurement={'steps': p.steps, 'window': p.window},
                              radio=vars(p.radio))
     r = run(scenario, p.n, p.seed)
-    return {'radio': radio_label(p.radio), 'fallbacks': r.fallbacks,'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
+    return {'radio': radio_label(p.radio), 'fallbacks': r.fallbacks,
+            'blind_pairs': r.blind_pairs,
+            'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
             'engine': 'batch', 'n': p.n, 'seed': p.seed, 'steps': p.steps,
             'density_veh_km': r.density_veh_km, 'flow_veh_h': r.flow_veh_h,
             'space_mean_flow_veh_h': r.space_mean_flow_veh_h,

@@ -57,7 +57,7 @@ DESIRED_SPEED_RULES = ('linear_y', 'zone_quadratic')
 LOSS_MODELS = ('bernoulli', 'gilbert_elliott')
 # The hold H of an imperfect radio (Radio.hold) defaults to the smallest H whose chance of
 # H beacons in a row lost on one link is at most this (docs/safety.md, assumption H).
-HOLD_RISK = 1e-6
+HOLD_RISK = 1e-9
 
 
 @dataclass(frozen=True)
@@ -249,7 +249,7 @@ class Radio:
             sending steps in a row is heard at least once among them (assumption H of
             docs/safety.md). None: 1 for a loss-free radio (exact: a beacon not received
             was out of range), else the smallest H whose chance of H losses in a row on
-            a link is at most ``HOLD_RISK`` (1e-6).
+            a link is at most ``HOLD_RISK`` (1e-9).
     """
 
     range_m: float | None = None

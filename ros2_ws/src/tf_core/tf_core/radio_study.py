@@ -41,8 +41,8 @@ SETTINGS: tuple[tuple[str, str, Radio], ...] = (
 )
 COLUMNS = ('setting', 'radio', 'loss', 'latency', 'range_m', 'hold_steps', 'capacity_veh_h',
            'capacity_vs_perfect_pct', 'capacity_vs_published_pct', 'critical_density_veh_km',
-           'runs', 'seeds', 'crashes', 'road_exits', 'unsafe_pairs', 'fallbacks',
-           'filter_changed_share')
+           'runs', 'seeds', 'crashes', 'road_exits', 'unsafe_pairs', 'blind_pairs',
+           'fallbacks', 'filter_changed_share')
 
 
 def radio_argv(radio: Radio) -> list[str]:
@@ -110,6 +110,7 @@ def summary(out: str) -> tuple[list[dict], dict[str, list[dict]]]:
             'crashes': sum(r['crashes'] for r in rows),
             'road_exits': sum(r['road_exits'] for r in rows),
             'unsafe_pairs': sum(r['unsafe_pairs'] for r in rows),
+            'blind_pairs': sum(r.get('blind_pairs') or 0 for r in rows),
             'fallbacks': sum(r.get('fallbacks') or 0 for r in rows),
             'filter_changed_share': round(sum(r['filter_changed_share'] for r in rows)
                                           / len(rows), 4)})
@@ -119,12 +120,13 @@ def summary(out: str) -> tuple[list[dict], dict[str, list[dict]]]:
 def markdown(table: list[dict]) -> str:
     """The table as Markdown."""
     head = ('| radio | hold H | capacity (veh/h) | vs perfect | vs published | crit. density '
-            '| runs | crashes | road exits | unsafe pairs | froze | changed |\n'
-            '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n')
+            '| runs | crashes | road exits | unsafe pairs | blind pairs | froze | changed |\n'
+            '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n')
     lines = [f'| {r["radio"]} | {r["hold_steps"]} | {r["capacity_veh_h"]} | '
              f'{r["capacity_vs_perfect_pct"]:+.1f} % | {r["capacity_vs_published_pct"]:+.1f} % '
              f'| {r["critical_density_veh_km"]:.0f} | {r["runs"]} | {r["crashes"]} | '
-             f'{r["road_exits"]} | {r["unsafe_pairs"]} | {r["fallbacks"]} | '
+             f'{r["road_exits"]} | {r["unsafe_pairs"]} | {r["blind_pairs"]} | '
+             f'{r["fallbacks"]} | '
              f'{100 * r["filter_changed_share"]:.1f} % |' for r in table]
     return head + '\n'.join(lines) + '\n'
 
@@ -200,6 +202,10 @@ def main(argv: list[str] | None = None) -> int:
     print('\n' + text)
     print(f'wrote {args.out}/radio.csv, radio.md, radio_fd.png')
     bad = sum(r['crashes'] + r['road_exits'] + r['unsafe_pairs'] for r in table)
+    blind = sum(r['blind_pairs'] for r in table)
+    if blind:
+        print(f'note: assumption H failed in {blind} (pair, step) cases (blind pairs)',
+              file=sys.stderr)
     if bad:
         print(f'WARNING: {bad} crash, road-exit or unsafe-pair events', file=sys.stderr)
         return 1

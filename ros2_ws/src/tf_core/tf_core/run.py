@@ -36,7 +36,7 @@ def radio_options(ap: argparse.ArgumentParser) -> None:
                    help='mean loss burst of gilbert_elliott, steps [%(default)s]')
     g.add_argument('--v2v-hold', type=int, default=None, metavar='H',
                    help='assumption H of docs/safety.md: a sender in range for H sending '
-                   'steps is heard at least once [1 without loss, else from a 1e-6 risk]')
+                   'steps is heard at least once [1 without loss, else from a 1e-9 risk]')
 
 
 def radio_of(args: argparse.Namespace) -> Radio:
