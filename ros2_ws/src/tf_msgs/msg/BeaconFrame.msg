@@ -27,3 +27,25 @@ float64[] length
 float64[] width
 # Desired (free-flow) speed of the vehicle (m/s).
 float64[] desired_speed
+
+# The V2V radio (tf_core.radio). x, y, vx, vy above are the true state of step `step`: with
+# a perfect radio (the default) every vehicle acts on them, the same frame for all; with an
+# imperfect one (loss, latency or a range below Delta) a vehicle reads only its own entry
+# of them (its own sensors) and knows the others from the beacons its radio delivered.
+# The step the beacons delivered at this step were sent at (steps); 0 when none.
+uint64 beacon_step
+# The beacons delivered at this step, sent at beacon_step, one entry per vehicle in the
+# order of vehicle_id; empty when none is delivered this step or the radio is perfect.
+# Longitudinal position (m), in [0, road_length).
+float64[] beacon_x
+# Lateral position (m), 0 = right edge of the road.
+float64[] beacon_y
+# Longitudinal speed (m/s).
+float64[] beacon_vx
+# Lateral speed (m/s), positive towards the left edge.
+float64[] beacon_vy
+# Who received which of these beacons (unitless bits): the (n, n) [receiver, sender] mask
+# packed row by row as tf_core.radio.pack does (ceil(n / 8) bytes per receiver, receivers
+# and senders in the order of vehicle_id, most significant bit first); empty when the
+# beacon arrays are.
+uint8[] delivered

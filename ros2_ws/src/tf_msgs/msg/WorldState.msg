@@ -83,3 +83,7 @@ uint64 steps
 uint64 window
 # Position of the virtual detector along the ring (m).
 float64 detector_x
+# The V2V radio of the run (text): 'perfect', or its range (m), loss, latency (steps),
+# loss model, mean burst (steps) and hold H (steps), e.g.
+# 'range_m=100 loss=0.3 latency=1 loss_model=gilbert_elliott burst=4 hold=20'.
+string radio
