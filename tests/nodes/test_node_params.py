@@ -32,6 +32,18 @@ def build(cls, ctx, **kw):
     ({'fallback': 'stop'}, "fallback='stop' is invalid: accepted range is one of brake, coast"),
     ({'v2v_reliability': 'tcp'}, "v2v_reliability='tcp' is invalid"),
     ({'safety': 'on'}, "safety='on' is invalid: accepted range is one of none, layer, filter"),
+    ({'v2v_loss': 1.0}, 'v2v_loss=1.0 is invalid: accepted range is [0, 1)'),
+    ({'v2v_loss': 'much'}, "v2v_loss='much' is invalid: accepted range is [0, 1)"),
+    ({'v2v_range': -1.0}, 'v2v_range=-1.0 is invalid: accepted range is a ring distance > 0 m, '
+                          'or 0 = Delta'),
+    ({'v2v_latency': -2}, 'v2v_latency=-2 is invalid: accepted range is an integer >= 0'),
+    ({'v2v_loss_model': 'x'}, "v2v_loss_model='x' is invalid: accepted range is one of "
+                              'bernoulli, gilbert_elliott'),
+    ({'v2v_burst': 0.0}, 'v2v_burst=0.0 is invalid: accepted range is >= 1 (steps)'),
+    ({'v2v_hold': -3}, 'v2v_hold=-3 is invalid: accepted range is an integer >= 1 (steps), or '
+                       '0 = the default'),
+    ({'safety': 'layer', 'v2v_latency': 1}, "safety='layer' is invalid: accepted range is none "
+                                            'or filter with an imperfect radio'),
 ])
 def test_world_parameters(ros_context, kw, message):
     with pytest.raises(NodeParameterError) as err:
@@ -57,6 +69,38 @@ def test_vehicle_host_parameters(ros_context, kw, message):
     with pytest.raises(NodeParameterError, match=None) as err:
         build(VehicleHost, ros_context, **kw)
     assert message in str(err.value)
+
+
+def test_the_radio_parameters_make_the_scenario_s_radio(ros_context):
+    world = build(WorldNode, ros_context, vehicles=5, v2v_range=80, v2v_loss=0.2,
+                  v2v_latency=2, v2v_loss_model='gilbert_elliott', v2v_burst=3, v2v_hold=9)
+    r = world.scenario.radio
+    assert (r.range_m, r.loss, r.latency, r.loss_model, r.burst, r.hold) == (
+        80.0, 0.2, 2, 'gilbert_elliott', 3.0, 9)
+    assert world.channel is not None
+    assert world.radio_text == ('range_m=80 loss=0.2 latency=2 loss_model=gilbert_elliott '
+                                'burst=3 hold=9')
+    world.destroy_node()
+    host = build(VehicleHost, ros_context, count=2, v2v_loss=0.2, v2v_latency=2)
+    assert host.evaluator.aged is not None and host.cavs[0].scenario.radio.loss == 0.2
+    assert host.cavs[1].get_parameter('v2v_latency').value == 2
+    host.destroy_node()
+
+
+def test_the_default_radio_is_perfect_and_the_scenario_unchanged(ros_context):
+    from tf_core.params import load_scenario
+    world = build(WorldNode, ros_context, vehicles=5, steps=10)
+    assert world.channel is None and world.radio_text == 'perfect'
+    assert world.scenario == load_scenario('nominal_nudging',
+                                           measurement={'steps': 10, 'window': 10})
+    world.destroy_node()
+    # a range beyond Delta without loss or latency is a perfect radio too
+    world = build(WorldNode, ros_context, vehicles=5, v2v_range=499.0)    # Delta < L/2
+    assert world.channel is None and world.radio_text == 'perfect'
+    world.destroy_node()
+    host = build(VehicleHost, ros_context, count=2)
+    assert host.evaluator.aged is None
+    host.destroy_node()
 
 
 def test_vehicle_host_builds_named_lean_cav_nodes(ros_context):

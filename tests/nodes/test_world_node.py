@@ -17,6 +17,7 @@ from tf_common import qos, topics
 from tf_core.engine import run
 from tf_core.params import load_scenario
 from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent, WorldState
+from tf_vehicle.cav import SoloEvaluator
 from tf_vehicle.vehicle_host import VehicleHost
 from tf_vehicle.vehicle_node import CavNode
 from tf_world.world_node import WorldNode
@@ -45,7 +46,7 @@ class Recorder(Node):
         for k in ('step', 'fallback_commands', 'rejected_commands', 'late_commands',
                   'rejected_wrong_step', 'rejected_duplicate', 'rejected_non_finite',
                   'rejected_unknown_vehicle', 'frame_resends', 'steps', 'window',
-                  'detector_x', 'family', 'safety', 'scenario', 'seed'):
+                  'detector_x', 'family', 'safety', 'scenario', 'seed', 'radio'):
             d[k] = getattr(m, k)
         self.states.append(d)
 
@@ -121,6 +122,76 @@ def test_lock_step_run_equals_the_batch_engine(harness, family):
     det = load_scenario('nominal_nudging', family).detector_x
     assert (last['steps'], last['window'], last['detector_x']) == (steps, steps, det)
     assert (last['family'], last['safety'], last['seed']) == (family, 'filter', seed)
+    assert last['radio'] == 'perfect'
+
+
+class Stutter(Node):
+    """One CAV (a SoloEvaluator) that ignores the first copy of every 5th frame from step 2
+    on, so that the world re-sends it."""
+
+    def __init__(self, context, scenario, vehicle_id) -> None:
+        super().__init__('stutter', context=context, enable_rosout=False,
+                         start_parameter_services=False)
+        self.vehicle_id = vehicle_id
+        self.evaluator = SoloEvaluator(scenario)
+        self.copies: dict[int, int] = {}
+        self.answered: set[int] = set()
+        self.pub = self.create_publisher(AccelCommand, topics.COMMANDS, qos.command_writer())
+        self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on,
+                                            qos.beacon_reader())
+
+    def _on(self, m: BeaconFrame) -> None:
+        self.copies[m.step] = self.copies.get(m.step, 0) + 1
+        if m.step % 5 == 2 and self.copies[m.step] == 1:
+            return
+        c = AccelCommand()
+        c.step, c.vehicle_id, c.sender = m.step, self.vehicle_id, 'stutter'
+        c.ax, c.ay = self.evaluator.command(m, self.vehicle_id)
+        self.pub.publish(c)
+        self.answered.add(m.step)
+
+
+def test_lock_step_run_on_a_lossy_radio_equals_the_batch_engine(harness):
+    """The world's channel and the CAVs' memories (a host's shared one, per CAV in another
+    host) reproduce the batch engine's AgedStrategy, with re-sent frames on the way (the
+    beacons of a step go on the air once; every CAV's memory is updated once)."""
+    n, steps, seed = 20, 40, 3
+    radio = dict(v2v_range=100.0, v2v_loss=0.3, v2v_latency=1)
+    sc = load_scenario('nominal_nudging', 'authors2019',
+                       radio={'range_m': 100.0, 'loss': 0.3, 'latency': 1})
+    done = Future()
+    rec = harness.add(Recorder(harness.context))
+    stutter = harness.add(Stutter(harness.context, sc, n - 1))
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=n, steps=steps, seed=seed, family='authors2019', step_timeout_s=0.2,
+        max_resends=10, required_state_readers=['test_recorder'], **radio)))
+    hosts = [VehicleHost(context=harness.context,
+                         cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
+                         parameter_overrides=params(first_id=10 * h, count=10 - h,
+                                                    family='authors2019',
+                                                    shared_evaluation=h == 0, **radio))
+             for h in range(2)]
+    for h in hosts:
+        harness.add(h, *h.cavs)
+    assert harness.spin_until(lambda: done.done() and len(rec.states) == steps + 1
+                              and all(h.done.done() for h in hosts), 60)
+    assert done.result() == 0 and world.failure is None
+    ref = run(sc, n, seed, steps=steps, record=True).trajectory
+    for s in rec.states:
+        k = s['step']
+        for a in ('x', 'y', 'vx', 'vy'):
+            assert np.array_equal(s[a], ref[a][k]), (a, k)
+        if k > 0:
+            assert np.array_equal(s['ax'], ref['fx'][k - 1]), k
+            assert np.array_equal(s['ay'], ref['fy'][k - 1]), k
+        assert not s['status'].any()
+    assert world.beacons_sent == steps - 1
+    assert rec.states[-1]['frame_resends'] >= len(range(2, steps, 5))
+    assert len(stutter.answered) == steps and stutter.evaluator.evaluations == steps
+    assert rec.states[-1]['radio'] == ('range_m=100 loss=0.3 latency=1 loss_model=bernoulli '
+                                       f'hold={sc.radio.hold_steps}')
+    assert hosts[0].evaluator.evaluations == steps and hosts[0].evaluator.aged.missed == 0
+    assert all(c.evaluator.aged[c.vehicle_id].missed == 0 for c in hosts[1].cavs)
 
 
 def test_bad_commands_are_rejected_counted_and_not_applied(harness):

@@ -6,9 +6,10 @@ value's type and range and raises :class:`NodeParameterError` with a message of 
 ``main`` catches it before spinning, prints it on one line and exits with status 2.
 
 The parameters of the run that world and vehicles must agree on (scenario, family, safety
-layer, V2V reliability) are declared in one place, :func:`declare_run`. An override on the
-command line that the node does not declare (``-p vehicels:=3``) is named in a warning
-that lists the accepted names (:func:`undeclared_overrides`, called by every ``main``).
+layer, V2V reliability, the V2V radio) are declared in one place, :func:`declare_run`. An
+override on the command line that the node does not declare (``-p vehicels:=3``) is named
+in a warning that lists the accepted names (:func:`undeclared_overrides`, called by every
+``main``).
 
 Parameters are declared with dynamic typing and type-checked here, so that
 ``-p time_s:=2`` (an integer literal) is accepted for a float parameter and a wrong type
@@ -17,6 +18,7 @@ gets the same one-line error as a value out of range.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -26,8 +28,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from tf_core.params import SAFETY_MODES, ParameterError, Scenario, family_names, load_scenario, \
-    scenario_names
+from tf_core.params import HOLD_RISK, LOSS_MODELS, SAFETY_MODES, ParameterError, Radio, Scenario, \
+    Strategy, family_names, load_scenario, scenario_names
 
 from . import qos
 
@@ -107,10 +109,11 @@ def accepted_after(err: ParameterError) -> str:
 
 
 @functools.lru_cache(maxsize=16)
-def run_scenario(name: str, family: str, safety: str, steps: int = 0,
-                 window: int = 0) -> tuple[Scenario, int, int]:
-    """The scenario of the node parameters, with K = steps (0: the preset's) and the
-    flow window (0: the preset's, capped at K as engine.run does).
+def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: int = 0,
+                 radio: Radio | None = None) -> tuple[Scenario, int, int]:
+    """The scenario of the node parameters, with K = steps (0: the preset's), the flow
+    window (0: the preset's, capped at K as engine.run does) and the V2V radio (None: the
+    default, a perfect radio).
 
     Returns (scenario, K, W). Raises NodeParameterError naming the node parameter. Cached:
     the n CAV nodes of a host share one load.
@@ -130,28 +133,102 @@ def run_scenario(name: str, family: str, safety: str, steps: int = 0,
         raise NodeParameterError(f'window={window} is invalid: accepted range is '
                                  f'[0, steps={k}] (0 = the scenario\'s, capped at steps)')
     scenario = base.replace(measurement={'steps': k, 'window': w})
+    if radio is not None and radio != Radio():
+        try:
+            scenario = scenario.replace(radio=dataclasses.asdict(radio))
+        except ParameterError as err:   # the safety layer needs a perfect radio
+            raise NodeParameterError(f'safety={safety!r} is invalid: '
+                                     + accepted_after(err)) from None
     return scenario, k, w
+
+
+# The radio's node parameters: name -> (Radio field, default, type, accepted range for a
+# value of the wrong type). 0 stands for None (the default) where the field is optional; a
+# value of the right type is checked by tf_core.params.Radio (its ParameterError's range).
+RADIO_PARAMS: dict[str, tuple[str, Any, type, str]] = {
+    'v2v_range': ('range_m', 0.0, float, 'a ring distance > 0 m, or 0 = Delta'),
+    'v2v_loss': ('loss', 0.0, float, '[0, 1)'),
+    'v2v_latency': ('latency', 0, int, 'an integer >= 0 (steps)'),
+    'v2v_loss_model': ('loss_model', 'bernoulli', str, 'one of ' + ', '.join(LOSS_MODELS)),
+    'v2v_burst': ('burst', 4.0, float, '>= 1 (steps)'),
+    'v2v_hold': ('hold', 0, int, 'an integer >= 1 (steps), or 0 = the default'),
+}
+RADIO_DESCRIPTIONS = {
+    'v2v_range': 'V2V radio: beacons reach receivers within this ring distance, m.',
+    'v2v_loss': 'V2V radio: the chance that a beacon is lost on a link.',
+    'v2v_latency': 'V2V radio: beacons are delivered this many steps after sending.',
+    'v2v_loss_model': 'V2V radio: bernoulli (independent losses) or gilbert_elliott '
+                      '(bursts).',
+    'v2v_burst': 'V2V radio: mean loss burst of gilbert_elliott, steps.',
+    'v2v_hold': 'V2V radio: assumption H of docs/safety.md, steps (0: 1 without loss, else '
+                f'from a {HOLD_RISK:g} risk).',
+}
+
+
+def radio_value(name: str, value: Any) -> Any:
+    """The Radio field value of radio node parameter ``name`` (0 -> None where optional);
+    NodeParameterError with tf_core's accepted range for a bad one."""
+    field, default, _, accepted = RADIO_PARAMS[name]
+    if field in ('range_m', 'hold') and value == 0:
+        return None
+    if field == 'range_m' and value < 0:
+        raise NodeParameterError(f'{name}={value!r} is invalid: accepted range is {accepted}')
+    try:
+        Radio(**{field: value})
+    except ParameterError as err:
+        more = ', or 0 = the default' if field == 'hold' else ''
+        raise NodeParameterError(f'{name}={value!r} is invalid: ' + accepted_after(err)
+                                 + more) from None
+    return value
+
+
+def radio_text(radio: Radio, strategy: Strategy) -> str:
+    """The radio in one line: 'perfect', or its settings (range in m, latency, burst and
+    hold in steps), e.g. 'range_m=100 loss=0.3 latency=1 loss_model=bernoulli hold=18'."""
+    if radio.perfect(strategy):
+        return 'perfect'
+    burst = f' burst={radio.burst:g}' if radio.loss_model == 'gilbert_elliott' else ''
+    return (f'range_m={radio.reach(strategy):g} loss={radio.loss:g} latency={radio.latency} '
+            f'loss_model={radio.loss_model}{burst} hold={radio.hold_steps}')
 
 
 @dataclass(frozen=True)
 class RunParams:
-    """The parameters of a run that the world and every vehicle must agree on."""
+    """The parameters of a run that the world and every vehicle must agree on.
+
+    The radio's (``v2v_*``, see :data:`RADIO_PARAMS`): range in m (0 = Delta), loss in
+    [0, 1), latency in steps, loss model, mean burst in steps, hold H in steps (0 = the
+    default); the defaults are a perfect radio.
+    """
 
     scenario: str
     family: str
     safety: str
     v2v_reliability: str
+    v2v_range: float = 0.0
+    v2v_loss: float = 0.0
+    v2v_latency: int = 0
+    v2v_loss_model: str = 'bernoulli'
+    v2v_burst: float = 4.0
+    v2v_hold: int = 0
 
     def overrides(self) -> list[Parameter]:
         """The same values as parameter overrides (for the CAV nodes a host creates)."""
         return [Parameter(k, value=getattr(self, k)) for k in RunParams.__dataclass_fields__]
 
+    @property
+    def radio(self) -> Radio:
+        """The V2V radio of these parameters (tf_core.params.Radio)."""
+        return Radio(**{field: radio_value(name, getattr(self, name))
+                        for name, (field, *_) in RADIO_PARAMS.items()})
+
 
 def declare_run(node: Node) -> RunParams:
     """Declare the run parameters (see :class:`RunParams`) and return them, validated
-    except for family and scenario, which :func:`run_scenario` checks together."""
+    except for family and scenario, which :func:`run_scenario` checks together (with the
+    safety mode against the radio)."""
     p = functools.partial(declare, node)
-    return RunParams(
+    values = dict(
         family=p('family', 'paper', 'one of ' + ', '.join(family_names()), 'Preset family.'),
         scenario=p('scenario', 'nominal_nudging', 'a scenario name of the family',
                    'Preset scenario.'),
@@ -162,6 +239,10 @@ def declare_run(node: Node) -> RunParams:
                           'one of ' + ', '.join(qos.V2V_RELIABILITY),
                           'QoS of beacons and commands; world and vehicles must agree.',
                           check=lambda v: v in qos.V2V_RELIABILITY))
+    for name, (_, default, kind, accepted) in RADIO_PARAMS.items():
+        values[name] = p(name, default, accepted, RADIO_DESCRIPTIONS[name], kind=kind)
+        radio_value(name, values[name])
+    return RunParams(**values)
 
 
 def undeclared_overrides(node: Node) -> tuple[list[str], list[str]]:
@@ -178,4 +259,4 @@ def undeclared_overrides(node: Node) -> tuple[list[str], list[str]]:
 
 def scenario_of(run: RunParams, steps: int = 0, window: int = 0) -> tuple[Scenario, int, int]:
     """:func:`run_scenario` of the run parameters."""
-    return run_scenario(run.scenario, run.family, run.safety, steps, window)
+    return run_scenario(run.scenario, run.family, run.safety, steps, window, run.radio)

@@ -15,6 +15,18 @@ Pure Python + numpy (no ROS): a CAV node is a thin adapter around an evaluator.
 Both only ever read the frame: the snapshot of positions, speeds and sizes that the V2V
 beacons carry. Neither has access to the world's arrays.
 
+On an imperfect V2V radio (the scenario's ``radio``: loss, latency or a range below Delta)
+the frame is no longer everyone's view. Each evaluator then keeps a memory of what the
+radio delivered to its vehicles (:class:`AgedView`: one :class:`tf_core.radio.Memory` for
+the host's vehicles, or for the solo vehicle), fed once per step from the frame's
+delivered beacons and reception mask, and computes the commands with the aged filter
+(:class:`tf_core.aged_filter.Receivers`); of the frame's x, y, vx, vy it reads only its own
+vehicles' entries (their own sensors). This is the batch engine's
+:class:`tf_core.engine.AgedStrategy` receiver by receiver, bit for bit, as long as every
+step's frame arrives, in order. A re-sent frame gets the cached commands (the memory is
+updated once per step); a step that never arrived (the world fell back for the vehicles)
+is a fault: the evaluator warns once and goes on with what it has.
+
 Frames arrive serialized (the CAV nodes subscribe with ``raw=True``) and
 :meth:`SoloEvaluator.decode` turns the bytes into a message with the decoder the node
 injects (rclpy's ``deserialize_message``): a host's evaluator decodes each frame once, and
@@ -28,9 +40,13 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from tf_core.aged_filter import Receivers
 from tf_core.kernel import accelerations_fn
 from tf_core.params import Scenario
+from tf_core.radio import Delivery, Memory
 from tf_core.state import VehicleState
+
+Warn = Callable[[str], None]
 
 
 class CavError(RuntimeError):
@@ -81,6 +97,163 @@ def positions(ids_in_frame: np.ndarray, wanted: np.ndarray, step: int) -> np.nda
     return pos
 
 
+def check_radio(msg: Any, scenario: Scenario) -> None:
+    """Raise CavError when the frame's radio (beacons delivered or not) cannot be the
+    scenario's: a world on an imperfect radio delivers beacons at every step 0 (the join)
+    and a world on a perfect one never does."""
+    perfect = scenario.radio.perfect(scenario.strategy)
+    if perfect and len(msg.beacon_x):
+        raise CavError(f'the BeaconFrame of step {msg.step} delivers beacons (the world runs '
+                       'an imperfect V2V radio) but this vehicle\'s radio is perfect: world '
+                       'and vehicles must agree on the v2v_* parameters')
+    if not perfect and msg.step == 0 and not len(msg.beacon_x):
+        raise CavError('the BeaconFrame of step 0 delivers no beacons (the world runs a '
+                       'perfect V2V radio) but this vehicle\'s radio is imperfect: world and '
+                       'vehicles must agree on the v2v_* parameters')
+
+
+class AgedView:
+    """The commands of E vehicles on an imperfect radio, each from its own memory.
+
+    Args:
+        scenario: the scenario (strategy, road, radio, time step, vehicle classes).
+        vehicle_ids: the E vehicles (ascending).
+        warn: where a fault (a missed step, a stale or unexpected frame) is reported.
+
+    :meth:`commands` is called with every frame, re-sent ones included; the memory is
+    updated once per new step, and the commands of a step are cached.
+    """
+
+    def __init__(self, scenario: Scenario, vehicle_ids: np.ndarray,
+                 warn: Warn | None = None) -> None:
+        s = scenario
+        self.scenario, self.radio = s, s.radio
+        self.ids = np.asarray(vehicle_ids, dtype=np.int64)
+        l_long = max(length for length, _ in s.placement.classes)
+        self.receivers = Receivers(s.strategy, s.road, s.radio, s.measurement.time_step,
+                                   l_long)
+        self.reach = s.radio.reach(s.strategy)
+        self.warn = warn or (lambda text: None)
+        self.memory: Memory | None = None
+        self.rows = np.zeros(0, dtype=np.int64)  # the vehicles' positions in the frame
+        self.frame_ids = b''
+        self.step = -1               # the last step stored in the memory
+        self.own_x = np.zeros(0)     # the vehicles' x at that step, m
+        self.cache: dict[tuple[int, bytes], tuple[np.ndarray, np.ndarray]] = {}
+        self.latest: tuple[np.ndarray, np.ndarray] | None = None
+        self.updates = 0
+        self.missed = 0              # steps that never arrived
+        self.stale = 0               # frames of an earlier step than the memory's
+        self._warned: set[str] = set()
+
+    def _warn_once(self, kind: str, text: str) -> None:
+        if kind not in self._warned:
+            self._warned.add(kind)
+            self.warn(text + ' (warned once)')
+
+    def commands(self, msg: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(ax, ay) in m/s^2, (E,), of the vehicles answering frame ``msg``."""
+        key = (int(msg.step), msg.x.tobytes())
+        got = self.cache.get(key)
+        if got is not None:
+            return got
+        check_road(msg, self.scenario)
+        check_radio(msg, self.scenario)
+        state = frame_state(msg)
+        k = key[0]
+        ids = msg.vehicle_id.tobytes()
+        if self.memory is not None and ids != self.frame_ids:
+            self._warn_once('ids', f'step {k}: the frame\'s vehicles changed: the radio '
+                            'memory starts again')
+            self.memory = None
+        elif self.memory is not None and k <= self.step:
+            if k > 0:
+                # a frame of an earlier step, after a later one (answered late: not applied)
+                self.stale += 1
+                self._warn_once('stale', f'step {k}: a frame of an earlier step than the '
+                                f'last one ({self.step}): answered with the commands of '
+                                f'step {self.step}, the memory unchanged')
+                return self.latest
+            self._warn_once('restart', f'step 0 again after step {self.step}: a new run, '
+                            'the radio memory starts again')
+            self.memory = None
+        if self.memory is None:
+            self._start(state, k, ids)
+        elif k > self.step + 1:
+            self._missed(k)
+        self._store(msg, state, k)
+        result = self._evaluate(state, k)
+        if k == 0:
+            self.cache = {key: result}   # step 0 stays cached (startup repeats)
+        else:
+            self.cache = {c: r for c, r in self.cache.items() if c[0] in (0, self.step - 1)}
+            self.cache[key] = result
+        self.latest = result
+        return result
+
+    def _start(self, state: VehicleState, k: int, ids: bytes) -> None:
+        """A fresh memory for the frame's vehicles (the join of step 0, or a late one)."""
+        self.rows = positions(state.vehicle_id, self.ids, k)
+        self.memory = Memory(self.rows, state.n, self.radio)
+        self.frame_ids, self.cache, self.latest = ids, {}, None
+        if k > 0:
+            # joined late: nothing heard, nowhere recorded; the range rule then assumes it
+            # travelled the whole range since the hold window began (a stopped vehicle may
+            # be right ahead) until its own positions fill the window
+            self.missed += k
+            self._warn_once('late', f'joined the run at step {k} on an imperfect radio: no '
+                            'memory of the steps before (not the batch run any more)')
+            x0 = np.mod(state.x[self.rows] - self.reach, self.scenario.road.length)
+            for s in range(self.memory.anchor(k), k):
+                self.memory.record_own(s, x0)
+
+    def _missed(self, k: int) -> None:
+        """Steps step + 1 .. k - 1 never arrived: their own positions are taken as the last
+        known ones (x never decreases: the range rule stays on the safe side)."""
+        gap = k - self.step - 1
+        self.missed += gap
+        self._warn_once('gap', f'step {k}: {gap} step(s) after step {self.step} never '
+                        'arrived: going on with the radio memory as it is (a fault: not the '
+                        'batch run any more)')
+        for s in range(max(self.step + 1, self.memory.anchor(k)), k):
+            self.memory.record_own(s, self.own_x)
+
+    def _store(self, msg: Any, state: VehicleState, k: int) -> None:
+        """The beacons the frame delivers to the vehicles, and their own positions."""
+        n = state.n
+        if len(msg.beacon_x):
+            # writable copies: the compiled functions then see the batch engine's types (a
+            # read-only view would be compiled once more)
+            beacons = {name: np.array(getattr(msg, f'beacon_{name}'), dtype=np.float64)
+                       for name in ('x', 'y', 'vx', 'vy')}
+            packed = np.frombuffer(msg.delivered, dtype=np.uint8)
+            width = (n + 7) // 8
+            bad = [name for name, a in beacons.items() if a.size != n]
+            if bad or packed.size != n * width:
+                what = (f'beacon_{bad[0]} has {beacons[bad[0]].size} entries' if bad
+                        else f'delivered has {packed.size} bytes ({n * width} expected)')
+                raise CavError(f'malformed BeaconFrame at step {k}: {what} for {n} vehicles')
+            if msg.beacon_step > k:
+                raise CavError(f'malformed BeaconFrame at step {k}: beacons sent at step '
+                               f'{msg.beacon_step}, later than the frame')
+            # the rows of tf_core.radio.unpack_row, for all of the vehicles at once
+            mask = np.unpackbits(packed.reshape(n, width)[self.rows], axis=1,
+                                 count=n).astype(bool)
+            self.memory.receive(Delivery(sent=int(msg.beacon_step), mask=mask, **beacons),
+                                mask)
+        self.own_x = np.array(state.x[self.rows])
+        self.memory.record_own(k, self.own_x)
+        self.step = k
+        self.updates += 1
+
+    def _evaluate(self, state: VehicleState, k: int) -> tuple[np.ndarray, np.ndarray]:
+        own = {name: getattr(state, name)[self.rows] for name in ('x', 'y', 'vx', 'vy')}
+        sizes = (np.array(a) for a in (state.length, state.width, state.desired_speed))
+        fx, fy, _, _ = self.receivers.commands(self.memory, k, own, *sizes,
+                                               state.vehicle_id)
+        return fx, fy
+
+
 class _Decoding:
     """decode(raw): the frame of serialized bytes, decoded once per distinct bytes."""
 
@@ -105,39 +278,65 @@ class SoloEvaluator(_Decoding):
     """One vehicle's acceleration from a frame, computed for that vehicle alone.
 
     Args:
-        scenario: the scenario (strategy, road, time step).
+        scenario: the scenario (strategy, road, time step, radio).
         decode: serialized BeaconFrame -> message (for :meth:`decode`).
+        warn: where faults of an imperfect radio's memory are reported (a missed step).
+
+    On an imperfect radio each vehicle it answers for has its own :class:`AgedView` (its
+    memory), made at its first frame.
     """
 
     def __init__(self, scenario: Scenario,
-                 decode: Callable[[bytes], Any] | None = None) -> None:
+                 decode: Callable[[bytes], Any] | None = None,
+                 warn: Warn | None = None) -> None:
         super().__init__(decode)
         self.scenario = scenario
         self.time_step = scenario.measurement.time_step
         self.evaluate = accelerations_fn(scenario.strategy, scenario.road, self.time_step)
         self.evaluations = 0
+        self.aged: dict[int, AgedView] | None = (
+            None if scenario.radio.perfect(scenario.strategy) else {})
+        self.warn = warn
 
     def command(self, msg: Any, vehicle_id: int) -> tuple[float, float]:
         """(ax, ay) in m/s^2 of ``vehicle_id`` answering frame ``msg``."""
+        if self.aged is not None:
+            return self._aged_command(msg, vehicle_id)
         check_road(msg, self.scenario)
+        check_radio(msg, self.scenario)
         state = frame_state(msg)
         i = positions(state.vehicle_id, np.array([vehicle_id], dtype=np.int64), msg.step)
         cmd = self.evaluate(state, i)
         self.evaluations += 1
         return float(cmd.fx[0]), float(cmd.fy[0])
 
+    def _aged_command(self, msg: Any, vehicle_id: int) -> tuple[float, float]:
+        view = self.aged.get(vehicle_id)
+        if view is None:
+            view = self.aged[vehicle_id] = AgedView(
+                self.scenario, np.array([vehicle_id], dtype=np.int64), self.warn)
+        updates = view.updates
+        fx, fy = view.commands(msg)
+        self.evaluations += view.updates - updates
+        return float(fx[0]), float(fy[0])
+
 
 class SharedEvaluator(_Decoding):
     """The accelerations of a host's vehicles, one vectorised evaluation per frame.
 
     Args:
-        scenario: the scenario (strategy, road, time step).
+        scenario: the scenario (strategy, road, time step, radio).
         vehicle_ids: the ids of the host's vehicles.
         decode: serialized BeaconFrame -> message (for :meth:`decode`).
+        warn: where faults of an imperfect radio's memory are reported (a missed step).
+
+    On an imperfect radio the host's vehicles share one :class:`AgedView` (one memory, one
+    evaluation per new step).
     """
 
     def __init__(self, scenario: Scenario, vehicle_ids: Iterable[int],
-                 decode: Callable[[bytes], Any] | None = None) -> None:
+                 decode: Callable[[bytes], Any] | None = None,
+                 warn: Warn | None = None) -> None:
         super().__init__(decode)
         self.scenario = scenario
         self.time_step = scenario.measurement.time_step
@@ -148,6 +347,8 @@ class SharedEvaluator(_Decoding):
         self._ay: dict[int, float] = {}
         self.evaluations = 0
         self.hits = 0
+        self.aged = (None if scenario.radio.perfect(scenario.strategy)
+                     else AgedView(scenario, self.ids, warn))
 
     def command(self, msg: Any, vehicle_id: int) -> tuple[float, float]:
         """(ax, ay) in m/s^2 of ``vehicle_id`` answering frame ``msg``.
@@ -157,7 +358,10 @@ class SharedEvaluator(_Decoding):
         """
         key = (msg.step, msg.x.tobytes())
         if key != self._key:
-            self._evaluate(msg)
+            if self.aged is not None:
+                self._aged(msg)
+            else:
+                self._evaluate(msg)
             self._key = key
         else:
             self.hits += 1
@@ -167,8 +371,17 @@ class SharedEvaluator(_Decoding):
             raise CavError(f'vehicle_id={vehicle_id} is not one of this host\'s '
                            'vehicles') from None
 
+    def _aged(self, msg: Any) -> None:
+        updates = self.aged.updates
+        fx, fy = self.aged.commands(msg)
+        ids = self.ids.tolist()
+        self._ax = dict(zip(ids, fx.tolist()))
+        self._ay = dict(zip(ids, fy.tolist()))
+        self.evaluations += self.aged.updates - updates
+
     def _evaluate(self, msg: Any) -> None:
         check_road(msg, self.scenario)
+        check_radio(msg, self.scenario)
         state = frame_state(msg)
         idx = positions(state.vehicle_id, self.ids, msg.step)
         cmd = self.evaluate(state, idx)

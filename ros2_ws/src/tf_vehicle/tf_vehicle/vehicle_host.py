@@ -11,7 +11,9 @@ lean (``enable_rosout=False, start_parameter_services=False``, ~0.4 MB each inst
 With ``shared_evaluation`` (default) the CAV nodes of the host share one vectorised
 evaluation per frame (:class:`tf_vehicle.cav.SharedEvaluator`: bit-identical results, one
 kernel call instead of one per vehicle); each node still answers from its own
-callback with its own publisher. With ``use_sim_time:=true`` one /clock subscription of
+callback with its own publisher. On an imperfect V2V radio they share one memory of what
+the radio delivered to them (:class:`tf_vehicle.cav.AgedView`); without shared evaluation
+each CAV keeps its own. With ``use_sim_time:=true`` one /clock subscription of
 the host drives every CAV node's clock.
 
     ros2 run tf_vehicle vehicle_host --ros-args -p first_id:=0 -p count:=75
@@ -19,7 +21,8 @@ the host drives every CAV node's clock.
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     first_id (int), count (int): the vehicles first_id .. first_id + count - 1 [0, 0].
     vehicle_ids (int[]): an explicit list instead of first_id/count [[]].
-    scenario, family, safety, v2v_reliability: as the world's.
+    scenario, family, safety, v2v_reliability, v2v_range, v2v_loss, v2v_latency,
+        v2v_loss_model, v2v_burst, v2v_hold: as the world's.
     frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0].
     shared_evaluation (bool): one evaluation per frame for all of the host's CAVs [true].
     lean (bool): lean CAV nodes (no rosout, no parameter services) [true].
@@ -43,7 +46,7 @@ from rclpy.task import Future
 from rclpy.time_source import TimeSource
 
 from tf_common.node_params import UINT32_MAX, NodeParameterError, declare, declare_run, \
-    scenario_of
+    radio_text, scenario_of
 from tf_common.profile import Profile
 from tf_common.runtime import EXECUTORS, run_main
 
@@ -92,13 +95,16 @@ class VehicleHost(Node):
                                check=lambda v: v in EXECUTORS)
         self.ids = host_ids(first, count, listed)
         sc, _, _ = scenario_of(run)
-        self.evaluator = SharedEvaluator(sc, self.ids, decode_frame) if shared else None
+        warn = self.get_logger().warning
+        self.evaluator = (SharedEvaluator(sc, self.ids, decode_frame, warn) if shared
+                          else None)
         self.watch = RunWatch(self, self.done, timeout)
         t0 = time.monotonic()
         self.cavs: list[CavNode] = []
         for v in self.ids:
             self.cavs.append(CavNode(
-                cav_name(v), evaluator=self.evaluator or SoloEvaluator(sc, decode_frame),
+                cav_name(v),
+                evaluator=self.evaluator or SoloEvaluator(sc, decode_frame, warn),
                 done=self.done, profile=self.prof, watch=self.watch, context=self.context,
                 use_global_arguments=False, enable_rosout=not lean,
                 start_parameter_services=not lean,
@@ -109,7 +115,8 @@ class VehicleHost(Node):
             self.time_source.attach_clock(cav.get_clock())
         self.get_logger().info(
             f'{len(self.ids)} CAV nodes (ids {self.ids[0]}..{self.ids[-1]}, {sc.name}, '
-            f'{"shared" if shared else "per-vehicle"} evaluation, V2V {run.v2v_reliability}) in '
+            f'{"shared" if shared else "per-vehicle"} evaluation, V2V {run.v2v_reliability}, '
+            f'radio {radio_text(sc.radio, sc.strategy)}) in '
             f'{time.monotonic() - t0:.1f} s')
 
     def destroy_node(self) -> None:

@@ -24,6 +24,9 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     scenario (str), family (str), safety (str): the strategy, as the world's
         [nominal_nudging, paper, true].
     v2v_reliability (str): best_effort | reliable, as the world's [best_effort].
+    v2v_range, v2v_loss, v2v_latency, v2v_loss_model, v2v_burst, v2v_hold: the V2V radio,
+        as the world's [a perfect radio]. On an imperfect one the node keeps its memory of
+        the beacons the frames delivered to it (tf_vehicle.cav.AgedView).
     frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0]
         (the ``vehicle`` executable; a host declares it for all of its CAVs).
     executor (str): events | single [events] (the ``vehicle`` executable only).
@@ -151,7 +154,8 @@ class CavNode(Node):
             watch = RunWatch(self, self.done, declare_frame_timeout(self))
         self.watch = watch
         self.evaluator = (evaluator if evaluator is not None
-                          else SoloEvaluator(self.scenario, decode_frame))
+                          else SoloEvaluator(self.scenario, decode_frame,
+                                             warn=self.get_logger().warning))
         self.sender = (f'{self.get_fully_qualified_name()}@{socket.gethostname()}:'
                        f'{os.getpid()}')
         self._cmd = AccelCommand()

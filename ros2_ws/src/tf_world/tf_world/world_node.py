@@ -10,6 +10,15 @@ calls the engine's compiled strategy, :mod:`tf_core.kernel`, for itself from the
 snapshot), the same step and observers (SafetyMonitor, Recorder), so a distributed run
 reproduces the batch trajectories bit for bit.
 
+The V2V radio: with the default, perfect radio the frame of step k is the one snapshot every
+vehicle acts on. With an imperfect one (``v2v_*`` parameters: loss, latency or a range below
+Delta) the world runs the radio's channel (:class:`tf_core.radio.Channel`, seeded by the
+run's seed, as the batch engine's :class:`tf_core.engine.AgedStrategy`): the beacons of step
+k go on the air exactly once, when the frame of step k is first published, and the frame
+also carries the beacons delivered at step k and who received them (``beacon_*``,
+``delivered``; a re-sent or repeated frame carries the same). Each vehicle keeps its own
+memory of them (:mod:`tf_vehicle.cav`) and reads only its own entry of x, y, vx, vy.
+
 Lock-step policy (declared; counters in every WorldState):
 
 - Startup: the world waits (``startup_timeout_s``) for the WorldState readers it was told
@@ -55,6 +64,10 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
         to wait for before step 0; [''] = none [[metrics]].
     v2v_reliability (str): best_effort | reliable, QoS of beacons and commands
         [best_effort]; must match the vehicles'.
+    v2v_range (float, m; 0 = Delta), v2v_loss (float, [0, 1)), v2v_latency (int, steps),
+        v2v_loss_model (str: bernoulli | gilbert_elliott), v2v_burst (float, steps),
+        v2v_hold (int, steps; 0 = the default): the V2V radio (tf_core.params.Radio)
+        [0.0, 0.0, 0, bernoulli, 4.0, 0: a perfect radio]; must match the vehicles'.
     dump_npz (str): write the trajectories (x, y, vx, vy, fx, fy; arrays (K+1, n), row k =
         state at step k and the accelerations applied from it, as engine.run(record=True))
         to this .npz file at the end; '' = none [''].
@@ -84,12 +97,13 @@ from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent, WorldState
 
 from tf_core import engine
 from tf_core.params import ParameterError
+from tf_core.radio import Channel, pack
 from tf_core.safety import SafetyMonitor
 
 from tf_common import cdr, qos, topics
 from tf_common.arrays import f64, u8, u32
 from tf_common.node_params import NodeParameterError, accepted_after, declare, \
-    declare_run, scenario_of
+    declare_run, radio_text, scenario_of
 from tf_common.profile import Profile
 from tf_common.runtime import EXECUTORS, resolve, run_main
 from tf_common.status import EXIT_FAILURE, EXIT_OK
@@ -158,6 +172,11 @@ class WorldNode(Node):
         self.road = sc.road
         self.monitor = SafetyMonitor(self.road.length, self.road.width)
         self.monitor.observe(self.state)
+        # the radio's channel (None: a perfect radio, the frame is everyone's view)
+        self.channel = (None if sc.radio.perfect(sc.strategy)
+                        else Channel(sc.radio, sc.strategy, self.road, n, seed))
+        self.radio_text = radio_text(sc.radio, sc.strategy)
+        self.beacons_sent = -1       # the last step whose beacons went on the air
         self.lock = LockStep(self.state.vehicle_id, Policy(**policy))
         self.k = 0
         self.phase = 'readers'   # -> startup -> running -> finished | failed
@@ -195,7 +214,8 @@ class WorldNode(Node):
         readers = ', '.join(self.required_readers) or 'none'
         self.get_logger().info(
             f'{sc.name} ({run.family}, safety={run.safety}): n={n} seed={seed} '
-            f'K={self.steps} window={self.window}; V2V {run.v2v_reliability}; waiting for '
+            f'K={self.steps} window={self.window}; V2V {run.v2v_reliability}, radio '
+            f'{self.radio_text}; waiting for '
             f'the WorldState readers [{readers}] and {n} vehicles')
 
     # --- messages ------------------------------------------------------------------------
@@ -220,6 +240,7 @@ class WorldNode(Node):
         m.family, m.safety = self.family, self.scenario.strategy.safety
         m.steps, m.window = int(self.steps), int(self.window)
         m.detector_x = float(self.scenario.detector_x)
+        m.radio = self.radio_text
         return m
 
     def _publish_frame(self) -> None:
@@ -227,7 +248,25 @@ class WorldNode(Node):
         m.header.stamp = stamp(self.k, self.time_step_ns)
         m.step = self.k
         m.x, m.y, m.vx, m.vy = f64(s.x), f64(s.y), f64(s.vx), f64(s.vy)
+        if self.channel is not None and self.beacons_sent != self.k:
+            self._transmit(m)
         self.pub_frame.publish(m)
+
+    def _transmit(self, m: BeaconFrame) -> None:
+        """The beacons of step k on the air (once per step: a re-sent or repeated frame
+        carries the same delivery); the frame gets those delivered at step k."""
+        self.beacons_sent = self.k
+        d = self.channel.transmit(self.k, self.state)
+        if d is None:                # nothing due yet (the latency's first steps)
+            m.beacon_step = 0
+            none = np.empty(0)
+            m.beacon_x, m.beacon_y, m.beacon_vx, m.beacon_vy = (f64(none) for _ in range(4))
+            m.delivered = u8(np.empty(0))
+            return
+        m.beacon_step = int(d.sent)
+        m.beacon_x, m.beacon_y, m.beacon_vx, m.beacon_vy = f64(d.x), f64(d.y), f64(d.vx), \
+            f64(d.vy)
+        m.delivered = u8(pack(d.mask))
 
     def _publish_event(self, event: int, reason: str = '') -> None:
         m = RunEvent()
