@@ -36,6 +36,14 @@ families() {  # the preset families, as tf_core.params.family_names() lists them
     2>/dev/null || echo "see tf_core/presets/scenarios.yaml"
 }
 
+hold_risk() {  # tf_core.params.HOLD_RISK, the risk that sets the default hold H
+  local py=python3
+  [ -x "$ROOT/.venv/bin/python" ] && py="$ROOT/.venv/bin/python"
+  PYTHONPATH="$ROOT/ros2_ws/src/tf_core${PYTHONPATH:+:$PYTHONPATH}" "$py" -c \
+    'from tf_core.params import HOLD_RISK; print(f"{HOLD_RISK:g}")' 2>/dev/null \
+    || echo "tf_core.params.HOLD_RISK's"
+}
+
 usage() {
   cat <<EOF
 usage: scripts/launch_ring.sh [options]
@@ -65,6 +73,17 @@ host processes). Prints the FD point; the last line is exactly flow_veh_h=<value
   --no-markers          do not publish /trafficfluid/markers (RViz2/Foxglove)
   --markers-rate HZ     MarkerArray rate, Hz [5]
   --v2v-reliability R   best_effort | reliable, QoS of beacons and commands [best_effort]
+  V2V radio (defaults: a perfect radio, every beacon within Delta at once; the options of
+  python -m tf_core.run, given to the world and every vehicle):
+  --v2v-range M         beacons reach receivers within this ring distance, m [Delta]
+  --v2v-loss P          chance that a beacon is lost on a link, in [0, 1) [0]
+  --v2v-latency K       beacons are delivered K steps after sending [0]
+  --v2v-loss-model M    bernoulli (independent losses) | gilbert_elliott (bursts)
+                        [bernoulli]
+  --v2v-burst B         mean loss burst of gilbert_elliott, steps [4]
+  --v2v-hold H          assumption H of docs/safety.md: a sender in range for H sending
+                        steps is heard at least once [1 without loss, else from a
+                        $(hold_risk) risk]
   --executor E          events | single, executor of every node [events]
   --no-shared-evaluation  each CAV computes itself even inside a host
   --profile             world and hosts log where the time goes (profile {json} lines)
@@ -95,7 +114,7 @@ VEHICLES=150 SCENARIO=nominal_nudging FAMILY=paper STEPS=0 WINDOW=0 SEED=1 PROCE
 DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" SAFETY=filter QUIET=0
 RECORD="" STORAGE=mcap MARKERS=1 MARKERS_RATE=5
 V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
-EXTRA_VEHICLES=() WORLD_PARAMS=() STATE_READERS=(metrics)
+EXTRA_VEHICLES=() WORLD_PARAMS=() STATE_READERS=(metrics) RADIO=()
 while [ $# -gt 0 ]; do
   opt=$1
   case "$opt" in
@@ -109,7 +128,8 @@ while [ $# -gt 0 ]; do
   case "${opt%%=*}" in
     --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\
     --result|--log-dir|--dump-npz|--safety|--v2v-reliability|--executor|--extra-vehicle|\
-    --world-param|--startup-timeout|--record|--storage|--markers-rate|--state-reader) ;;
+    --world-param|--startup-timeout|--record|--storage|--markers-rate|--state-reader|\
+    --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold) ;;
     *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
   val=""
@@ -141,6 +161,11 @@ while [ $# -gt 0 ]; do
     --storage) STORAGE=$val ;;
     --markers-rate) MARKERS_RATE=$val ;;
     --state-reader) STATE_READERS+=("$val") ;;
+    # the radio: node parameters v2v_*, checked by the nodes (one-line error, exit 2)
+    --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold)
+      [ -n "$val" ] || die_usage "$opt needs a value"
+      p=${opt#--}
+      RADIO+=(-p "${p//-/_}:=$val") ;;
     *) die_usage "unknown option '$opt'" ;;
   esac
 done
@@ -328,9 +353,10 @@ fail() {  # a node failed: report, stop everything, exit 1
 # vehicles give up without frames only after the world's own startup timeout
 FRAME_TIMEOUT=$((STARTUP_TIMEOUT + 60))
 COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety:=$SAFETY"
-        -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR")
+        -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR" "${RADIO[@]}")
 log "n=$VEHICLES $SCENARIO ($FAMILY, safety=$SAFETY) K=$STEPS seed=$SEED over" \
     "$PROCESSES vehicle process(es), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOG_DIR"
+[ ${#RADIO[@]} -gt 0 ] && log "V2V radio: ${RADIO[*]}"
 
 if [ -n "$RECORD" ]; then
   # a required WorldState reader (by name): the bag then holds every step from 0

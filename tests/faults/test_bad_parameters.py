@@ -35,6 +35,21 @@ CASES = [
     ('tf_world', 'world', ['fallback:=stop'], "fallback='stop' is invalid: accepted range is "
                                               'one of brake, coast'),
     ('tf_world', 'world', ['startup_timeout_s:=0'], 'startup_timeout_s=0 is invalid'),
+    ('tf_world', 'world', ['v2v_loss:=1.0'], 'v2v_loss=1.0 is invalid: accepted range is '
+                                             '[0, 1)'),
+    ('tf_world', 'world', ['v2v_range:=-5.0'], 'v2v_range=-5.0 is invalid: accepted range is '
+                                               'a ring distance > 0 m, or 0 = Delta'),
+    ('tf_world', 'world', ['v2v_latency:=1.5'], 'v2v_latency=1.5 is invalid: accepted range '
+                                                'is an integer >= 0 (steps)'),
+    ('tf_world', 'world', ['v2v_loss_model:=bursty'], "v2v_loss_model='bursty' is invalid: "
+                                                      'accepted range is one of bernoulli, '
+                                                      'gilbert_elliott'),
+    ('tf_world', 'world', ['v2v_burst:=0.5'], 'v2v_burst=0.5 is invalid: accepted range is '
+                                              '>= 1 (steps)'),
+    ('tf_world', 'world', ['v2v_hold:=-1'], 'v2v_hold=-1 is invalid: accepted range is an '
+                                            'integer >= 1 (steps), or 0 = the default'),
+    ('tf_world', 'world', ['safety:=layer', 'v2v_loss:=0.1'],
+     "safety='layer' is invalid: accepted range is none or filter with an imperfect radio"),
     ('tf_vehicle', 'vehicle', [], 'parameter vehicle_id is required: give it with --ros-args '
                                   '-p vehicle_id:=VALUE (an integer in [0, 4294967295])'),
     ('tf_vehicle', 'vehicle', ['vehicle_id:=-1'], 'vehicle_id=-1 is invalid: accepted range '
@@ -45,6 +60,12 @@ CASES = [
                                                            'accepted range is distinct ids'),
     ('tf_vehicle', 'vehicle_host', ['count:=3', 'scenario:=nope'], "scenario='nope' is "
                                                                    'invalid'),
+    ('tf_vehicle', 'vehicle_host', ['count:=3', 'v2v_latency:=-1'], 'v2v_latency=-1 is '
+                                                                    'invalid: accepted range '
+                                                                    'is an integer >= 0'),
+    ('tf_vehicle', 'vehicle', ['vehicle_id:=1', 'v2v_loss:=-0.1'], 'v2v_loss=-0.1 is '
+                                                                   'invalid: accepted range '
+                                                                   'is [0, 1)'),
     ('tf_metrics', 'metrics', ['publish_every:=0'], 'publish_every=0 is invalid: accepted '
                                                     'range is an integer >= 1'),
     ('tf_metrics', 'metrics', ['result:=/nonexistent/dir/r.csv'],
@@ -78,6 +99,9 @@ LAUNCH_CASES = [
                                                     'range is [1, '),
     (['--scenario', 'nope', '--processes', '1'], 1, "scenario='nope' is invalid: accepted "
                                                     'are '),
+    (['--v2v-loss', '1.5', '--processes', '1'], 1, 'v2v_loss=1.5 is invalid: accepted range '
+                                                   'is [0, 1)'),
+    (['--v2v-loss', ''], 2, '--v2v-loss needs a value'),
 ]
 
 
