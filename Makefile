@@ -5,13 +5,15 @@ PY := python
 SEEDS ?= 1 2
 JOBS ?= $(shell nproc)
 
-.PHONY: setup run safety ablation baseline quick test bench help
+.PHONY: setup run safety radio ablation baseline quick test bench help
 
 help:
 	@echo "make run      - the main job: the four FDs as the authors ran them, with the safety"
 	@echo "                filter (results/), and the comparisons in results/*/"
 	@echo "make safety   - what safety costs: each strategy (the text, the authors' code, the"
 	@echo "                safety-aware one) with safety none / layer / filter (results/safety/)"
+	@echo "make radio    - what an imperfect V2V radio costs: loss, latency, range and the worst"
+	@echo "                combination, nominal FD with the filter (results/radio/)"
 	@echo "make ablation - which differences of the authors' code carry the published FDs"
 	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
@@ -32,6 +34,9 @@ run: setup
 safety: setup
 	@$(ENV) && $(PY) -m tf_core.safety_table --seeds 1 --jobs $(JOBS) --out results/safety
 
+radio: setup
+	@$(ENV) && $(PY) -m tf_core.radio_study --seeds 1 --jobs $(JOBS) --out results/radio
+
 ablation: setup
 	@$(ENV) && $(PY) -m tf_core.ablation --seeds 1 --jobs $(JOBS) --out results/ablation
 	@$(ENV) && $(PY) -m tf_core.experiment --family authors2019-widened_width_text \
@@ -46,6 +51,7 @@ test: setup
 	@$(ENV) && bash scripts/run_tests.sh
 
 bench: setup
+	@$(ENV) && $(PY) benchmarks/bench_radio.py
 	@$(ENV) && $(PY) benchmarks/bench_engine.py
 
 baseline: setup

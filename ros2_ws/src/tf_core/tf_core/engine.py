@@ -256,6 +256,8 @@ def main() -> int:
     from .params import load_scenario
     start = time.perf_counter()
     run(load_scenario('nominal_nudging'), 20, seed=1, steps=2)
+    run(load_scenario('nominal_nudging', radio={'loss': 0.5, 'latency': 1}), 20, seed=1,
+        steps=2)                                    # the radio's kernels too
     print(f'[setup] compiled kernels ready ({time.perf_counter() - start:.1f} s)')
     return 0
 

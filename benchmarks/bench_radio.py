@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Benchmark of the V2V radio (not a test): what an imperfect radio costs per step.
+
+For nominal_nudging of the authors2019 family on the 1 km ring, n = 50, 150, 300 and 450,
+one process, one thread, it times the pieces of one step of the batch engine on an
+imperfect radio (loss 0.3, latency 1, range Delta): the channel (the draws and the range
+cut of every ordered pair), the receivers' memory (storing the delivery), the per-receiver
+evaluation (each vehicle's view of its memory, the strategy, the aged filter), and the
+same step on a perfect radio. It prints the bytes one frame carries for all receivers:
+the beacons (one BeaconFrame, as with a perfect radio) and the packed reception mask
+(n^2 / 8 bytes). Each figure is the mean over ``--steps`` steps after a warm-up (best of
+``--repeats``). The last line is ``radio_vehicle_steps_per_s_n450=<value>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from tf_core import engine
+from tf_core.kernel import accelerations_fn
+from tf_core.params import load_scenario
+from tf_core.radio import pack
+
+FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
+BEACON_BYTES = 7 * 8 + 4        # x, y, vx, vy, length, width, desired_speed + the id
+
+
+def measure(n: int, steps: int) -> dict[str, float]:
+    """Mean seconds per step of each piece, for n vehicles."""
+    sc = load_scenario(SCENARIO, FAMILY, radio={'loss': 0.3, 'latency': 1})
+    perfect = load_scenario(SCENARIO, FAMILY)
+    state = engine.run(perfect, n, 1, steps=200, record=True)     # a flowing state
+    traj = state.trajectory
+    s0 = engine.init(perfect, n, 1)
+    state = s0.replace(**{k: traj[k][-1] for k in ('x', 'y', 'vx', 'vy')})
+    ag = engine.AgedStrategy(sc, n, 1)
+    fn = accelerations_fn(perfect.strategy, perfect.road, perfect.measurement.time_step)
+    times = {'channel': 0.0, 'memory': 0.0, 'receivers': 0.0, 'perfect': 0.0}
+    packed = 0
+    for k in range(steps + 20):
+        t0 = time.perf_counter()
+        delivery = ag.channel.transmit(k, state)
+        t1 = time.perf_counter()
+        if delivery is not None:
+            ag.memory.receive(delivery, delivery.mask)
+            packed = pack(delivery.mask).size
+        ag.memory.record_own(k, state.x)
+        t2 = time.perf_counter()
+        own = {name: getattr(state, name) for name in ('x', 'y', 'vx', 'vy')}
+        fx, fy, _, _ = ag.receivers.commands(ag.memory, k, own, state.length, state.width,
+                                             state.desired_speed, state.vehicle_id,
+                                             np.argsort(state.x, kind='stable'))
+        t3 = time.perf_counter()
+        fn(state)
+        t4 = time.perf_counter()
+        if k >= 20:
+            for name, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+                times[name] += dt / steps
+        state = engine.step(state, engine.applied(fx, fy), sc)
+    times['mask_bytes'] = packed
+    return times
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--steps', type=int, default=100, help='timed steps [%(default)s]')
+    ap.add_argument('--repeats', type=int, default=3, help='best of [%(default)s]')
+    args = ap.parse_args()
+    print(f'load average {os.getloadavg()[0]:.2f}; {SCENARIO} ({FAMILY}), loss 0.3, '
+          f'latency 1, range Delta; ms per step (best of {args.repeats})')
+    print(f'{"n":>5} {"channel":>8} {"memory":>8} {"receivers":>10} {"perfect":>8} '
+          f'{"veh-steps/s":>12} {"frame B":>9} {"mask B":>8}')
+    rate = 0.0
+    for n in (50, 150, 300, 450):
+        runs = [measure(n, args.steps) for _ in range(args.repeats)]
+        best = {k: min(r[k] for r in runs) for k in runs[0]}
+        total = best['channel'] + best['memory'] + best['receivers']
+        rate = n / total
+        print(f'{n:>5} {1e3 * best["channel"]:>8.2f} {1e3 * best["memory"]:>8.2f} '
+              f'{1e3 * best["receivers"]:>10.2f} {1e3 * best["perfect"]:>8.2f} '
+              f'{rate:>12.0f} {n * BEACON_BYTES:>9} {int(best["mask_bytes"]):>8}')
+    print(f'load average {os.getloadavg()[0]:.2f}')
+    print(f'radio_vehicle_steps_per_s_n450={rate:.0f}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
