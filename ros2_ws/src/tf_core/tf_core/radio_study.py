@@ -159,8 +159,11 @@ def plot(fds: dict[str, list[dict]], path: str) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     axes[0].set_ylabel('flow (veh/h)')
+    rows = [r for slug in fds for r in fds[slug]]
+    crashes = sum(r['crashes'] for r in rows)
+    exits = sum(r['road_exits'] for r in rows)
     fig.suptitle(f'{SCENARIO} ({FAMILY}, safety filter): what an imperfect radio costs; '
-                 'zero crashes and road exits in every run')
+                 f'{len(rows)} runs, {crashes} crashes, {exits} road exits')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
