@@ -149,12 +149,16 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
             elif y_right:
                 lo_y = max(lo_y, wall_dn)
             else:
-                # nothing shown: freeze towards j's possible sides; brake if j may be ahead
+                # nothing shown: freeze towards j's possible sides, and brake by the backup
+                # if the pair may be L now with the ego behind (braking keeps it L)
                 if not drift + spread < ye_lo:
                     freeze_left = True
                 if not drift - spread > ye_hi:
                     freeze_right = True
-                if not behind:
+                g = hj - 1                # the beacon's age: j's largest position and speed now
+                x_now = d0 + g * t * vj + 0.5 * a * t * t * g * g
+                if (x_now - half >= -CHECK_TOL and d_e <= x_now - half + CHECK_TOL
+                        + _stopping_distance(vj + g * a * t, b, t)):
                     hi_x = lo_x
                 fallbacks += 1
     if freeze_left:
