@@ -7,9 +7,11 @@ For every setting of :data:`SETTINGS` it runs the FD sweep of :mod:`tf_core.expe
 unless ``--rerun``) and writes into OUT:
 
 * ``radio.csv``: per setting the capacity, its ratio to the perfect radio's and to the
-  published capacity, the critical density, and the safety counts over every run: crashes,
-  road exits, pairs of the true state neither longitudinally nor laterally safe (the
-  invariant, checked on the world's state), and the cases where the filter froze;
+  published capacity, the whole FD's flow against the perfect radio's (the sum of the
+  flows over the densities both ran), the critical density, and the safety counts over
+  every run: crashes, road exits, pairs of the true state neither longitudinally nor
+  laterally safe (the invariant, checked on the world's state), blind pairs (assumption H
+  failed) and the cases where the filter froze;
 * ``radio.md``: the same as a Markdown table;
 * ``radio_fd.png``: the FDs, one panel per factor, the perfect radio in each.
 """
@@ -40,7 +42,8 @@ SETTINGS: tuple[tuple[str, str, Radio], ...] = (
     ('worst', 'range', Radio(loss=0.5, latency=2, range_m=50.0)),
 )
 COLUMNS = ('setting', 'radio', 'loss', 'latency', 'range_m', 'hold_steps', 'capacity_veh_h',
-           'capacity_vs_perfect_pct', 'capacity_vs_published_pct', 'critical_density_veh_km',
+           'capacity_vs_perfect_pct', 'fd_flow_vs_perfect_pct', 'capacity_vs_published_pct',
+           'critical_density_veh_km',
            'runs', 'seeds', 'crashes', 'road_exits', 'unsafe_pairs', 'blind_pairs',
            'fallbacks', 'filter_changed_share')
 
@@ -92,17 +95,21 @@ def summary(out: str) -> tuple[list[dict], dict[str, list[dict]]]:
     published = max(f for _, f in ref) if ref else None
     strategy = load_scenario(SCENARIO, FAMILY).strategy
     fds = {slug: read_rows(os.path.join(out, slug, 'fd.csv')) for slug, _, _ in SETTINGS}
-    perfect = max(_flows(fds['perfect']).values())
+    base = _flows(fds['perfect'])
+    perfect = max(base.values())
     table = []
     for slug, _, radio in SETTINGS:
         rows = fds[slug]
         flows = _flows(rows)
         cap = max(flows.values())
+        common = [d for d in flows if d in base]
+        whole = sum(flows[d] for d in common) / sum(base[d] for d in common)
         table.append({
             'setting': slug, 'radio': experiment.radio_label(radio), 'loss': radio.loss,
             'latency': radio.latency, 'range_m': radio.reach(strategy),
             'hold_steps': radio.hold_steps, 'capacity_veh_h': round(cap),
             'capacity_vs_perfect_pct': round(100.0 * (cap / perfect - 1.0), 1),
+            'fd_flow_vs_perfect_pct': round(100.0 * (whole - 1.0), 1),
             'capacity_vs_published_pct': (round(100.0 * (cap / published - 1.0), 1)
                                           if published else ''),
             'critical_density_veh_km': max(flows, key=flows.get), 'runs': len(rows),
@@ -119,11 +126,13 @@ def summary(out: str) -> tuple[list[dict], dict[str, list[dict]]]:
 
 def markdown(table: list[dict]) -> str:
     """The table as Markdown."""
-    head = ('| radio | hold H | capacity (veh/h) | vs perfect | vs published | crit. density '
-            '| runs | crashes | road exits | unsafe pairs | blind pairs | froze | changed |\n'
-            '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n')
+    head = ('| radio | hold H | capacity (veh/h) | vs perfect | whole FD vs perfect | vs '
+            'published | crit. density | runs | crashes | road exits | unsafe pairs | blind '
+            'pairs | froze | changed |\n'
+            '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n')
     lines = [f'| {r["radio"]} | {r["hold_steps"]} | {r["capacity_veh_h"]} | '
-             f'{r["capacity_vs_perfect_pct"]:+.1f} % | {r["capacity_vs_published_pct"]:+.1f} % '
+             f'{r["capacity_vs_perfect_pct"]:+.1f} % | {r["fd_flow_vs_perfect_pct"]:+.1f} % | '
+             f'{r["capacity_vs_published_pct"]:+.1f} % '
              f'| {r["critical_density_veh_km"]:.0f} | {r["runs"]} | {r["crashes"]} | '
              f'{r["road_exits"]} | {r["unsafe_pairs"]} | {r["blind_pairs"]} | '
              f'{r["fallbacks"]} | '
