@@ -41,6 +41,7 @@ from .kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, _add_wall, \
     _filter_reach, _stopping_distance, _wall_limit, coefficients, strategy_kernel
 from .neighbours import _resort_ring
 from .params import Radio, Road, Strategy
+from .radio import entry_valid
 from .safety_filter import CHANGE_TOL, CHECK_TOL
 
 
@@ -176,18 +177,20 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
 
 
 @numba.njit(**JIT)
-def receivers_kernel(mx, my, mvx, mvy, msent, length, width, vd, vid, ego, ox, oy, ovx, ovy,
-                     k, anchor, obstacle, l_long, filt, f, o, road_length, road_width, t,
-                     start, nominal_x, nominal_y):
+def receivers_kernel(mx, my, mvx, mvy, msent, mown, length, width, vd, vid, ego, ox, oy,
+                     ovx, ovy, k, latency, anchor, range_m, obstacle, l_long, filt, f, o,
+                     road_length, road_width, t, start, nominal_x, nominal_y):
     """The commands of E receivers, each from its own memory.
 
     Args:
         mx, my, mvx, mvy: (E, n) each receiver's last beacon of each vehicle, m and m/s.
-        msent: (E, n) int, the step each was sent (< ``anchor``: not used).
+        msent: (E, n) int, the step each was sent; mown: (E, n) the receiver's x then, m
+            (which entries are used: :func:`tf_core.radio.entry_valid`).
         length, width, vd, vid: (n,) the vehicles' sizes, desired speeds and ids.
         ego: (E,) the receivers' positions in the frame.
         ox, oy, ovx, ovy: (E,) the receivers' own states at step k.
-        k: the step. anchor: the hold window's first sending step.
+        k: the step. latency: K, steps. anchor: the hold window's first sending step.
+        range_m: the range, m.
         obstacle: (E,) m, the range rule's distance ahead of each receiver (inf: none).
         l_long: m, the longest vehicle class. filt: apply :func:`aged_filter`.
         f, o: the strategy's coefficients and options (safety filter off: the nominal
@@ -207,7 +210,9 @@ def receivers_kernel(mx, my, mvx, mvy, msent, length, width, vd, vid, ego, ox, o
         m = 0
         for j in range(n):
             in_view[j] = -1
-            if j == i or msent[r, j] >= anchor:
+            if j == i or entry_valid(msent[r, j], mx[r, j], mvx[r, j], mown[r, j], ox[r],
+                                     ovx[r], k, latency, anchor, range_m, road_length,
+                                     f[UX_MAX], -f[UX_MIN], t):
                 idx[m] = j
                 in_view[j] = m
                 m += 1
@@ -254,12 +259,14 @@ def receivers_kernel(mx, my, mvx, mvy, msent, length, width, vd, vid, ego, ox, o
 
 
 @numba.njit(**JIT)
-def blind_pairs(x, vx, length, msent, anchor, order, rank, road_length, b, a, t):
+def blind_pairs(x, vx, length, mx, mvx, msent, mown, k, latency, anchor, range_m, order,
+                rank, road_length, b, a, t):
     """Pairs of the true state that are not longitudinally safe while one of the two holds
     no valid beacon of the other (assumption H of docs/safety.md fails for them).
 
-    Args: the true x, vx, length (n,); msent (n, n), the memory of every receiver; the
-    hold window's first sending step; the true ring order; L, m; b, a: -u_x^b-, u_x^b+,
+    Args: the true x, vx, length (n,); mx, mvx, msent, mown (n, n), the memory of every
+    receiver (:class:`tf_core.radio.Memory`); the step, the latency, the hold window's
+    first sending step, the range (m); the true ring order; L, m; b, a: -u_x^b-, u_x^b+,
     m/s^2; T, s.
     """
     n = x.size
@@ -275,7 +282,12 @@ def blind_pairs(x, vx, length, msent, anchor, order, rank, road_length, b, a, t)
                 break
             gap = d - 0.5 * (length[i] + length[j]) - EDGE_MARGIN
             safe = gap >= -CHECK_TOL and d_i <= gap + _stopping_distance(vx[j], b, t) + CHECK_TOL
-            if not safe and (msent[i, j] < anchor or msent[j, i] < anchor):
+            if not safe and not (
+                    entry_valid(msent[i, j], mx[i, j], mvx[i, j], mown[i, j], x[i], vx[i],
+                                k, latency, anchor, range_m, road_length, a, b, t)
+                    and entry_valid(msent[j, i], mx[j, i], mvx[j, i], mown[j, i], x[j],
+                                    vx[j], k, latency, anchor, range_m, road_length, a, b,
+                                    t)):
                 count += 1
     return count
 
@@ -319,10 +331,11 @@ class Receivers:
         if start is None:
             start = np.argsort(memory.x[0], kind='stable')
         return receivers_kernel(
-            memory.x, memory.y, memory.vx, memory.vy, memory.sent, length, width,
-            desired_speed, vehicle_id, memory.receivers,
+            memory.x, memory.y, memory.vx, memory.vy, memory.sent, memory.own_then, length,
+            width, desired_speed, vehicle_id, memory.receivers,
             *(np.ascontiguousarray(own[name], dtype=f64) for name in ('x', 'y', 'vx', 'vy')),
-            k, memory.anchor(k), np.ascontiguousarray(obstacle, dtype=f64), self.l_long,
+            k, memory.latency, memory.anchor(k), self.range_m,
+            np.ascontiguousarray(obstacle, dtype=f64), self.l_long,
             self.filt, self.floats, self.options, road.length, road.width, self.time_step,
             np.ascontiguousarray(start, dtype=np.int64),
             *(np.ascontiguousarray(a, dtype=f64) for a in (nominal or (np.empty(0),) * 2)))

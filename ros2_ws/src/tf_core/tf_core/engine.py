@@ -152,8 +152,10 @@ class AgedStrategy:
             state.vehicle_id, (ring if ring is not None else RingOrder.of(state.x)).order)
         self.fallbacks += int(fallbacks.sum())
         ring = ring if ring is not None else RingOrder.of(state.x)
-        self.blind_pairs += blind_pairs(state.x, state.vx, state.length, self.memory.sent,
-                                        self.memory.anchor(k), ring.order, ring.rank,
+        m = self.memory
+        self.blind_pairs += blind_pairs(state.x, state.vx, state.length, m.x, m.vx, m.sent,
+                                        m.own_then, k, m.latency, m.anchor(k),
+                                        self.channel.range_m, ring.order, ring.rank,
                                         self.channel.road_length, *self._limits)
         self.k += 1
         return Commands(fx=fx, fy=fy, changed=changed,

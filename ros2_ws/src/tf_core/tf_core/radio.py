@@ -13,8 +13,9 @@ surroundings (docs/safety.md, "The radio").
 A receiver's memory (:class:`Memory`) keeps, per sender, the last beacon it received and
 the step it was sent (its age is the difference to now), and its own positions since the
 hold window began (for the range rule of :mod:`tf_core.aged_filter`). An entry older than
-the hold window (``Radio.hold_steps`` sending steps) is not used: under assumption H the
-sender was out of range at some step of the window, and the range rule covers it.
+the hold window (``Radio.hold_steps`` sending steps) is used only while its sender cannot
+have left the range since (:func:`entry_valid`); otherwise, under assumption H, the sender
+was out of range at some step of the window, and the range rule covers it.
 
 The cost per step is one frame for all receivers plus one bit per (receiver, sender): the
 receptions travel as a packed bit mask (:func:`pack`, :func:`unpack_row`), n^2 / 8 bytes.
@@ -134,20 +135,55 @@ def unpack_row(packed: np.ndarray, n: int, row: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _store(sent, mx, my, mvx, mvy, mask, step, x, y, vx, vy):
-    """Memory.receive: the beacons of ``step`` where ``mask`` is set and newer."""
+def _store(sent, mx, my, mvx, mvy, mown, mask, step, x, y, vx, vy, receivers):
+    """Memory.receive: the beacons of ``step`` where ``mask`` is set and newer, with the
+    receiver's own position at that step (its own beacon of the same delivery)."""
     for r in range(mask.shape[0]):
         for j in range(mask.shape[1]):
             if mask[r, j] and step > sent[r, j]:
                 sent[r, j] = step
                 mx[r, j], my[r, j], mvx[r, j], mvy[r, j] = x[j], y[j], vx[j], vy[j]
+                mown[r, j] = x[receivers[r]]
+
+
+@numba.njit(cache=True, nogil=True)
+def entry_valid(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency, anchor,
+                range_m, road_length, a, b, t):
+    """Whether a receiver may use its last beacon of a sender at step k.
+
+    It may when the beacon was sent within the hold window (``sent >= anchor``), or when
+    the sender cannot have left the range at any sending step since: then a beacon not
+    received was lost, not out of range, and the sender's worst case from its beacon is
+    still the bound to keep (assumption H is not needed for it).
+
+    Args: the beacon's sending step, x (m) and v_x (m/s); the receiver's x then and now
+    (m) and its v_x now (m/s); the step k, the latency K, the window's anchor step; the
+    range, m; L, m; u_x^b+ and -u_x^b-, m/s^2; T, s.
+    """
+    if sent < 0:
+        return False
+    if sent >= anchor:
+        return True
+    if 2.0 * range_m >= road_length:
+        return True                # every vehicle is within range of every other
+    d = (beacon_x - own_then) % road_length
+    if d >= 0.5 * road_length:
+        d -= road_length           # the sender's signed ring distance at its sending step
+    tau = (k - latency - sent) * t                # to the newest sending step
+    if (k - sent) * t * (own_vx + 0.5 * b * (k - sent) * t) >= 0.5 * road_length:
+        return False               # the receiver may have gone round: its advance unknown
+    ahead = tau * beacon_vx + 0.5 * a * tau * tau  # the sender's largest advance
+    back = (own_now - own_then) % road_length     # the receiver's own advance (>= 0)
+    return d + ahead <= range_m and d - back >= -range_m
 
 
 class Memory:
     """What the radio of each of E receivers delivered: per sender, its last beacon.
 
     Arrays (E, n) in the frame's order: ``x, y, vx, vy`` (the beacon), ``sent`` (its step;
-    -1: never received). A receiver's own column is never used (it knows its own state).
+    -1: never received), ``own_then`` (the receiver's x at that step). A receiver's own
+    column is never used (it knows its own state). Which entries are used:
+    :func:`entry_valid`.
 
     Args:
         receivers: (E,) the receivers' positions in the frame.
@@ -161,6 +197,7 @@ class Memory:
         self.latency, self.hold = radio.latency, radio.hold_steps
         self.sent = np.full((e, n), -1, dtype=np.int64)
         self.x, self.y, self.vx, self.vy = (np.zeros((e, n)) for _ in range(4))
+        self.own_then = np.zeros((e, n))    # the receiver's x when each beacon was sent
         self._own_x: dict[int, np.ndarray] = {}
 
     def anchor(self, k: int) -> int:
@@ -170,8 +207,8 @@ class Memory:
     def receive(self, delivery: Delivery, mask: np.ndarray) -> None:
         """Store the beacons that ``mask`` ((E, n) bool) says each receiver got."""
         d = delivery
-        _store(self.sent, self.x, self.y, self.vx, self.vy, np.ascontiguousarray(mask),
-               d.sent, d.x, d.y, d.vx, d.vy)
+        _store(self.sent, self.x, self.y, self.vx, self.vy, self.own_then,
+               np.ascontiguousarray(mask), d.sent, d.x, d.y, d.vx, d.vy, self.receivers)
 
     def record_own(self, k: int, own_x: np.ndarray) -> None:
         """The receivers' own positions at step k ((E,), m); forgets those before the
