@@ -238,3 +238,25 @@ def test_random_commands_through_the_aged_filter_never_overlap(seed, n, loss, la
         state = engine.step(state, cmd, sc)
         monitor.observe(state)
     assert (monitor.crashes, monitor.road_exits) == (0, 0)
+
+
+def test_an_old_beacon_stays_usable_while_its_sender_cannot_have_left_the_range():
+    from tf_core.radio import entry_valid
+    L, R, a, b, t = 1000.0, 100.0, 2.0, 4.5, 0.2
+
+    def valid(sent, x, vx, own_then, own_now, own_vx=20.0, k=50, latency=0, anchor=40):
+        return entry_valid(sent, x, vx, own_then, own_now, own_vx, k, latency, anchor, R, L,
+                           a, b, t)
+
+    assert not valid(-1, 0.0, 0.0, 0.0, 0.0)                     # never heard
+    assert valid(45, 900.0, 30.0, 0.0, 0.0)                      # inside the window
+    # 10 steps old (5 before the window), 10 m ahead at 20 m/s: 2 s, at most 44 m on
+    assert valid(30, 510.0, 20.0, 500.0, 530.0, k=40, anchor=35)
+    # 90 m ahead at 30 m/s: it may have left the range ahead
+    assert not valid(30, 590.0, 30.0, 500.0, 530.0, k=40, anchor=35)
+    # the receiver drove 120 m away from a sender just behind it: it may have left behind
+    assert not valid(30, 495.0, 0.0, 500.0, 620.0, k=40, anchor=35)
+    # so old that the receiver may have gone round the ring: its advance is unknown
+    assert not valid(0, 501.0, 0.0, 500.0, 500.0, own_vx=30.0, k=5000, anchor=4990)
+    # a range of half the ring covers every vehicle
+    assert entry_valid(0, 0.0, 0.0, 0.0, 0.0, 0.0, 9, 0, 5, 500.0, L, a, b, t)
