@@ -38,18 +38,12 @@ import numpy as np
 
 from .bounds import EDGE_MARGIN
 from .kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, _add_wall, \
-    _filter_reach, _stopping_distance, _wall_limit, coefficients, strategy_kernel
-from .neighbours import _resort_ring
+    _filter_reach, _stopping_distance, _wall_limit, coefficients, filter_clip, \
+    strategy_kernel
+from .neighbours import _resort_ring, signed_ring_offset
 from .params import Radio, Road, Strategy
 from .radio import entry_valid
-from .safety_filter import CHANGE_TOL, CHECK_TOL
-
-
-@numba.njit(**JIT)
-def _signed(a, road_length):
-    """a as a ring offset in [-L/2, L/2), m."""
-    d = a % road_length
-    return d - road_length if d >= 0.5 * road_length else d
+from .safety_filter import CHECK_TOL
 
 
 @numba.njit(**JIT)
@@ -116,7 +110,7 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
             j = order[q % m]
             hj = h[j]
             vj = bvx[j]
-            d0 = _signed(bx[j] - xe, road_length)
+            d0 = signed_ring_offset(bx[j] - xe, road_length)
             half = 0.5 * (le + bl[j]) + EDGE_MARGIN
             stop_j = d0 + _stopping_distance(vj, b, t)    # j's stopping point, a lower bound
             j_lo = stop_j - _stopping_distance(max(vj - hj * b * t, 0.0), b, t)
@@ -166,13 +160,8 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
         lo_y, hi_y = _add_wall(_stopping_distance(vye, u, t), vye, True, u, t, lo_y, hi_y)
     if freeze_right:
         lo_y, hi_y = _add_wall(_stopping_distance(-vye, u, t), vye, False, u, t, lo_y, hi_y)
-    # the road edges, then widen to the backup command (a no-op from a safe state)
-    lo_y, hi_y = _add_wall(road_width - (ye + 0.5 * we) - EDGE_MARGIN, vye, True, u, t, lo_y,
-                           hi_y)
-    lo_y, hi_y = _add_wall(ye - 0.5 * we - EDGE_MARGIN, vye, False, u, t, lo_y, hi_y)
-    out_x = min(max(fx, lo_x), max(hi_x, lo_x))
-    out_y = min(max(fy, min(lo_y, a_y)), max(hi_y, a_y))
-    changed = abs(out_x - fx) > CHANGE_TOL or abs(out_y - fy) > CHANGE_TOL
+    out_x, out_y, changed = filter_clip(fx, fy, hi_x, lo_y, hi_y, ye, vxe, vye, we,
+                                        road_width, b, u, t)
     return out_x, out_y, changed, fallbacks
 
 

@@ -142,6 +142,7 @@ class AgedStrategy:
     def __call__(self, state: VehicleState, ego: np.ndarray | None = None,
                  ring: RingOrder | None = None) -> Commands:
         k = self.k
+        ring = ring if ring is not None else RingOrder.of(state.x)
         delivery = self.channel.transmit(k, state)
         if delivery is not None:
             self.memory.receive(delivery, delivery.mask)
@@ -149,9 +150,8 @@ class AgedStrategy:
         own = {'x': state.x, 'y': state.y, 'vx': state.vx, 'vy': state.vy}
         fx, fy, changed, fallbacks = self.receivers.commands(
             self.memory, k, own, state.length, state.width, state.desired_speed,
-            state.vehicle_id, (ring if ring is not None else RingOrder.of(state.x)).order)
+            state.vehicle_id, ring.order)
         self.fallbacks += int(fallbacks.sum())
-        ring = ring if ring is not None else RingOrder.of(state.x)
         m = self.memory
         self.blind_pairs += blind_pairs(state.x, state.vx, state.length, m.x, m.vx, m.sent,
                                         m.own_then, k, m.latency, m.anchor(k),

@@ -220,6 +220,25 @@ def _add_wall(room, vy_e, left, u, t, lower, upper):
 
 
 @numba.njit(**JIT)
+def filter_clip(fx, fy, hi_x, lo_y, hi_y, y, vx, vy, w, road_width, b, u, t):
+    """The end of a safety filter, for one vehicle: the road edges as walls, every
+    interval widened to the backup command (a no-op from a safe state), the clip.
+
+    Args: the nominal command, m/s^2; the filter's bound on f_x and interval on f_y,
+    m/s^2; the vehicle's y, v_x, v_y and width (m, m/s); W, m; b = -u_x^b-, u = u_y^b,
+    m/s^2; T, s. Returns (fx, fy, changed): see :func:`tf_core.safety_filter.apply`.
+    """
+    half = 0.5 * w
+    lo, hi = _add_wall(road_width - (y + half) - EDGE_MARGIN, vy, True, u, t, lo_y, hi_y)
+    lo, hi = _add_wall(y - half - EDGE_MARGIN, vy, False, u, t, lo, hi)
+    lo_x = max(-b, -vx / t)
+    a_y = min(max(-vy / t, -u), u)
+    out_x = min(max(fx, lo_x), max(hi_x, lo_x))
+    out_y = min(max(fy, min(lo, a_y)), max(hi, a_y))
+    return out_x, out_y, abs(out_x - fx) > CHANGE_TOL or abs(out_y - fy) > CHANGE_TOL
+
+
+@numba.njit(**JIT)
 def _stopping_limit(gap, v_ego, v_lead, b, t):
     """The gap bound; see :func:`tf_core.safety_layer.stopping_accel_limit`."""
     v_lead_next = max(v_lead - b * t, 0.0)
@@ -545,17 +564,9 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
         return fx_out, fy_out, changed, unsafe
     for a in range(ego.size):
         i = ego[a]
-        half = 0.5 * width[i]
-        # the road edges are walls; then widen to the backup command (safety_filter.apply)
-        lo, hi = _add_wall(road_width - (y[i] + half) - EDGE_MARGIN, vy[i], True, u, t,
-                           flt_lo[a], flt_hi[a])
-        lo, hi = _add_wall(y[i] - half - EDGE_MARGIN, vy[i], False, u, t, lo, hi)
-        lo_x = max(-b, -vx[i] / t)
-        a_y = min(max(-vy[i] / t, -u), u)
-        fx = min(max(fx_out[a], lo_x), max(hi_fx[a], lo_x))
-        fy = min(max(fy_out[a], min(lo, a_y)), max(hi, a_y))
-        changed[a] = abs(fx - fx_out[a]) > CHANGE_TOL or abs(fy - fy_out[a]) > CHANGE_TOL
-        fx_out[a], fy_out[a] = fx, fy
+        fx_out[a], fy_out[a], changed[a] = filter_clip(
+            fx_out[a], fy_out[a], hi_fx[a], flt_lo[a], flt_hi[a], y[i], vx[i], vy[i],
+            width[i], road_width, b, u, t)
     return fx_out, fy_out, changed, unsafe
 
 

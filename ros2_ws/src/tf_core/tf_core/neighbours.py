@@ -76,6 +76,14 @@ def ring_offset(a, road_length):
 
 
 @numba.njit(cache=True, nogil=True)
+def signed_ring_offset(a, road_length):
+    """a as a ring offset in [-L/2, L/2), m, for a in (-L, L): how far ahead (> 0) or
+    behind (< 0) one position is of another, the shorter way round."""
+    d = ring_offset(a, road_length)
+    return d - road_length if d >= 0.5 * road_length else d
+
+
+@numba.njit(cache=True, nogil=True)
 def _sort_ring(x):
     """(order, rank, sorted x) of positions x; a stable sort (numba's mergesort)."""
     order = np.argsort(x, kind='mergesort')

@@ -18,7 +18,7 @@ have left the range since (:func:`entry_valid`); otherwise, under assumption H, 
 was out of range at some step of the window, and the range rule covers it.
 
 The cost per step is one frame for all receivers plus one bit per (receiver, sender): the
-receptions travel as a packed bit mask (:func:`pack`, :func:`unpack_row`), n^2 / 8 bytes.
+receptions travel as a packed bit mask (:func:`pack`, :func:`unpack_rows`), n^2 / 8 bytes.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .neighbours import signed_ring_offset
 from .params import Radio, Road, Strategy
 from .state import VehicleState
 
@@ -65,8 +66,7 @@ def in_range(x, road_length, range_m):
     for i in range(n):
         for j in range(n):
             if i != j:
-                d = (x[j] - x[i]) % road_length
-                near[i, j] = min(d, road_length - d) <= range_m
+                near[i, j] = abs(signed_ring_offset(x[j] - x[i], road_length)) <= range_m
     return near
 
 
@@ -125,13 +125,14 @@ def pack(mask: np.ndarray) -> np.ndarray:
     return np.packbits(mask, axis=1).ravel()
 
 
-def unpack_row(packed: np.ndarray, n: int, row: int) -> np.ndarray:
-    """Receiver ``row``'s (n,) bool mask out of :func:`pack`'s bytes."""
+def unpack_rows(packed: np.ndarray, n: int, rows: np.ndarray) -> np.ndarray:
+    """The (E, n) bool masks of receivers ``rows`` ((E,) positions in the frame) out of
+    :func:`pack`'s bytes; ValueError when the bytes do not fit n vehicles."""
     width = (n + 7) // 8
     if packed.size != n * width:
-        raise ValueError(f'a reception mask of {packed.size} bytes does not fit {n} vehicles '
-                         f'({n * width} bytes expected)')
-    return np.unpackbits(packed[row * width:(row + 1) * width], count=n).astype(bool)
+        raise ValueError(f'delivered has {packed.size} bytes ({n * width} expected) for {n} '
+                         'vehicles')
+    return np.unpackbits(packed.reshape(n, width)[rows], axis=1, count=n).astype(bool)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -166,9 +167,7 @@ def entry_valid(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency
         return True
     if 2.0 * range_m >= road_length:
         return True                # every vehicle is within range of every other
-    d = (beacon_x - own_then) % road_length
-    if d >= 0.5 * road_length:
-        d -= road_length           # the sender's signed ring distance at its sending step
+    d = signed_ring_offset(beacon_x - own_then, road_length)   # at its sending step
     tau = (k - latency - sent) * t                # to the newest sending step
     if (k - sent) * t * (own_vx + 0.5 * b * (k - sent) * t) >= 0.5 * road_length:
         return False               # the receiver may have gone round: its advance unknown
