@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from tf_core import engine
 from tf_core.aged_filter import Receivers
 from tf_core.params import HOLD_RISK, ParameterError, Radio, load_scenario
-from tf_core.radio import Channel, Delivery, Memory, in_range, pack, unpack_row
+from tf_core.radio import Channel, Delivery, Memory, in_range, pack, unpack_rows
 from tf_core.state import VehicleState
 
 FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
@@ -113,10 +113,11 @@ def test_pack_round_trip_and_wrong_size():
     mask = rng.random((13, 13)) < 0.5
     packed = pack(mask)
     assert packed.dtype == np.uint8 and packed.size == 13 * 2
-    for r in range(13):
-        assert np.array_equal(unpack_row(packed, 13, r), mask[r])
-    with pytest.raises(ValueError, match='does not fit'):
-        unpack_row(packed[:-1], 13, 0)
+    assert np.array_equal(unpack_rows(packed, 13, np.arange(13)), mask)
+    rows = np.array([11, 2, 5])
+    assert np.array_equal(unpack_rows(packed, 13, rows), mask[rows])
+    with pytest.raises(ValueError, match=r'delivered has 25 bytes \(26 expected\) for 13 '):
+        unpack_rows(packed[:-1], 13, rows)
 
 
 def test_memory_keeps_the_newest_beacon_and_the_hold_window():

@@ -12,7 +12,7 @@ import pytest
 from tf_common.arrays import f64, u8, u32
 from tf_core.engine import run
 from tf_core.params import load_scenario
-from tf_core.radio import Channel, pack, unpack_row
+from tf_core.radio import Channel, pack, unpack_rows
 from tf_core.scenario import initial_state
 from tf_msgs.msg import BeaconFrame
 from tf_vehicle.cav import AgedView, CavError, SharedEvaluator, SoloEvaluator
@@ -66,8 +66,7 @@ def test_the_frames_carry_the_channel(lossy):
     m = frames[5]
     assert m.beacon_step == 4
     assert np.array_equal(np.frombuffer(m.beacon_x), traj['x'][4])
-    mask = np.stack([unpack_row(np.frombuffer(m.delivered, np.uint8), N, r)
-                     for r in range(N)])
+    mask = unpack_rows(np.frombuffer(m.delivered, np.uint8), N, np.arange(N))
     assert 0 < mask.sum() < N * (N - 1)
 
 

@@ -43,7 +43,7 @@ import numpy as np
 from tf_core.aged_filter import Receivers
 from tf_core.kernel import accelerations_fn
 from tf_core.params import Scenario
-from tf_core.radio import Delivery, Memory
+from tf_core.radio import Delivery, Memory, unpack_rows
 from tf_core.state import VehicleState
 
 Warn = Callable[[str], None]
@@ -226,19 +226,18 @@ class AgedView:
             # read-only view would be compiled once more)
             beacons = {name: np.array(getattr(msg, f'beacon_{name}'), dtype=np.float64)
                        for name in ('x', 'y', 'vx', 'vy')}
-            packed = np.frombuffer(msg.delivered, dtype=np.uint8)
-            width = (n + 7) // 8
             bad = [name for name, a in beacons.items() if a.size != n]
-            if bad or packed.size != n * width:
-                what = (f'beacon_{bad[0]} has {beacons[bad[0]].size} entries' if bad
-                        else f'delivered has {packed.size} bytes ({n * width} expected)')
-                raise CavError(f'malformed BeaconFrame at step {k}: {what} for {n} vehicles')
+            if bad:
+                raise CavError(f'malformed BeaconFrame at step {k}: beacon_{bad[0]} has '
+                               f'{beacons[bad[0]].size} entries for {n} vehicles')
+            try:
+                mask = unpack_rows(np.frombuffer(msg.delivered, dtype=np.uint8), n,
+                                   self.rows)
+            except ValueError as err:
+                raise CavError(f'malformed BeaconFrame at step {k}: {err}') from None
             if msg.beacon_step > k:
                 raise CavError(f'malformed BeaconFrame at step {k}: beacons sent at step '
                                f'{msg.beacon_step}, later than the frame')
-            # the rows of tf_core.radio.unpack_row, for all of the vehicles at once
-            mask = np.unpackbits(packed.reshape(n, width)[self.rows], axis=1,
-                                 count=n).astype(bool)
             self.memory.receive(Delivery(sent=int(msg.beacon_step), mask=mask, **beacons),
                                 mask)
         self.own_x = np.array(state.x[self.rows])
