@@ -13,6 +13,7 @@ markers) into ``--out``.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -349,6 +350,24 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if not 0 <= args.jam_fraction < 1:
         ap.error(f'--jam-fraction={args.jam_fraction} is invalid: accepted range is [0, 1)')
     return args
+
+
+def run_kept(argv: list[str], out: str, rerun: bool, label: str) -> None:
+    """Run the sweep ``argv`` into ``out`` unless ``out`` already holds a complete sweep of
+    the same options (its ``settings.json``, written when a sweep ends) and not ``rerun``.
+
+    ``label`` names the sweep in the progress lines (the studies of many sweeps use it).
+    """
+    stamp = os.path.join(out, 'settings.json')
+    if not rerun and os.path.isfile(stamp):
+        with open(stamp) as fh:
+            if json.load(fh) == argv:
+                print(f'{label}: complete, kept ({stamp})', flush=True)
+                return
+    print(f'{label}: running', flush=True)
+    main(argv)
+    with open(stamp, 'w') as fh:
+        json.dump(argv, fh)
 
 
 def main(argv: list[str] | None = None) -> int:

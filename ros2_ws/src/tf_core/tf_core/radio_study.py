@@ -19,7 +19,6 @@ unless ``--rerun``) and writes into OUT:
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -71,14 +70,8 @@ def run_sweeps(args: argparse.Namespace) -> None:
         argv = (['--family', FAMILY, '--scenarios', SCENARIO, '--safety', 'filter',
                  '--seeds', *map(str, args.seeds), '--jobs', str(args.jobs), '--out', out]
                 + radio_argv(radio) + (['--steps', str(args.steps)] if args.steps else []))
-        stamp = os.path.join(out, 'settings.json')
-        if os.path.isfile(stamp) and json.load(open(stamp)) == argv and not args.rerun:
-            print(f'radio_study: {slug}: complete, kept ({stamp})', flush=True)
-            continue
-        print(f'radio_study: {slug} ({experiment.radio_label(radio)})', flush=True)
-        experiment.main(argv)
-        with open(stamp, 'w') as fh:
-            json.dump(argv, fh)
+        experiment.run_kept(argv, out, args.rerun,
+                            f'radio_study: {slug} ({experiment.radio_label(radio)})')
 
 
 def _flows(rows: list[dict]) -> dict[float, float]:

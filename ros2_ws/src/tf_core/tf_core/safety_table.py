@@ -16,7 +16,6 @@ already holds a complete sweep of the same settings, unless ``--rerun``) and wri
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -46,16 +45,9 @@ def run_sweeps(args: argparse.Namespace) -> None:
     """Run every (family, mode) sweep not already complete with the same settings."""
     for family in args.families:
         for safety in args.safety:
-            argv = _settings(args, family, safety)
-            stamp = os.path.join(folder(args.out, family, safety), 'settings.json')
-            done = os.path.isfile(stamp) and json.load(open(stamp)) == argv
-            if done and not args.rerun:
-                print(f'safety_table: {family} / {safety}: complete, kept ({stamp})',
-                      flush=True)
-                continue
-            experiment.main(argv)
-            with open(stamp, 'w') as fh:
-                json.dump(argv, fh)
+            experiment.run_kept(_settings(args, family, safety),
+                                folder(args.out, family, safety), args.rerun,
+                                f'safety_table: {family} / {safety}')
 
 
 def load(out: str, families: list[str], modes: list[str]) -> dict[tuple[str, str], list]:
