@@ -86,28 +86,21 @@ class FakeVehicles(Node):
         self.pub.publish(c)
 
 
-@pytest.mark.parametrize('family', ['paper', 'authors2019'])
-def test_lock_step_run_equals_the_batch_engine(harness, family):
-    n, steps, seed = 20, 60, 5
-    done = Future()
-    rec = harness.add(Recorder(harness.context))
-    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
-        vehicles=n, steps=steps, seed=seed, family=family,
-        required_state_readers=['test_recorder'])))
+def _hosts(harness, host_params):
+    """Vehicle hosts vehicle_host_<h> of vehicles 10 h.., with ``host_params[h]``."""
     hosts = [VehicleHost(context=harness.context,
                          cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
-                         parameter_overrides=params(first_id=10 * h, count=10, family=family))
-             for h in range(2)]
+                         parameter_overrides=params(first_id=10 * h, **extra))
+             for h, extra in enumerate(host_params)]
     for h in hosts:
         harness.add(h, *h.cavs)
-    assert harness.spin_until(lambda: done.done() and len(rec.states) == steps + 1
-                              and all(h.done.done() for h in hosts), 60)
-    assert done.result() == 0 and world.failure is None
-    assert [h.done.result() for h in hosts] == [0, 0]      # ended by the RunEvent
-    ref = run(load_scenario('nominal_nudging', family), n, seed, steps=steps,
-              record=True).trajectory
-    assert [s['step'] for s in rec.states] == list(range(steps + 1))
-    for s in rec.states:
+    return hosts
+
+
+def _assert_batch_states(states, ref):
+    """Every recorded WorldState is the batch run's state of its step, with the
+    accelerations applied into it (NaN at step 0), every vehicle live."""
+    for s in states:
         k = s['step']
         for a in ('x', 'y', 'vx', 'vy'):
             assert np.array_equal(s[a], ref[a][k]), (a, k)
@@ -117,6 +110,26 @@ def test_lock_step_run_equals_the_batch_engine(harness, family):
             assert np.array_equal(s['ax'], ref['fx'][k - 1]), k
             assert np.array_equal(s['ay'], ref['fy'][k - 1]), k
         assert not s['status'].any()
+
+
+@pytest.mark.parametrize('family', ['paper', 'authors2019'])
+def test_lock_step_run_equals_the_batch_engine(harness, family):
+    n, steps, seed = 20, 60, 5
+    done = Future()
+    rec = harness.add(Recorder(harness.context))
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=n, steps=steps, seed=seed, family=family,
+        required_state_readers=['test_recorder'])))
+    hosts = _hosts(harness, [dict(count=10, family=family)] * 2)
+    assert harness.spin_until(lambda: done.done() and len(rec.states) == steps + 1
+                              and all(h.done.done() for h in hosts), 60)
+    assert done.result() == 0 and world.failure is None
+    assert [h.done.result() for h in hosts] == [0, 0]      # ended by the RunEvent
+    ref = run(load_scenario('nominal_nudging', family), n, seed, steps=steps,
+              record=True).trajectory
+    assert [s['step'] for s in rec.states] == list(range(steps + 1))
+    _assert_batch_states(rec.states, ref)
+    for s in rec.states:
         assert s['fallback_commands'] == s['rejected_commands'] == s['late_commands'] == 0
     last = rec.states[-1]
     det = load_scenario('nominal_nudging', family).detector_x
@@ -165,26 +178,13 @@ def test_lock_step_run_on_a_lossy_radio_equals_the_batch_engine(harness):
     world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
         vehicles=n, steps=steps, seed=seed, family='authors2019', step_timeout_s=0.2,
         max_resends=10, required_state_readers=['test_recorder'], **radio)))
-    hosts = [VehicleHost(context=harness.context,
-                         cli_args=['--ros-args', '-r', f'__node:=vehicle_host_{h}'],
-                         parameter_overrides=params(first_id=10 * h, count=10 - h,
-                                                    family='authors2019',
-                                                    shared_evaluation=h == 0, **radio))
-             for h in range(2)]
-    for h in hosts:
-        harness.add(h, *h.cavs)
+    hosts = _hosts(harness, [dict(count=10 - h, family='authors2019',
+                                  shared_evaluation=h == 0, **radio) for h in range(2)])
     assert harness.spin_until(lambda: done.done() and len(rec.states) == steps + 1
                               and all(h.done.done() for h in hosts), 60)
     assert done.result() == 0 and world.failure is None
     ref = run(sc, n, seed, steps=steps, record=True).trajectory
-    for s in rec.states:
-        k = s['step']
-        for a in ('x', 'y', 'vx', 'vy'):
-            assert np.array_equal(s[a], ref[a][k]), (a, k)
-        if k > 0:
-            assert np.array_equal(s['ax'], ref['fx'][k - 1]), k
-            assert np.array_equal(s['ay'], ref['fy'][k - 1]), k
-        assert not s['status'].any()
+    _assert_batch_states(rec.states, ref)
     assert world.beacons_sent == steps - 1
     assert rec.states[-1]['frame_resends'] >= len(range(2, steps, 5))
     assert len(stutter.answered) == steps and stutter.evaluator.evaluations == steps
