@@ -338,8 +338,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.doc:
         pages.write_page(args.doc, 'Flowing around things: incidents and the lane-drop block',
                          pages.command_line('tf_core.studies.incident_study', argv), INTRO,
-                         [os.path.join(args.out, 'incidents.png'),
-                          os.path.join(args.out, 'lanedrop.png')], text)
+                         [(os.path.join(args.out, name), name)
+                          for name in ('incidents.png', 'lanedrop.png')], text,
+                         [os.path.join(args.out, c['slug']) for c in curves()]
+                         + [os.path.join(args.out, f'fd_{name}')
+                            for name in (FAMILY, FAMILY + '+passing')])
         print(f'wrote {args.doc}')
     bad = sum(r['crashes'] + r['road_exits'] + r['unsafe_pairs'] for r in rows
               if r['engine'] == 'batch')
