@@ -27,8 +27,8 @@ from ..reference import published_fd
 from ..sim.engine import run
 from ..sim.options import incident_options, incidents_of
 from ..sim.placement import initial_state
-from . import engines
-from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, VERSUS_COLUMNS, write_csv
+from . import engines, pages
+from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, VERSUS_COLUMNS, read_rows, write_csv
 
 # Densities whose mean flow is within this fraction of the capacity form the FD's plateau
 # (the critical density alone is noisy on a flat top).
@@ -332,6 +332,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--quick', action='store_true',
                     help='smoke run: n = 50 150 250 350 450, K = 600, window 300 (unless '
                          'given), one seed, no extension')
+    ap.add_argument('--table-only', action='store_true',
+                    help='run nothing: write the summary, the plot (and the page) from the '
+                         'fd.csv in --out')
+    ap.add_argument('--doc', default=None, metavar='PATH',
+                    help='also write the sweep\'s page there (its tables, the plot copied '
+                         'beside it, the command, machine and date that made them)')
     radio_options(ap)
     incident_options(ap)
     args = ap.parse_args(argv)
@@ -410,15 +416,24 @@ def main(argv: list[str] | None = None) -> int:
           f'jobs={args.jobs}, engine={args.engine}, radio: {radio_label(args.radio)}',
           flush=True)
     start = time.perf_counter()
-    rows = Sweep(args).run()
+    command = pages.command_line('tf_core.studies.experiment', argv)
+    fd_csv = os.path.join(args.out, 'fd.csv')
+    if args.table_only:
+        if not os.path.isfile(fd_csv):
+            print(f'fd_sweep: error: no {fd_csv}; run without --table-only', file=sys.stderr)
+            return 1
+        rows = read_rows(fd_csv)
+    else:
+        rows = Sweep(args).run()
     wall = time.perf_counter() - start
     summary = summarise(rows, args.scenarios, args.jam_fraction)
-    fd_csv = os.path.join(args.out, 'fd.csv')
     summary_csv = os.path.join(args.out, 'fd_summary.csv')
     png = os.path.join(args.out, 'fd.png')
     versus_csv = os.path.join(args.out, 'fd_vs_published.csv')
-    write_csv(fd_csv, FD_COLUMNS + (RADIO_COLUMNS if args.radio != Radio() else ())
-              + (INCIDENT_COLUMNS if args.incidents or args.obstacles else ()), rows)
+    if not args.table_only:
+        write_csv(fd_csv, FD_COLUMNS + (RADIO_COLUMNS if args.radio != Radio() else ())
+                  + (INCIDENT_COLUMNS if args.incidents or args.obstacles else ()), rows)
+        pages.record(args.out, command, wall)
     write_csv(summary_csv, SUMMARY_COLUMNS, summary)
     write_csv(versus_csv, VERSUS_COLUMNS, versus_published(rows, args.scenarios))
     from .fd_plot import plot_fds
@@ -441,6 +456,10 @@ def main(argv: list[str] | None = None) -> int:
               f'{s["crashes"]:>8} {s["road_exits"]:>6}   {ref}')
     print(f'\nwrote {fd_csv}, {summary_csv}, {versus_csv}, {png} ({len(rows)} runs, '
           f'wall {wall:.1f} s)')
+    if args.doc:
+        from .fd_page import write
+        write(args, command, rows, summary, png)
+        print(f'wrote {args.doc}')
     unsafe = sum(r['crashes'] + r['road_exits'] for r in rows)
     if unsafe and args.safety != 'none':
         print(f'WARNING: {unsafe} crash/road-exit events with safety {args.safety}',
