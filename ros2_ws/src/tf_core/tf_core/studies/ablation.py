@@ -27,7 +27,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from ..params import SAFETY_MODES, difference_names, load_scenario, scenario_names
 from ..reference import published_fd
 from .experiment import Point, peak_and_jam, run_point
-from .fd_table import FD_COLUMNS, write_csv
+from . import pages
+from .fd_table import FD_COLUMNS, read_rows, write_csv
 
 REFERENCE = 'authors2019'
 ABLATION_COLUMNS = ('variant', 'kind', 'difference', 'scenario', 'capacity_veh_h',
@@ -113,16 +114,20 @@ def table(rows: list[dict]) -> list[dict]:
 
 
 def markdown(summary: list[dict]) -> str:
-    """The ablation as a Markdown table: capacity (change vs authors2019) per scenario."""
+    """The ablation as a Markdown table: capacity (change vs authors2019) per scenario; a
+    step of the path from the text is named by the difference it adds."""
     scenarios = list(dict.fromkeys(r['scenario'] for r in summary))
     head = ('| variant | ' + ' | '.join(scenarios) + ' | crashes | road exits |\n'
             + '|---' * (len(scenarios) + 3) + '|\n')
     lines = []
     for family in dict.fromkeys(r['variant'] for r in summary):
         mine = {r['scenario']: r for r in summary if r['variant'] == family}
+        first = next(iter(mine.values()))
+        label = (f'+{first["difference"]}' if first['kind'] == 'cumulative'
+                 and first['difference'] else family)
         cells = [f'{mine[s]["capacity_veh_h"]:.0f} ({mine[s]["change_vs_authors2019_pct"]:+.1f} %)'
                  for s in scenarios]
-        lines.append(f'| `{family}` | ' + ' | '.join(cells)
+        lines.append(f'| `{label}` | ' + ' | '.join(cells)
                      + f' | {sum(r["crashes"] for r in mine.values())}'
                      + f' | {sum(r["road_exits"] for r in mine.values())} |')
     return head + '\n'.join(lines) + '\n'
@@ -187,6 +192,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes [%(default)s]')
     ap.add_argument('--out', default='results/ablation', help='output folder [%(default)s]')
+    ap.add_argument('--table-only', action='store_true',
+                    help='run nothing: write the tables and the plot from the fd.csv in --out')
+    ap.add_argument('--doc', default=None, metavar='PATH',
+                    help='also write the study\'s page there (the tables, the plot copied '
+                         'beside it, the command, machine and date that made them)')
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
@@ -195,28 +205,75 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def page_body(summary: list[dict]) -> str:
+    """The page's tables: each difference taken back, then the path from the text."""
+    single = [r for r in summary if r['kind'] in ('reference', 'single')]
+    path = [r for r in summary if r['kind'] == 'cumulative']
+    path += [r for r in summary if r['kind'] == 'reference']
+    return '\n'.join([
+        '## Each difference taken back to the text', '',
+        'Capacity (veh/h) and its change against `authors2019`; overlap onsets and road-exit '
+        'onsets over the variant\'s runs.', '', markdown(single),
+        '## From the text to the code, one difference at a time', '',
+        'From `paper` (the text as written) adding the differences in the order of '
+        '`presets/scenarios.yaml`; the last step is `authors2019` itself.', '',
+        markdown(path)])
+
+
+def intro(args: argparse.Namespace, runs: int) -> str:
+    """What the study ran."""
+    grids = '; '.join(f'{s.replace("_", " ")} {" and ".join(map(str, g))}'
+                      for s, g in GRID.items())
+    return (f'Every variant of `authors2019` with safety `{args.safety}` (`none`: as the '
+            f'authors ran it), seed(s) {", ".join(map(str, args.seeds))}, at two densities '
+            f'per scenario ({" and ".join(map(str, DEFAULT_GRID))} veh/km; {grids}), its '
+            'capacity the larger of the two flows; a variant whose scenario equals one '
+            f'already run takes its rows: {runs} rows in all, one per variant, scenario, '
+            'density and seed, with overlaps (onsets) and road exits counted exactly. The '
+            'differences and their text values: [model.md](model.md), "The authors\' 2019 '
+            'code". Left: the capacity change of '
+            'each difference taken back; right: the path from the text to the code, the '
+            'published capacities dotted.')
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
-    families = [f for f, _, _ in variants()]
-    points, same = plan(families, args.seeds, args.safety)
-    print(f'fd_ablation: {len(families)} variants, {len(points)} runs ({len(same)} repeats '
-          f'taken from equal scenarios), seeds={args.seeds}, '
-          f'safety={args.safety}, jobs={args.jobs}', flush=True)
+    command = pages.command_line('tf_core.studies.ablation', argv)
+    fd_csv = os.path.join(args.out, 'fd.csv')
     start = time.perf_counter()
-    done = run_all(points, args.jobs)
-    rows = [dict(done[p], family=p.family) for p in points]
-    rows += [dict(done[q], family=p.family) for p, q in same.items()]
+    if args.table_only:
+        if not os.path.isfile(fd_csv):
+            print(f'fd_ablation: error: no {fd_csv}; run without --table-only',
+                  file=sys.stderr)
+            return 1
+        rows = read_rows(fd_csv)
+    else:
+        families = [f for f, _, _ in variants()]
+        points, same = plan(families, args.seeds, args.safety)
+        print(f'fd_ablation: {len(families)} variants, {len(points)} runs ({len(same)} '
+              f'repeats taken from equal scenarios), seeds={args.seeds}, '
+              f'safety={args.safety}, jobs={args.jobs}', flush=True)
+        done = run_all(points, args.jobs)
+        rows = [dict(done[p], family=p.family) for p in points]
+        rows += [dict(done[q], family=p.family) for p, q in same.items()]
+        write_csv(fd_csv, FD_COLUMNS, rows)
+        pages.record(args.out, command, time.perf_counter() - start)
     summary = table(rows)
-    write_csv(os.path.join(args.out, 'fd.csv'), FD_COLUMNS, rows)
     write_csv(os.path.join(args.out, 'ablation.csv'), ABLATION_COLUMNS, summary)
     text = markdown(summary)
     with open(os.path.join(args.out, 'ablation.md'), 'w') as fh:
         fh.write(text)
-    plot(summary, os.path.join(args.out, 'ablation.png'))
+    png = os.path.join(args.out, 'ablation.png')
+    plot(summary, png)
     print('\n' + text)
     print(f'wrote {args.out}/fd.csv, ablation.csv, ablation.md, ablation.png '
           f'(wall {time.perf_counter() - start:.0f} s)')
+    if args.doc:
+        pages.write_page(args.doc, 'What carries the published figure: the ablation',
+                         command, intro(args, len(rows)), [(png, 'ablation.png')],
+                         page_body(summary), [args.out])
+        print(f'wrote {args.doc}')
     return 0
 
 

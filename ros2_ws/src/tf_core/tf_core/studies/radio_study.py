@@ -24,7 +24,7 @@ import sys
 
 from ..params import Radio, load_scenario
 from ..reference import published_fd
-from . import experiment
+from . import experiment, pages
 from .fd_table import read_rows, write_csv
 
 FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
@@ -171,6 +171,22 @@ def plot(fds: dict[str, list[dict]], path: str) -> None:
     plt.close(fig)
 
 
+INTRO = (f'The nominal FD of `{FAMILY}` ({SCENARIO}) with the safety filter, on the V2V radio '
+         'of `tf_core/radio/channel.py` (range, loss, latency; [radio.md](radio.md) has the '
+         'model and the options) and the aged filter ([safety.md](safety.md), "Aged '
+         'information"): one factor at a time around the perfect radio, then their worst '
+         'combination; the scenario\'s K and the published grid of n. Range 450 m is Delta, '
+         'the perfect radio\'s. "hold H": the steps a sender within range is assumed heard '
+         'at least once (`--v2v-hold`; the smallest H whose chance of H losses in a row is at '
+         'most 1e-9). "whole FD" is the sum of the flows over the grid against the perfect '
+         'radio\'s; "crashes" are overlap onsets; "unsafe pairs" are pairs of the true state '
+         'neither longitudinally nor laterally safe (the invariant, checked on the world\'s '
+         'state that no vehicle sees); "blind pairs" are pairs not longitudinally safe while '
+         'one of the two held no valid beacon of the other (where the guarantee rests on H); '
+         '"froze" counts (vehicle, neighbour, step) cases of the aged filter\'s lateral freeze; '
+         '"changed" is the share of commands the filter changed.')
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog='python -m tf_core.studies.radio_study', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -182,6 +198,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument('--rerun', action='store_true', help='rerun complete sweeps too')
     ap.add_argument('--table-only', action='store_true',
                     help='only write the table and plot from the sweeps in OUT')
+    ap.add_argument('--doc', default=None, metavar='PATH',
+                    help='also write the study\'s page there (the table, the plot copied '
+                         'beside it, the command, machine and date of every sweep)')
     args = ap.parse_args(argv)
     if args.jobs < 1 or args.steps < 0:
         ap.error('--jobs must be >= 1 and --steps >= 0')
@@ -203,11 +222,22 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(table)
     with open(os.path.join(args.out, 'radio.md'), 'w') as fh:
         fh.write(text)
-    plot(fds, os.path.join(args.out, 'radio_fd.png'))
+    png = os.path.join(args.out, 'radio_fd.png')
+    plot(fds, png)
     print('\n' + text)
     print(f'wrote {args.out}/radio.csv, radio.md, radio_fd.png')
     bad = sum(r['crashes'] + r['road_exits'] + r['unsafe_pairs'] for r in table)
     blind = sum(r['blind_pairs'] for r in table)
+    if args.doc:
+        counts = (f'{sum(r["runs"] for r in table)} runs: '
+                  f'{sum(r["crashes"] for r in table)} crashes, '
+                  f'{sum(r["road_exits"] for r in table)} road exits, '
+                  f'{sum(r["unsafe_pairs"] for r in table)} unsafe pairs, {blind} blind pairs.')
+        pages.write_page(args.doc, 'What an imperfect V2V radio costs', pages.command_line(
+            'tf_core.studies.radio_study', argv), INTRO, [(png, 'radio_fd.png')],
+            text + '\n' + counts + '\n',
+            [os.path.join(args.out, slug) for slug, _, _ in SETTINGS])
+        print(f'wrote {args.doc}')
     if blind:
         print(f'note: assumption H failed in {blind} (pair, step) cases (blind pairs)',
               file=sys.stderr)

@@ -20,7 +20,7 @@ import os
 import sys
 
 from ..params import SAFETY_MODES, ParameterError, scenario_names
-from . import experiment
+from . import experiment, pages
 from .fd_table import read_rows, write_csv
 
 COLUMNS = ('family', 'scenario', 'safety', 'capacity_veh_h', 'published_capacity_veh_h',
@@ -168,6 +168,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                     help='run sweeps again even where complete ones are there')
     ap.add_argument('--table-only', action='store_true',
                     help='only write the table from the sweeps already there')
+    ap.add_argument('--doc', default=None, metavar='PATH',
+                    help='also write the study\'s page there (the table, the plot copied '
+                         'beside it, the command, machine and date of every sweep)')
     args = ap.parse_args(argv)
     for f in args.families:
         try:
@@ -177,6 +180,34 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
     return args
+
+
+def intro(args: argparse.Namespace) -> str:
+    """What the study ran."""
+    return ('Each strategy (family) with each safety mode: '
+            + ', '.join(f'`{f}`' for f in args.families) + ' with '
+            + ', '.join(f'`{m}`' for m in args.safety) + ' (`none`: the strategy alone; '
+            '`layer`: our first safety layer; `filter`: the 2-D safety filter, '
+            '[safety.md](safety.md)); the FD sweep of each on the full grid of its family, '
+            'extended until the flow is back to ~0 or the ring is full, seed(s) '
+            + ', '.join(map(str, args.seeds)) + '. Capacity in veh/h (% of the published '
+            'capacity); overlap onsets / road-exit onsets over the whole FD; the share of '
+            'vehicle-steps whose command the filter changed, over the FD and at the capacity '
+            'point. The figure: that share against density, a panel per strategy.')
+
+
+def counts(rows: list[dict]) -> str:
+    """One line per safety mode: its runs and what was counted on them (the pairs found
+    unsafe only with the filter: the other modes do not check the invariant)."""
+    lines = []
+    for mode in dict.fromkeys(r['safety'] for r in rows):
+        mine = [r for r in rows if r['safety'] == mode]
+        unsafe = (f', {sum(r["unsafe_pairs"] for r in mine)} unsafe pairs'
+                  if mode == 'filter' else '')
+        lines.append(f'- `{mode}`: {sum(r["runs"] for r in mine)} runs, '
+                     f'{sum(r["crashes"] for r in mine)} overlap onsets, '
+                     f'{sum(r["road_exits"] for r in mine)} road-exit onsets{unsafe}.')
+    return '\n'.join(lines) + '\n'
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -193,9 +224,17 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(rows, args.safety)
     with open(os.path.join(args.out, 'safety.md'), 'w') as fh:
         fh.write(text)
-    plot_changes(fds, os.path.join(args.out, 'filter_changes.png'))
+    png = os.path.join(args.out, 'filter_changes.png')
+    plot_changes(fds, png)
     print('\n' + text)
     print(f'wrote {args.out}/safety.csv, safety.md and filter_changes.png')
+    if args.doc:
+        figures = [(png, 'filter_changes.png')] if os.path.isfile(png) else []
+        pages.write_page(args.doc, 'What safety costs, per strategy', pages.command_line(
+            'tf_core.studies.safety_table', argv), intro(args), figures,
+            text + '\n' + counts(rows),
+            [folder(args.out, family, safety) for family, safety in fds])
+        print(f'wrote {args.doc}')
     return 0
 
 
