@@ -28,7 +28,8 @@ from ..params import Incident, Measurement, Obstacle, ParameterError, Road, lane
 from ..sim.options import incident_options, incidents_of
 from ..studies.experiment import INCIDENT_COLUMNS, incident_label, mean_flow, peak_and_jam, \
     summarise
-from ..studies.fd_table import FD_COLUMNS, SUMMARY_COLUMNS, write_csv
+from ..studies.fd_table import FD_COLUMNS, SUMMARY_COLUMNS, read_rows, write_csv
+from ..studies.pages import command_line, record
 from . import SumoMissing, require_sumo
 from .lateral import lateral_spread
 from .models import BaselineModel, model_by_name, model_names
@@ -233,6 +234,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--quick', action='store_true',
                     help='smoke run: n = 50 150 250, K = 600, window 300 (unless given), one '
                          'seed, no refinement, no extension')
+    ap.add_argument('--table-only', action='store_true',
+                    help='run nothing: write the summary, the plot (and the page) from the '
+                         'CSVs in --out')
+    ap.add_argument('--doc', default=None, metavar='PATH',
+                    help='also write the sweep\'s page there (its tables, the plot copied '
+                         'beside it, the command, machine and date that made them)')
     incident_options(ap)
     args = ap.parse_args(argv)
     try:
@@ -266,6 +273,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    paths = {name: os.path.join(args.out, name) for name in
+             ('fd.csv', 'fd_summary.csv', 'sublane_lateral.csv', 'sublane_lateral_hist.csv',
+              'sweep.json', 'fd_compare.png')}
+    command = command_line('tf_core.baseline', argv)
+    if args.table_only:
+        return from_tables(args, command, paths)
     try:
         sumo = require_sumo()
     except SumoMissing as err:
@@ -283,11 +296,9 @@ def main(argv: list[str] | None = None) -> int:
                           args.incidents, args.lane_drop)
     wall = time.perf_counter() - start
     summary = summarise(rows, args.models, args.jam_fraction)
-    paths = {name: os.path.join(args.out, name) for name in
-             ('fd.csv', 'fd_summary.csv', 'sublane_lateral.csv', 'sublane_lateral_hist.csv',
-              'sweep.json', 'fd_compare.png')}
     write_csv(paths['fd.csv'], FD_COLUMNS + (INCIDENT_COLUMNS if args.incidents
                                              or args.lane_drop else ()), rows)
+    record(args.out, command, wall)
     write_csv(paths['fd_summary.csv'], SUMMARY_COLUMNS, summary)
     write_csv(paths['sublane_lateral.csv'], LATERAL_COLUMNS, lateral)
     write_csv(paths['sublane_lateral_hist.csv'], HIST_COLUMNS,
@@ -304,6 +315,15 @@ def main(argv: list[str] | None = None) -> int:
     from .plot import plot_compare
     plot_compare(rows, lateral, args.ours if os.path.exists(args.ours) else None,
                  paths['fd_compare.png'])
+    print_summary(summary)
+    print(f'\nwrote {", ".join(paths.values())} ({len(rows)} runs, wall {wall:.1f} s, load '
+          f'average {load_before[0]:.2f} at the start, {info["loadavg_end"][0]:.2f} at the end)')
+    if args.doc:
+        write_doc(args, command, rows, summary, lateral, paths['fd_compare.png'])
+    return 0
+
+
+def print_summary(summary: list[dict]) -> None:
     print(f'\n{"baseline":<22} {"capacity":>9} {"crit. dens.":>12} {"max dens.":>10} '
           f'{"collisions":>10}')
     for s in summary:
@@ -311,8 +331,36 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{s["scenario"]:<22} {s["capacity_veh_h"]:>9.0f} '
               f'{s["critical_density_veh_km"]:>12.0f} {mark:>2}{s["max_density_veh_km"]:>8.0f} '
               f'{s["crashes"]:>10}')
-    print(f'\nwrote {", ".join(paths.values())} ({len(rows)} runs, wall {wall:.1f} s, load '
-          f'average {load_before[0]:.2f} at the start, {info["loadavg_end"][0]:.2f} at the end)')
+
+
+def write_doc(args: argparse.Namespace, command: str, rows: list[dict], summary: list[dict],
+              lateral: list[dict], png: str) -> None:
+    """The sweep's page at ``args.doc`` (with our own FDs from ``--ours``, when there)."""
+    from .page import write
+    ours = read_rows(args.ours) if os.path.exists(args.ours) else []
+    write(args, command, rows, summary, lateral, ours, png)
+    print(f'wrote {args.doc}')
+
+
+def from_tables(args: argparse.Namespace, command: str, paths: dict[str, str]) -> int:
+    """``--table-only``: the summary, the plot and the page from the CSVs of a sweep."""
+    from . import plot
+    if not os.path.isfile(paths['fd.csv']):
+        print(f'error: no {paths["fd.csv"]}; run without --table-only', file=sys.stderr)
+        return 1
+    rows = read_rows(paths['fd.csv'])
+    models = [m for m in args.models if any(r['scenario'] == m for r in rows)]
+    summary = summarise(rows, models, args.jam_fraction)
+    write_csv(paths['fd_summary.csv'], SUMMARY_COLUMNS, summary)
+    lateral = (plot.read_rows(paths['sublane_lateral.csv'])
+               if os.path.isfile(paths['sublane_lateral.csv']) else [])
+    hist = plot.read_rows(paths['sublane_lateral_hist.csv']) if lateral else None
+    plot.plot_compare(rows, lateral, args.ours if os.path.exists(args.ours) else None,
+                      paths['fd_compare.png'], hist)
+    print_summary(summary)
+    print(f'\nwrote {paths["fd_summary.csv"]}, {paths["fd_compare.png"]}')
+    if args.doc:
+        write_doc(args, command, rows, summary, lateral, paths['fd_compare.png'])
     return 0
 
 
