@@ -23,7 +23,7 @@
    reader (the ``mcap`` packages, not rosbags): every (step, vehicle) AccelCommand of steps
    0..K-1 and every WorldState of steps 0..K must be there.
 
-Other people's jobs share this machine: the load (``uptime``) is printed with the figures.
+The figures move with the machine's load: it (``uptime``) is printed with them.
 """
 
 from __future__ import annotations

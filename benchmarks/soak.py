@@ -16,7 +16,7 @@ hosts' command counts (each must have sent count x K commands). Exit 1 when a co
 non-zero, a host sent fewer commands, the run failed, or memory grew by more than
 --max-growth-mb in some process. The machine's load (uptime) is printed before and after.
 
-Measured (2 cores shared with other jobs; load average 2.74 before, 4.64 after): n = 450,
+Measured (2 loaded cores; load average 2.74 before, 4.64 after): n = 450,
 K = 6000, 2 hosts: 44.2 steps/s, 141.6 s wall (step 0 after 3.1 s); 0 fallback, 0 resends,
 0 late, 0 rejected, 0 gaps; each host sent exactly 225 x 6000 = 1 350 000 commands. RSS,
 first -> last quarter (peak): world 85.5 -> 85.6 MB (85.6), metrics 96.6 -> 96.7 (96.7),

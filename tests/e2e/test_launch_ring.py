@@ -139,8 +139,8 @@ def test_a_signal_stops_every_process(launch, sig, status):
 
 
 def test_uses_ros2_run_when_ros2_is_on_path(launch, tmp_path):
-    """With a `ros2` on PATH the nodes are started as `ros2 run <pkg> <exe>` (a shim here:
-    this machine has no ros2cli; it logs its arguments and runs the installed executable)."""
+    """With a `ros2` on PATH the nodes are started as `ros2 run <pkg> <exe>` (a shim that
+    needs no ros2cli: it logs its arguments and runs the installed executable)."""
     shim = tmp_path / 'bin' / 'ros2'
     shim.parent.mkdir()
     calls = tmp_path / 'ros2_calls.txt'

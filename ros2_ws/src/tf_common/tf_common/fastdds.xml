@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- The Fast DDS profile of every TrafficFluid node process (tf_common.qos.middleware_profile,
      applied by tf_common.runtime.run_main unless the user names a profile file of their own).
-     A recorder that other jobs starve of CPU falls behind the 300-450 best-effort commands
+     A recorder starved of CPU falls behind the 300-450 best-effort commands
      of every step. With the defaults (a 512 KB shared-memory segment per writing process,
      a 512-sample port queue per reader process, a 5000-sample reader history) the samples
      of such a backlog were dropped: 4652 of 180,000 commands lost (n = 300, 2 hosts, 600

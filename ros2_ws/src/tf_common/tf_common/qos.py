@@ -1,6 +1,6 @@
 """The named QoS profiles of the TrafficFluid runtime: the one place they are defined.
 
-Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "QoS"):
+Chosen by measurement on a 2-core machine (docs/ros2_runtime.md, "QoS"):
 
 - V2V (beacons, commands): BEST_EFFORT by default. RELIABLE was slower everywhere in
   benchmarks/bench_ros2.py (2 vehicle processes: n = 150, 67 vs 111 steps/s; n = 450,
@@ -35,7 +35,7 @@ Chosen by measurement on this project's 2-core machine (docs/ros2_runtime.md, "Q
   V2V topics, read best effort so that they match either V2V reliability. A best-effort
   reader that falls behind loses what the transport and its history cannot hold, so every
   node process runs with a Fast DDS profile that makes both large (fastdds.xml,
-  :func:`middleware_profile`): a recorder loaded by other jobs then lost 0 commands where
+  :func:`middleware_profile`): a recorder starved of CPU then lost 0 commands where
   it had lost 4652 of 180,000 (n = 300, 2 hosts, 600 steps, load ~6 on 2 cores). Making
   the command writers reliable instead (the recorder the only reliable reader) was far
   worse: 3.1 steps/s instead of ~34, frames re-sent, and still 28,883 commands lost.

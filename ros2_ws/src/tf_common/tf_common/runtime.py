@@ -7,7 +7,7 @@ benchmarks/bench_ros2.py). ``executor:=single`` selects the stock one for compar
 
 :func:`run_main` is the one Jazzy-pattern ``main`` every node executable calls.
 
-Two facts about EventsExecutor in the rclpy 7.1.6 wheels, measured here, shape the loop:
+Two measured facts about EventsExecutor in the rclpy 7.1.6 wheels shape the loop:
 
 - ``executor.spin()`` (and ``rclpy.spin(node, executor)``) without a timeout never ran a
   callback (it busy-waited); ``spin_until_future_complete(done, timeout_sec=...)`` works,
