@@ -1,4 +1,5 @@
-# TrafficFluid: the README's commands. Every target sets itself up first (idempotent).
+# TrafficFluid: the README's commands. Every target sets itself up first (idempotent); each
+# study writes its results under results/ and its page under docs/.
 SHELL := /bin/bash
 ENV := source scripts/env.sh
 PY := python
@@ -9,15 +10,20 @@ JOBS ?= $(shell nproc)
 
 help:
 	@echo "make run      - the main job: the four FDs as the authors ran them, with the safety"
-	@echo "                filter (results/), and the comparisons in results/*/"
+	@echo "                filter, without safety, and the text as written (results/; docs/fd.md,"
+	@echo "                docs/fd_authors2019_raw.md, docs/fd_paper.md)"
 	@echo "make safety   - what safety costs: each strategy (the text, the authors' code, the"
-	@echo "                safety-aware one) with safety none / layer / filter (results/safety/)"
+	@echo "                safety-aware one) with safety none / layer / filter (results/safety/;"
+	@echo "                docs/safety_study.md)"
 	@echo "make radio    - what an imperfect V2V radio costs: loss, latency, range and the worst"
-	@echo "                combination, nominal FD with the filter (results/radio/)"
+	@echo "                combination, nominal FD with the filter (results/radio/; docs/radio.md)"
 	@echo "make ablation - which differences of the authors' code carry the published FDs"
-	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/)"
+	@echo "                (results/ablation/; docs/ablation.md, docs/fd_widened_11.7.md)"
+	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/;"
+	@echo "                docs/baseline_fd.md)"
 	@echo "make incidents - flowing around stopped vehicles and the lane-drop block, with and"
-	@echo "                without passing, beside SUMO's lanes (results/incidents/)"
+	@echo "                without passing, beside SUMO's lanes (results/incidents/;"
+	@echo "                docs/incidents.md)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
 	@echo "make test     - the test suite (setup included)"
 	@echo "make bench    - benchmarks (batch engine speed, full sweep wall time)"
@@ -27,26 +33,27 @@ setup:
 
 run: setup
 	@$(ENV) && $(PY) -m tf_core.studies.experiment --family authors2019 --safety filter \
-		--seeds $(SEEDS) --jobs $(JOBS) --out results
+		--seeds $(SEEDS) --jobs $(JOBS) --out results --doc docs/fd.md
 	@$(ENV) && $(PY) -m tf_core.studies.experiment --family authors2019 --safety none \
-		--seeds $(SEEDS) --jobs $(JOBS) --out results/authors2019_raw
+		--seeds $(SEEDS) --jobs $(JOBS) --out results/authors2019_raw \
+		--doc docs/fd_authors2019_raw.md
 	@$(ENV) && $(PY) -m tf_core.studies.experiment --family paper --safety filter --seeds 1 \
-		--jobs $(JOBS) --out results/paper
+		--jobs $(JOBS) --out results/paper --doc docs/fd_paper.md
 
 safety: setup
 	@$(ENV) && $(PY) -m tf_core.studies.safety_table --seeds 1 --jobs $(JOBS) \
-		--out results/safety
+		--out results/safety --doc docs/safety_study.md
 
 radio: setup
 	@$(ENV) && $(PY) -m tf_core.studies.radio_study --seeds 1 --jobs $(JOBS) \
-		--out results/radio
+		--out results/radio --doc docs/radio.md
 
 ablation: setup
 	@$(ENV) && $(PY) -m tf_core.studies.ablation --seeds 1 --jobs $(JOBS) \
-		--out results/ablation
+		--out results/ablation --doc docs/ablation.md
 	@$(ENV) && $(PY) -m tf_core.studies.experiment --family authors2019+widened_width \
 		--scenarios nominal_widened --safety none --seeds $(SEEDS) \
-		--jobs $(JOBS) --out results/ablation/widened_11.7
+		--jobs $(JOBS) --out results/ablation/widened_11.7 --doc docs/fd_widened_11.7.md
 
 quick: setup
 	@$(ENV) && $(PY) -m tf_core.studies.experiment --family authors2019 --quick \
@@ -60,7 +67,8 @@ bench: setup
 	@$(ENV) && $(PY) benchmarks/bench_engine.py
 
 baseline: setup
-	@$(ENV) && $(PY) -m tf_core.baseline --out results/baseline --seeds $(SEEDS) --jobs $(JOBS)
+	@$(ENV) && $(PY) -m tf_core.baseline --out results/baseline --seeds $(SEEDS) --jobs $(JOBS) \
+		--doc docs/baseline_fd.md
 
 incidents: setup
 	@$(ENV) && $(PY) -m tf_core.studies.incident_study --jobs $(JOBS) --out results/incidents \
