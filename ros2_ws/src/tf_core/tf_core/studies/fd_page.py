@@ -109,8 +109,10 @@ def intro(args: argparse.Namespace, rows: list[dict]) -> str:
     seeds = ', '.join(map(str, sorted({r['seed'] for r in rows})))
     steps = sorted({r['steps'] for r in rows})
     window = args.window or load_scenario(args.scenarios[0], args.family).measurement.window
-    extended = (', extended by 50 until the flow is back to ~0 or the vehicles no longer fit'
-                ' (and one point 25 below the first jammed n)' if args.extend else '')
+    extended = (f', extended by {args.grid_step} until the flow is back to ~0 or the vehicles '
+                'no longer fit' if args.extend else '')
+    extended += (f', one point {args.grid_step // 2} below the first jammed n'
+                 if args.refine else '')
     published = any(s in published_fd() for s in args.scenarios)
     return (f'Family `{args.family}` ([model.md](model.md): the families, their presets and '
             f'their differences), {SAFETY_TEXT[args.safety]}, engine {args.engine}; on the '
