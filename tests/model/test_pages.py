@@ -8,8 +8,9 @@ import json
 import os
 
 from tf_core.baseline import sweep as baseline
-from tf_core.studies import ablation, experiment, pages, radio_study, safety_table
-from tf_core.studies.fd_table import FD_COLUMNS, write_csv
+from tf_core.studies import (ablation, experiment, incident_study, pages, radio_study,
+                             safety_table)
+from tf_core.studies.fd_table import FD_COLUMNS, SUMMARY_COLUMNS, write_csv
 
 PNG = b'\x89PNG\r\n\x1a\n'
 SCENARIOS = ('no_nudging', 'moderate_nudging', 'nominal_nudging', 'nominal_widened')
@@ -161,3 +162,28 @@ def test_the_baseline_page_from_its_tables_without_sumo(tmp_path):
     assert '| 100 | 5002 (5001-5002) | 10002 (10001-10002) |' in text
     assert (tmp_path / 'docs' / 'baseline_fd.png').read_bytes()[:8] == PNG
 
+
+def test_the_incident_page_names_every_sweep_it_reads(tmp_path):
+    for c in incident_study.curves():
+        os.makedirs(tmp_path / c['slug'])
+        flow = 8000.0 if c['stopped'] or c['lane_drop'] else 10000.0
+        write_csv(str(tmp_path / c['slug'] / 'fd.csv'), FD_COLUMNS,
+                  fd_rows(c['family'], incident_study.SCENARIO, {150: flow, 200: flow}))
+    for name in (incident_study.FAMILY, incident_study.FAMILY + '+passing'):
+        folder = tmp_path / f'fd_{name}'
+        os.makedirs(folder)
+        rows = []
+        for s in SCENARIOS:
+            rows += fd_rows(name, s, {150: 11000.0, 200: 12000.0})
+        write_csv(str(folder / 'fd_summary.csv'), SUMMARY_COLUMNS,
+                  experiment.summarise(rows, list(SCENARIOS), experiment.JAM_FRACTION))
+    doc = tmp_path / 'docs' / 'incidents.md'
+    assert incident_study.main(['--table-only', '--out', str(tmp_path), '--doc',
+                                str(doc)]) == 0
+    text = doc.read_text()
+    assert '![incidents](incidents.png)' in text and '![lanedrop](lanedrop.png)' in text
+    assert (tmp_path / 'docs' / 'lanedrop.png').read_bytes()[:8] == PNG
+    assert '| nominal_nudging | 12001 | 12001 | +0.0 % | 200 | 200 |' in text
+    sources = text.split('## Where the results come from\n\n')[1].splitlines()
+    assert len(sources) == len(incident_study.curves()) + 2
+    assert all(line.endswith(': not recorded') for line in sources)
