@@ -32,7 +32,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 
 from ..params import scenario_names
 from . import experiment, pages
@@ -317,13 +316,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     command = pages.command_line('tf_core.studies.incident_study', argv)
-    provenance = os.path.join(args.out, 'study.json')
     if not args.table_only:
-        start = time.perf_counter()
         run_sweeps(args)
-        with open(provenance, 'w') as fh:
-            json.dump({'made_by': pages.stamp(command),
-                       'wall_min': round((time.perf_counter() - start) / 60.0, 1)}, fh)
     try:
         rows, cost, critical = table(args.out), cost_table(args.out), _critical(args.out)
     except FileNotFoundError as err:
@@ -349,15 +343,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f'wrote {args.out}/incidents.csv, passing_cost.csv, incidents.md, incidents.png, '
           'lanedrop.png')
     if args.doc:
-        intro = INTRO
-        if os.path.isfile(provenance):
-            with open(provenance) as fh:
-                made = json.load(fh)
-            intro += (f' The sweeps: {made["made_by"]} ({made["wall_min"]:g} min wall, kept '
-                      f'in `{args.out}/`).')
         pages.write_page(args.doc, 'Flowing around things: incidents and the lane-drop block',
-                         command, intro, [os.path.join(args.out, 'incidents.png'),
-                                          os.path.join(args.out, 'lanedrop.png')], text)
+                         command, INTRO,
+                         [(os.path.join(args.out, name), name)
+                          for name in ('incidents.png', 'lanedrop.png')], text,
+                         [os.path.join(args.out, c['slug']) for c in curves()]
+                         + [os.path.join(args.out, f'fd_{name}')
+                            for name in (FAMILY, FAMILY + '+passing')])
         print(f'wrote {args.doc}')
     bad = sum(r['crashes'] + r['road_exits'] + r['unsafe_pairs'] for r in rows
               if r['engine'] == 'batch')
