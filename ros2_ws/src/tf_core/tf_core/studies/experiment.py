@@ -3,8 +3,10 @@
 For every scenario of a preset family it runs the n grid (50..450 step 50), extends it by
 50 while flow has not returned to ~0 (<= ``--jam-fraction`` of the capacity) and the
 vehicles still fit, adds one point 25 vehicles below the first jammed n to sharpen the
-maximum density, and repeats each point for every seed. Points run in parallel
-(``--jobs``, default: all cores). It writes ``fd.csv``, ``fd_summary.csv`` (with the
+maximum density, and repeats each point for every seed. Points run in parallel, on local
+processes (``--jobs``, default: all cores) or on Dask (``--scheduler``, ``--dask-workers``:
+:mod:`tf_core.studies.scheduler`), and a sweep resumes from the runs of its journal
+(``OUT/runs/``). It writes ``fd.csv``, ``fd_summary.csv`` (with the
 published FD's capacity, critical and maximum density beside ours), ``fd_vs_published.csv``
 (the flow difference at each density) and ``fd.png`` (the published points as reference
 markers) into ``--out``.
@@ -17,7 +19,6 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 
 from ..params import (SAFETY_MODES, ParameterError, Radio, family_names, load_scenario,
@@ -26,7 +27,7 @@ from ..radio.options import radio_of, radio_options
 from ..reference import published_fd
 from ..sim.engine import run
 from ..sim.placement import initial_state
-from . import engines
+from . import engines, scheduler
 from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, VERSUS_COLUMNS, write_csv
 
 # Densities whose mean flow is within this fraction of the capacity form the FD's plateau
@@ -123,18 +124,25 @@ def mean_flow(rows: list[dict], scenario: str, n: int) -> float:
 
 
 class Sweep:
-    """The adaptive grid of one family, run on a process pool with progress lines."""
+    """The adaptive grid of one family; its runs go to a :class:`scheduler.Runner` (with
+    those of other sweeps, when a study runs several at once) and its journal,
+    ``OUT/runs/``."""
 
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.args = args
+    def __init__(self, args: argparse.Namespace, runner: scheduler.Runner,
+                 label: str = '') -> None:
+        self.args, self.runner, self.label = args, runner, label
+        self.journal = scheduler.Journal(os.path.join(args.out, 'runs'))
         self.rows: list[dict] = []
         self.done: set[tuple[str, int]] = set()
-        self.pending: dict[Future, Point] = {}
         self.count: dict[tuple[str, int], int] = {}
-        self.submitted = 0
-        self.start = time.perf_counter()
 
-    def submit(self, pool: ProcessPoolExecutor, scenario: str, n: int) -> None:
+    def start(self) -> None:
+        """Submit the grid; the callbacks extend it as its points finish."""
+        for scenario in self.args.scenarios:
+            for n in self.args.grid:
+                self.submit(scenario, n)
+
+    def submit(self, scenario: str, n: int) -> None:
         a = self.args
         if (scenario, n) in self.count or not fits(scenario, a.family, n, a.seeds[0]):
             return
@@ -145,31 +153,29 @@ class Sweep:
         for seed in a.seeds:
             p = Point(scenario, a.family, a.safety, n, seed, steps, window,
                       a.engine, a.radio)
-            self.pending[pool.submit(run_point, p)] = p
-            self.submitted += 1
+            self.runner.submit(run_point, p, self._finished, self.journal)
 
-    def run(self) -> list[dict]:
+    def _finished(self, p: Point, row: dict) -> str:
+        self.rows.append(row)
+        key = (p.scenario, p.n)
+        self.count[key] -= 1
+        if self.count[key] == 0:
+            self.done.add(key)
+            self._extend(p.scenario)
+        flag = '' if row['crashes'] == 0 and row['road_exits'] == 0 else '  UNSAFE'
+        return (f'{self.label}{row["scenario"]:<17} n={row["n"]:4d} seed={row["seed"]} '
+                f'flow={row["flow_veh_h"]:7.0f} veh/h v={row["mean_speed_m_s"]:5.2f} m/s '
+                f'crashes={row["crashes"]} exits={row["road_exits"]} '
+                f'({row["wall_time_s"]:.1f} s){flag}')
+
+    def sorted_rows(self) -> list[dict]:
+        """The rows by scenario (in --scenarios order), n and seed: the same whatever ran
+        them and in whatever order they finished."""
         a = self.args
-        with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-            for scenario in a.scenarios:
-                for n in a.grid:
-                    self.submit(pool, scenario, n)
-            while self.pending:
-                finished, _ = wait(self.pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    p = self.pending.pop(fut)
-                    row = fut.result()
-                    self.rows.append(row)
-                    self._progress(row)
-                    key = (p.scenario, p.n)
-                    self.count[key] -= 1
-                    if self.count[key] == 0:
-                        self.done.add(key)
-                        self._extend(pool, p.scenario)
         return sorted(self.rows, key=lambda r: (a.scenarios.index(r['scenario']), r['n'],
                                                 r['seed']))
 
-    def _extend(self, pool: ProcessPoolExecutor, scenario: str) -> None:
+    def _extend(self, scenario: str) -> None:
         """Grow the grid past its end while flow is not back to ~0; refine the jam point."""
         a = self.args
         ns = sorted(n for (s, n) in self.count if s == scenario)
@@ -180,23 +186,11 @@ class Sweep:
         if not jam and a.extend:
             last = ns[-1]
             for extra in (last + a.grid_step, last + 2 * a.grid_step):
-                self.submit(pool, scenario, extra)
+                self.submit(scenario, extra)
         elif a.refine:
             below = jam[0] - a.grid_step // 2
             if below > peak:
-                self.submit(pool, scenario, below)
-
-    def _progress(self, row: dict) -> None:
-        done = len(self.rows)
-        elapsed = time.perf_counter() - self.start
-        rate = elapsed / done
-        left = self.submitted - done
-        flag = '' if row['crashes'] == 0 and row['road_exits'] == 0 else '  UNSAFE'
-        print(f'[{done:3d}/{self.submitted:3d}] {row["scenario"]:<17} n={row["n"]:4d} '
-              f'seed={row["seed"]} flow={row["flow_veh_h"]:7.0f} veh/h '
-              f'v={row["mean_speed_m_s"]:5.2f} m/s crashes={row["crashes"]} '
-              f'exits={row["road_exits"]} ({row["wall_time_s"]:.1f} s; '
-              f'elapsed {elapsed:.0f} s, ~{rate * left:.0f} s left){flag}', flush=True)
+                self.submit(scenario, below)
 
 
 def summarise(rows: list[dict], scenarios: list[str], jam_fraction: float) -> list[dict]:
@@ -303,6 +297,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          '[%(default)s]')
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes [%(default)s]')
+    scheduler.add_options(ap)
     ap.add_argument('--engine', default=engines.BATCH, choices=engines.names(),
                     help='batch: in-process engine; ros2 (registered by tf_metrics): every '
                          'point through the ROS 2 runtime (scripts/launch_ring.sh) '
@@ -345,6 +340,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         ap.error(f'--window={args.window} is invalid: accepted range is [1, {steps}]')
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    args.backend = scheduler.backend_of(args, ap)
     if any(n < 1 for n in args.grid) or args.grid_step < 2:
         ap.error('--grid values must be >= 1 and --grid-step >= 2')
     if not 0 <= args.jam_fraction < 1:
@@ -352,37 +348,62 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def run_kept(argv: list[str], out: str, rerun: bool, label: str) -> None:
-    """Run the sweep ``argv`` into ``out`` unless ``out`` already holds a complete sweep of
-    the same options (its ``settings.json``, written when a sweep ends) and not ``rerun``.
+def run_kept(plans: list[tuple[str, list[str]]], rerun: bool, backend: scheduler.Backend,
+             label: str) -> None:
+    """Run the sweeps of ``plans`` ((name, argv) each), all at once on one runner, except
+    those whose ``--out`` already holds a complete sweep of the same argv (its
+    ``settings.json``, written when a sweep ends) and not ``rerun``.
 
-    ``label`` names the sweep in the progress lines (the studies of many sweeps use it).
+    The runs of all sweeps share the workers, so none idles at the tail of one sweep;
+    ``name`` labels a sweep's lines, ``label`` the progress display.
     """
-    stamp = os.path.join(out, 'settings.json')
-    if not rerun and os.path.isfile(stamp):
-        with open(stamp) as fh:
-            if json.load(fh) == argv:
-                print(f'{label}: complete, kept ({stamp})', flush=True)
-                return
-    print(f'{label}: running', flush=True)
-    main(argv)
-    with open(stamp, 'w') as fh:
-        json.dump(argv, fh)
+    todo = []
+    for name, argv in plans:
+        args = parse_args(argv)
+        stamp = os.path.join(args.out, 'settings.json')
+        if not rerun and os.path.isfile(stamp):
+            with open(stamp) as fh:
+                if json.load(fh) == argv:
+                    print(f'{name}: complete, kept ({stamp})', flush=True)
+                    continue
+        todo.append((name, argv, args))
+    if not todo:
+        return
+    print(f'{label}: {len(todo)} sweeps on {backend.describe()}', flush=True)
+    with scheduler.Runner(backend, label) as runner:
+        sweeps = [Sweep(args, runner, f'{name}: ') for name, _, args in todo]
+        for sweep in sweeps:
+            sweep.start()
+        runner.run()
+    for (name, argv, args), sweep in zip(todo, sweeps):
+        print(f'\n{name}:')
+        report(args, sweep.sorted_rows())
+        with open(os.path.join(args.out, 'settings.json'), 'w') as fh:
+            json.dump(argv, fh)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    os.makedirs(args.out, exist_ok=True)
     variant = SAFETY_LABELS[args.safety]
     steps = args.steps or "the family's"
     window = args.window or "the family's"
     print(f'fd_sweep: family={args.family} ({variant}), scenarios={" ".join(args.scenarios)}'
           f', grid={args.grid}, seeds={args.seeds}, K={steps}, window={window}, '
-          f'jobs={args.jobs}, engine={args.engine}, radio: {radio_label(args.radio)}',
-          flush=True)
+          f'on {args.backend.describe()}, engine={args.engine}, radio: '
+          f'{radio_label(args.radio)}', flush=True)
     start = time.perf_counter()
-    rows = Sweep(args).run()
-    wall = time.perf_counter() - start
+    with scheduler.Runner(args.backend, 'fd_sweep') as runner:
+        sweep = Sweep(args, runner)
+        sweep.start()
+        runner.run()
+    report(args, sweep.sorted_rows(), time.perf_counter() - start)
+    return 0
+
+
+def report(args: argparse.Namespace, rows: list[dict], wall: float | None = None) -> None:
+    """Write a sweep's files into ``--out`` and print its summary (``wall``: its seconds)."""
+    os.makedirs(args.out, exist_ok=True)
+    variant = SAFETY_LABELS[args.safety]
     summary = summarise(rows, args.scenarios, args.jam_fraction)
     fd_csv = os.path.join(args.out, 'fd.csv')
     summary_csv = os.path.join(args.out, 'fd_summary.csv')
@@ -406,13 +427,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{s["scenario"]:<18} {s["capacity_veh_h"]:>10.0f} '
               f'{s["critical_density_veh_km"]:>12.0f} {mark:>2}{s["max_density_veh_km"]:>8.0f} '
               f'{s["crashes"]:>8} {s["road_exits"]:>6}   {ref}')
-    print(f'\nwrote {fd_csv}, {summary_csv}, {versus_csv}, {png} ({len(rows)} runs, '
-          f'wall {wall:.1f} s)')
+    took = f', wall {wall:.1f} s' if wall is not None else ''
+    print(f'\nwrote {fd_csv}, {summary_csv}, {versus_csv}, {png} ({len(rows)} runs{took})')
     unsafe = sum(r['crashes'] + r['road_exits'] for r in rows)
     if unsafe and args.safety != 'none':
         print(f'WARNING: {unsafe} crash/road-exit events with safety {args.safety}',
               file=sys.stderr)
-    return 0
 
 
 if __name__ == '__main__':
