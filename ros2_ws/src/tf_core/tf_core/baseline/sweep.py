@@ -18,12 +18,12 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Callable
 
 from ..params import Measurement
+from ..studies import scheduler
 from ..studies.experiment import mean_flow, peak_and_jam, summarise
 from ..studies.fd_table import FD_COLUMNS, SUMMARY_COLUMNS, write_csv
 from . import SumoMissing, require_sumo
@@ -109,18 +109,30 @@ def run_job(job: Job) -> tuple[dict, dict | None]:
 
 
 def sweep(models: list[str], plan: Plan, seeds: list[int], steps: int, window: int,
-          jobs: int) -> tuple[list[dict], list[dict]]:
-    """Run the adaptive grid of every model; (fd rows, lateral rows), sorted."""
+          backend: scheduler.Backend, out: str) -> tuple[list[dict], list[dict]]:
+    """Run the adaptive grid of every model on the backend (its journal: ``out/runs/``);
+    (fd rows, lateral rows), sorted."""
     rows: list[dict] = []
     lateral: list[dict] = []
-    start = time.perf_counter()
-    submitted = rounds = 0
+    rounds = 0
 
     @lru_cache(maxsize=None)
     def fits_n(name: str, n: int) -> bool:
         return fits(model_by_name(name), n, seeds)
 
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    def finished(job: Job, result: tuple[dict, dict | None]) -> str:
+        row, spread = result
+        rows.append(row)
+        if spread is not None:
+            lateral.append(spread)
+        flag = '' if row['crashes'] == 0 else '  COLLISIONS'
+        return (f'{row["scenario"]:<21} n={row["n"]:4d} seed={row["seed"]} '
+                f'flow={row["flow_veh_h"]:7.0f} veh/h v={row["mean_speed_m_s"]:5.2f} m/s '
+                f'collisions={row["crashes"]} ({row["wall_time_s"]:.1f} s){flag}')
+
+    journal = scheduler.Journal(os.path.join(out, 'runs'))
+    # libsumo runs one simulation per process
+    with scheduler.Runner(backend, 'baseline', exclusive=True) as runner:
         while True:
             batch = [Job(m, n, s, steps, window) for m in models
                      for n in next_points({n: mean_flow(rows, m, n)
@@ -131,30 +143,17 @@ def sweep(models: list[str], plan: Plan, seeds: list[int], steps: int, window: i
             if not batch:
                 break
             rounds += 1
-            submitted += len(batch)
-            print(f'round {rounds}: {len(batch)} runs '
-                  f'({", ".join(sorted({f"{j.model} n={j.n}" for j in batch}))})', flush=True)
-            futures = [pool.submit(run_job, j) for j in batch]
-            for fut in as_completed(futures):
-                row, spread = fut.result()
-                rows.append(row)
-                if spread is not None:
-                    lateral.append(spread)
-                _progress(row, len(rows), submitted, time.perf_counter() - start)
+            runner.progress.write(f'round {rounds}: {len(batch)} runs '
+                                  f'({", ".join(sorted({f"{j.model} n={j.n}" for j in batch}))})')
+            for job in batch:
+                runner.submit(run_job, job, finished, journal)
+            runner.run()
     order = {m: k for k, m in enumerate(models)}
 
     def key(r: dict) -> tuple:
         return order[r['scenario']], r['n'], r['seed']
 
     return sorted(rows, key=key), sorted(lateral, key=key)
-
-
-def _progress(row: dict, done: int, submitted: int, elapsed: float) -> None:
-    flag = '' if row['crashes'] == 0 else '  COLLISIONS'
-    print(f'[{done:3d}/{submitted:3d}] {row["scenario"]:<21} n={row["n"]:4d} '
-          f'seed={row["seed"]} flow={row["flow_veh_h"]:7.0f} veh/h '
-          f'v={row["mean_speed_m_s"]:5.2f} m/s collisions={row["crashes"]} '
-          f'({row["wall_time_s"]:.1f} s; elapsed {elapsed:.0f} s){flag}', flush=True)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -199,6 +198,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--jobs', type=int, default=1,
                     help='parallel SUMO processes (libsumo runs one simulation per process) '
                          '[%(default)s]')
+    scheduler.add_options(ap)
     ap.add_argument('--out', default='results/baseline', help='output folder [%(default)s]')
     ap.add_argument('--ours', default='results/fd.csv',
                     help='our own fd.csv, drawn beside the baselines when it exists '
@@ -220,6 +220,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         ap.error(f'--window={args.window} is invalid: accepted range is [1, {args.steps - 1}]')
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    args.backend = scheduler.backend_of(args, ap)
     if any(n < 1 for n in args.grid) or args.grid_step < 1 or args.refine_step < 1:
         ap.error('--grid values, --grid-step and --refine-step must be >= 1')
     if args.refine_span < 0:
@@ -241,10 +242,11 @@ def main(argv: list[str] | None = None) -> int:
                 args.jam_fraction, args.refine, args.extend)
     print(f'baseline: SUMO {sumo.version}, models={" ".join(args.models)}, grid={args.grid} '
           f'(refined by {args.refine_step if args.refine else "-"}), seeds={args.seeds}, '
-          f'K={args.steps}, window={args.window}, jobs={args.jobs}', flush=True)
+          f'K={args.steps}, window={args.window}, on {args.backend.describe()}', flush=True)
     load_before = os.getloadavg()
     start = time.perf_counter()
-    rows, lateral = sweep(args.models, plan, args.seeds, args.steps, args.window, args.jobs)
+    rows, lateral = sweep(args.models, plan, args.seeds, args.steps, args.window, args.backend,
+                          args.out)
     wall = time.perf_counter() - start
     summary = summarise(rows, args.models, args.jam_fraction)
     paths = {name: os.path.join(args.out, name) for name in
@@ -257,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
               [{**{k: s[k] for k in ('scenario', 'n', 'seed')}, 'y_low_m': lo,
                 'y_high_m': hi, 'share': share} for s in lateral for lo, hi, share in s['hist']])
     info = {'sumo_version': sumo.version, 'models': args.models, 'seeds': args.seeds,
-            'steps': args.steps, 'window': args.window, 'jobs': args.jobs,
+            'steps': args.steps, 'window': args.window, 'backend': args.backend.describe(),
             'runs': len(rows), 'wall_time_s': round(wall, 1),
             'run_time_sum_s': round(sum(r['wall_time_s'] for r in rows), 1),
             'cpu_count': os.cpu_count(), 'loadavg_start': load_before,

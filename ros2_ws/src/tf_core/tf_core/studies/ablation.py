@@ -22,10 +22,10 @@ import argparse
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from ..params import SAFETY_MODES, difference_names, load_scenario, scenario_names
 from ..reference import published_fd
+from . import scheduler
 from .experiment import Point, peak_and_jam, run_point
 from .fd_table import FD_COLUMNS, write_csv
 
@@ -71,19 +71,22 @@ def plan(families: list[str], seeds: list[int],
     return points, same
 
 
-def run_all(points: list[Point], jobs: int) -> dict[Point, dict]:
-    """Every point's row, on a process pool, with one progress line per run."""
-    rows, start = {}, time.perf_counter()
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(run_point, p): p for p in points}
-        for k, fut in enumerate(as_completed(futures), 1):
-            p, row = futures[fut], fut.result()
-            rows[p] = row
-            elapsed = time.perf_counter() - start
-            print(f'[{k:3d}/{len(points)}] {p.family:<40.40} {p.scenario:<17} n={p.n:3d} '
-                  f'seed={p.seed} flow={row["flow_veh_h"]:7.0f} crashes={row["crashes"]} '
-                  f'exits={row["road_exits"]} (elapsed {elapsed:.0f} s, '
-                  f'~{elapsed / k * (len(points) - k):.0f} s left)', flush=True)
+def run_all(points: list[Point], backend: scheduler.Backend, out: str) -> dict[Point, dict]:
+    """Every point's row, on the backend (its journal: ``out/runs/``), with one progress
+    line per run."""
+    rows = {}
+
+    def finished(p: Point, row: dict) -> str:
+        rows[p] = row
+        return (f'{p.family:<40.40} {p.scenario:<17} n={p.n:3d} seed={p.seed} '
+                f'flow={row["flow_veh_h"]:7.0f} crashes={row["crashes"]} '
+                f'exits={row["road_exits"]}')
+
+    journal = scheduler.Journal(os.path.join(out, 'runs'))
+    with scheduler.Runner(backend, 'fd_ablation') as runner:
+        for p in points:
+            runner.submit(run_point, p, finished, journal)
+        runner.run()
     return rows
 
 
@@ -186,10 +189,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          'or filter [%(default)s]')
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes [%(default)s]')
+    scheduler.add_options(ap)
     ap.add_argument('--out', default='results/ablation', help='output folder [%(default)s]')
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    args.backend = scheduler.backend_of(args, ap)
     if any(s < 0 for s in args.seeds):
         ap.error('--seeds must be integers >= 0')
     return args
@@ -202,9 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     points, same = plan(families, args.seeds, args.safety)
     print(f'fd_ablation: {len(families)} variants, {len(points)} runs ({len(same)} repeats '
           f'taken from equal scenarios), seeds={args.seeds}, '
-          f'safety={args.safety}, jobs={args.jobs}', flush=True)
+          f'safety={args.safety}, on {args.backend.describe()}', flush=True)
     start = time.perf_counter()
-    done = run_all(points, args.jobs)
+    done = run_all(points, args.backend, args.out)
     rows = [dict(done[p], family=p.family) for p in points]
     rows += [dict(done[q], family=p.family) for p, q in same.items()]
     summary = table(rows)

@@ -4,7 +4,8 @@ the safety filter, for loss, latency and range one at a time, and their worst co
 For every setting of :data:`SETTINGS` it runs the FD sweep of :mod:`tf_core.studies.experiment`
 (family ``authors2019``, scenario ``nominal_nudging``, ``--safety filter``) into
 ``OUT/<slug>/`` (kept when that folder already holds a complete sweep of the same settings,
-unless ``--rerun``) and writes into OUT:
+unless ``--rerun``; the sweeps run at once, on local processes or Dask:
+:mod:`tf_core.studies.scheduler`) and writes into OUT:
 
 * ``radio.csv``: per setting the capacity, its ratio to the perfect radio's and to the
   published capacity, the whole FD's flow against the perfect radio's (the sum of the
@@ -24,7 +25,7 @@ import sys
 
 from ..params import Radio, load_scenario
 from ..reference import published_fd
-from . import experiment
+from . import experiment, scheduler
 from .fd_table import read_rows, write_csv
 
 FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
@@ -64,14 +65,14 @@ def radio_argv(radio: Radio) -> list[str]:
 
 
 def run_sweeps(args: argparse.Namespace) -> None:
-    """Run every setting's sweep not already complete with the same options."""
-    for slug, _, radio in SETTINGS:
-        out = os.path.join(args.out, slug)
-        argv = (['--family', FAMILY, '--scenarios', SCENARIO, '--safety', 'filter',
-                 '--seeds', *map(str, args.seeds), '--jobs', str(args.jobs), '--out', out]
-                + radio_argv(radio) + (['--steps', str(args.steps)] if args.steps else []))
-        experiment.run_kept(argv, out, args.rerun,
-                            f'radio_study: {slug} ({experiment.radio_label(radio)})')
+    """Run every setting's sweep not already complete with the same options, all at once
+    on the backend."""
+    plans = [(f'{slug} ({experiment.radio_label(radio)})',
+              ['--family', FAMILY, '--scenarios', SCENARIO, '--safety', 'filter',
+               '--seeds', *map(str, args.seeds), '--out', os.path.join(args.out, slug)]
+              + radio_argv(radio) + (['--steps', str(args.steps)] if args.steps else []))
+             for slug, _, radio in SETTINGS]
+    experiment.run_kept(plans, args.rerun, args.backend, 'radio_study')
 
 
 def _flows(rows: list[dict]) -> dict[float, float]:
@@ -175,16 +176,21 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog='python -m tf_core.studies.radio_study', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--seeds', nargs='+', type=int, default=[1], help='[%(default)s]')
-    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1, help='[%(default)s]')
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+                    help='parallel worker processes [%(default)s]')
+    scheduler.add_options(ap)
     ap.add_argument('--steps', type=int, default=0,
                     help="K per run; 0 = the scenario's (5998) [%(default)s]")
     ap.add_argument('--out', default='results/radio', help='[%(default)s]')
-    ap.add_argument('--rerun', action='store_true', help='rerun complete sweeps too')
+    ap.add_argument('--rerun', action='store_true',
+                    help='rerun complete sweeps too (every run: implies --no-resume)')
     ap.add_argument('--table-only', action='store_true',
                     help='only write the table and plot from the sweeps in OUT')
     args = ap.parse_args(argv)
     if args.jobs < 1 or args.steps < 0:
         ap.error('--jobs must be >= 1 and --steps >= 0')
+    args.resume = args.resume and not args.rerun
+    args.backend = scheduler.backend_of(args, ap)
     return args
 
 

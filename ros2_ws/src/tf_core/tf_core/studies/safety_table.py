@@ -2,7 +2,8 @@
 
 For every family (strategy) and every ``Strategy.safety`` mode it runs the FD sweep of
 :mod:`tf_core.studies.experiment` into ``OUT/<family>__<safety>/`` (skipped when that folder
-already holds a complete sweep of the same settings, unless ``--rerun``) and writes:
+already holds a complete sweep of the same settings, unless ``--rerun``; the sweeps run
+at once, on local processes or Dask: :mod:`tf_core.studies.scheduler`) and writes:
 
 * ``safety.csv``: per family, scenario and mode the capacity, its ratio to the published
   capacity, the critical density, crashes, road exits, pairs found unsafe by the filter,
@@ -20,7 +21,7 @@ import os
 import sys
 
 from ..params import SAFETY_MODES, ParameterError, scenario_names
-from . import experiment
+from . import experiment, scheduler
 from .fd_table import read_rows, write_csv
 
 COLUMNS = ('family', 'scenario', 'safety', 'capacity_veh_h', 'published_capacity_veh_h',
@@ -37,17 +38,16 @@ def folder(out: str, family: str, safety: str) -> str:
 
 def _settings(args: argparse.Namespace, family: str, safety: str) -> list[str]:
     argv = ['--family', family, '--safety', safety, '--seeds', *map(str, args.seeds),
-            '--jobs', str(args.jobs), '--out', folder(args.out, family, safety)]
+            '--out', folder(args.out, family, safety)]
     return argv
 
 
 def run_sweeps(args: argparse.Namespace) -> None:
-    """Run every (family, mode) sweep not already complete with the same settings."""
-    for family in args.families:
-        for safety in args.safety:
-            experiment.run_kept(_settings(args, family, safety),
-                                folder(args.out, family, safety), args.rerun,
-                                f'safety_table: {family} / {safety}')
+    """Run every (family, mode) sweep not already complete with the same settings, all at
+    once on the backend."""
+    plans = [(f'{family} / {safety}', _settings(args, family, safety))
+             for family in args.families for safety in args.safety]
+    experiment.run_kept(plans, args.rerun, args.backend, 'safety_table')
 
 
 def load(out: str, families: list[str], modes: list[str]) -> dict[tuple[str, str], list]:
@@ -163,9 +163,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                     help='seeds per point [%(default)s]')
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes [%(default)s]')
+    scheduler.add_options(ap)
     ap.add_argument('--out', default='results/safety', help='output folder [%(default)s]')
     ap.add_argument('--rerun', action='store_true',
-                    help='run sweeps again even where complete ones are there')
+                    help='run sweeps again even where complete ones are there (every run: '
+                         'implies --no-resume)')
     ap.add_argument('--table-only', action='store_true',
                     help='only write the table from the sweeps already there')
     args = ap.parse_args(argv)
@@ -176,6 +178,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             ap.error(f'--families: {exc}')
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    args.resume = args.resume and not args.rerun
+    args.backend = scheduler.backend_of(args, ap)
     return args
 
 
