@@ -9,7 +9,9 @@ from hypothesis import strategies as st
 
 from tf_core.params import HOLD_RISK, ParameterError, Radio, load_scenario
 from tf_core.radio.aged_filter import Receivers
-from tf_core.radio.channel import Channel, Delivery, Memory, in_range, pack, unpack_rows
+from tf_core.radio.channel import Channel, Delivery, Memory, horizon, in_range, pack, \
+    unpack_rows
+from tf_core.road.neighbours import RingOrder
 from tf_core.sim import engine
 from tf_core.state import VehicleState
 
@@ -175,14 +177,16 @@ def test_the_safety_layer_needs_a_perfect_radio():
 
 
 def test_a_subset_of_receivers_computes_what_the_batch_computes_for_them():
-    """The basis of distributed = batch: a host's memory and kernel call give its rows."""
+    """The basis of distributed = batch: a host's memory (no horizon, as a CAV's may be
+    restarted) and the reference kernel give the rows of the batch engine's local one."""
     sc = _scenario(loss=0.3, latency=1, range_m=100.0)
     n = 40
     state = engine.init(sc, n, 5)
     ag = engine.AgedStrategy(sc, n, 5)
     subset = np.array([3, 17, 18, 39])
     host = Memory(subset, n, sc.radio)
-    for k in range(60):
+    for k in range(120):
+        ring = RingOrder.of(state.x)
         delivery = ag.channel.transmit(k, state)
         if delivery is not None:
             ag.memory.receive(delivery, delivery.mask)
@@ -191,11 +195,104 @@ def test_a_subset_of_receivers_computes_what_the_batch_computes_for_them():
         host.record_own(k, state.x[subset])
         fixed = (state.length, state.width, state.desired_speed, state.vehicle_id)
         own = {name: getattr(state, name) for name in ('x', 'y', 'vx', 'vy')}
-        fx, fy, _, _ = ag.receivers.commands(ag.memory, k, own, *fixed)
+        fx, fy, _, _ = ag.receivers.commands(ag.memory, k, own, *fixed, index=(state.x, ring))
         mine = {name: a[subset] for name, a in own.items()}
         hx, hy, _, _ = ag.receivers.commands(host, k, mine, *fixed)
         assert np.array_equal(hx, fx[subset]) and np.array_equal(hy, fy[subset])
         state = engine.step(state, engine.applied(fx, fy), sc)
+
+
+LOCAL_CASES = [  # (family, scenario, radio, n, seed, road length or None, safety)
+    ('authors2019', 'nominal_nudging', dict(loss=0.3, latency=1), 150, 1, None, 'filter'),
+    ('authors2019', 'nominal_nudging', dict(loss=0.3, latency=1), 420, 2, None, 'filter'),
+    ('authors2019', 'moderate_nudging', dict(loss=0.5, latency=2, range_m=50.0), 200, 3, None,
+     'filter'),
+    ('authors2019', 'no_nudging', dict(loss=0.3, loss_model='gilbert_elliott', burst=8.0),
+     120, 4, None, 'filter'),
+    ('paper', 'nominal_widened', dict(loss=0.1, range_m=100.0), 250, 5, None, 'filter'),
+    ('authors2019+safe_following', 'nominal_nudging', dict(latency=2), 200, 6, None,
+     'filter'),
+    ('authors2019', 'nominal_nudging', dict(loss=0.3, latency=1), 150, 7, None, 'none'),
+    # every vehicle within range of every other: beacons usable at any age
+    ('authors2019', 'nominal_nudging', dict(loss=0.4, range_m=600.0), 80, 8, None, 'filter'),
+    # a short ring: views reaching round it are taken whole
+    ('authors2019', 'nominal_nudging', dict(loss=0.3, latency=1, range_m=40.0), 25, 9, 100.0,
+     'filter'),
+]
+
+
+@pytest.mark.parametrize('family, scenario, radio, n, seed, length, safety', LOCAL_CASES)
+def test_the_local_views_give_the_reference_commands_bit_for_bit(family, scenario, radio, n,
+                                                                 seed, length, safety):
+    """local_receivers_kernel (the batch engine's) against receivers_kernel (every receiver
+    on its whole view): fx, fy, changed and fallbacks equal at every step, from the start
+    past the memory's horizon, for the strategy's commands and for adversarial ones."""
+    strategy = {'safety': safety}
+    road = {}
+    if length is not None:
+        road = {'road': {'length': length}}
+        strategy['interaction_range'] = 0.45 * length
+    sc = load_scenario(scenario, family, radio=radio, strategy=strategy, **road)
+    s = sc.strategy
+    state = engine.init(sc, n, seed)
+    ag = engine.AgedStrategy(sc, n, seed)
+    rng = np.random.default_rng(seed)
+    ring = RingOrder.of(state.x)
+    for k in range(160):
+        delivery = ag.channel.transmit(k, state)
+        if delivery is not None:
+            ag.memory.receive(delivery, delivery.mask)
+        ag.memory.record_own(k, state.x)
+        own = {name: getattr(state, name) for name in ('x', 'y', 'vx', 'vy')}
+        fixed = (state.length, state.width, state.desired_speed, state.vehicle_id)
+        adversarial = (rng.uniform(s.ux_min, s.ux_max, n), rng.uniform(-s.uy_max, s.uy_max, n))
+        for nominal in (None, adversarial):
+            want = ag.receivers.commands(ag.memory, k, own, *fixed, ring.order, nominal)
+            got = ag.receivers.commands(ag.memory, k, own, *fixed, nominal=nominal,
+                                        index=(state.x, ring))
+            for name, a, b in zip(('fx', 'fy', 'changed', 'fallbacks'), want, got):
+                assert np.array_equal(a, b), f'step {k}: {name} differs at {np.flatnonzero(a != b)}'
+            if nominal is None:
+                cmd = engine.applied(want[0], want[1])
+        state = engine.step(state, cmd, sc)
+        ring = RingOrder.of(state.x, ring)
+    assert ag.memory.horizon is None or ag.memory.horizon < 160
+
+
+def test_the_memory_keeps_every_beacon_it_may_use():
+    """Against a memory of plain copies: every entry a receiver may still use holds the
+    beacon and the receiver's own x of its sending step, with a horizon or without one."""
+    sc = _scenario(loss=0.5, latency=1, range_m=100.0)
+    n = 30
+    state = engine.init(sc, n, 2)
+    ch = Channel(sc.radio, sc.strategy, sc.road, n, 2)
+    steps = horizon(sc.radio, sc.strategy, sc.road, sc.measurement.time_step)
+    memories = [Memory(np.arange(n), n, sc.radio, steps), Memory(np.arange(n), n, sc.radio)]
+    copies = {name: np.zeros((n, n)) for name in ('x', 'y', 'vx', 'vy', 'own_then')}
+    sent = np.full((n, n), -1)
+    rng = np.random.default_rng(0)
+    for k in range(3 * steps):
+        d = ch.transmit(k, state)
+        if d is not None:
+            new = d.mask & (d.sent > sent)
+            sent[new] = d.sent
+            for name in ('x', 'y', 'vx', 'vy'):
+                copies[name][new] = np.broadcast_to(getattr(d, name), (n, n))[new]
+            copies['own_then'][new] = np.broadcast_to(d.x[:, None], (n, n))[new]
+            for m in memories:
+                m.receive(d, d.mask)
+        for m in memories:
+            m.record_own(k, state.x)
+            kept = m.sent >= 0
+            assert np.array_equal(m.sent[kept], sent[kept])
+            for name, want in copies.items():
+                assert np.array_equal(getattr(m, name)[kept], want[kept])
+        # entries dropped beyond the horizon: older than it, never usable again
+        dropped = (memories[0].sent < 0) & (sent >= 0)
+        assert np.all(k - sent[dropped] > steps)
+        state = state.replace(x=(state.x + rng.uniform(0.0, 6.0, n)) % sc.road.length)
+    assert memories[0].frames.shape[0] > 2 * steps          # slots enough, never grown
+    assert (memories[1].sent == sent).all() and dropped.any()
 
 
 @pytest.mark.parametrize('radio', [dict(loss=0.5), dict(loss=0.5, latency=2, range_m=50.0),

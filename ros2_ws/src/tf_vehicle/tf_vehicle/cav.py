@@ -43,7 +43,7 @@ import numpy as np
 from tf_core.model.kernel import accelerations_fn
 from tf_core.params import Scenario
 from tf_core.radio.aged_filter import Receivers
-from tf_core.radio.channel import Delivery, Memory, unpack_rows
+from tf_core.radio.channel import Delivery, Memory, horizon, unpack_rows
 from tf_core.state import VehicleState
 
 Warn = Callable[[str], None]
@@ -194,7 +194,9 @@ class AgedView:
     def _start(self, state: VehicleState, k: int, ids: bytes) -> None:
         """A fresh memory for the frame's vehicles (the join of step 0, or a late one)."""
         self.rows = positions(state.vehicle_id, self.ids, k)
-        self.memory = Memory(self.rows, state.n, self.radio)
+        s = self.scenario
+        self.memory = Memory(self.rows, state.n, self.radio,
+                             horizon(self.radio, s.strategy, s.road, s.measurement.time_step))
         self.frame_ids, self.cache, self.latest = ids, {}, None
         if k > 0:
             # joined late: nothing heard, nowhere recorded; the range rule then assumes it

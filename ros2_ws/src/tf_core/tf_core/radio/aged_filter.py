@@ -39,10 +39,26 @@ import numpy as np
 from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, _add_wall, \
     _filter_reach, _stopping_distance, _wall_limit, coefficients, filter_clip, \
     strategy_kernel
+from ..model.potential import aura_reach
 from ..params import Radio, Road, Strategy
-from ..road.neighbours import _resort_ring, signed_ring_offset
+from ..road.neighbours import REACH_MARGIN, RingOrder, _resort_ring, ring_offset, \
+    signed_ring_offset
 from ..safety.filter import CHECK_TOL, EDGE_MARGIN
-from .channel import entry_valid
+from .channel import held_valid
+
+
+@numba.njit(**JIT)
+def scan_reach(vxe, le, h_max, v_max, l_max, dev, b, a, t):
+    """(ahead, behind), m: how far along the ring :func:`aged_filter` scans for an ego at
+    ``vxe`` (m/s) of length ``le`` (m); no pair beyond can fail L at k + 1 (the bounds of
+    its tests with a view's largest h, beacon speed (m/s), length (m) and dead-reckoning
+    ``dev`` = max (h - 1) T v_x (m); larger arguments give larger reaches)."""
+    adv_max = vxe * t + 0.5 * a * t * t
+    half_max = 0.5 * (le + l_max) + EDGE_MARGIN
+    fwd = adv_max + _stopping_distance(vxe + a * t, b, t) + half_max + dev + 1.0
+    bwd = (t * v_max + 0.5 * a * t * t * h_max * h_max
+           + _stopping_distance(v_max + h_max * a * t, b, t) + half_max + 1.0)
+    return fwd, bwd
 
 
 @numba.njit(**JIT)
@@ -83,18 +99,13 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
         # the range rule: L against a stopped vehicle ``obstacle`` m ahead
         hi_x = min(hi_x, _wall_limit(obstacle - 0.5 * (le + l_long) - EDGE_MARGIN, vxe, b,
                                      t))
-    # the scan's reach: no pair beyond it can fail L at k + 1 (the bounds of the tests
-    # below with the largest age, speed and length of the view)
     h_max, v_max, l_max, dev = 1, 0.0, 0.0, 0.0
     for j in range(m):
         h_max = max(h_max, h[j])
         v_max = max(v_max, bvx[j])
         l_max = max(l_max, bl[j])
         dev = max(dev, (h[j] - 1) * t * bvx[j])
-    half_max = 0.5 * (le + l_max) + EDGE_MARGIN
-    fwd = adv_max + d_e_max + half_max + dev + 1.0
-    bwd = (t * v_max + 0.5 * a * t * t * h_max * h_max
-           + _stopping_distance(v_max + h_max * a * t, b, t) + half_max + 1.0)
+    fwd, bwd = scan_reach(vxe, le, h_max, v_max, l_max, dev, b, a, t)
     start = rank[p]
     for direction in (1, -1):
         for k in range(1, m):
@@ -165,15 +176,110 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
 
 
 @numba.njit(**JIT)
-def receivers_kernel(mx, my, mvx, mvy, msent, mown, length, width, vd, vid, ego, ox, oy,
-                     ovx, ovy, k, latency, anchor, range_m, obstacle, l_long, filt, f, o,
-                     road_length, road_width, t, start, nominal_x, nominal_y):
-    """The commands of E receivers, each from its own memory.
+def _order_ties(order, rank, sx, idx):
+    """Vehicles at the very same x in the frame's order (``idx``: their positions in it),
+    as a view built in that order sorts them, whatever order the view was built in."""
+    moved = False
+    for c in range(1, order.size):
+        q = c
+        while q > 0 and sx[q] == sx[q - 1] and idx[order[q]] < idx[order[q - 1]]:
+            order[q], order[q - 1] = order[q - 1], order[q]
+            q -= 1
+            moved = True
+    if moved:
+        for c in range(order.size):
+            rank[order[c]] = c
+
+
+@numba.njit(**JIT)
+def _scratch(n, vid):
+    """Arrays for one view of up to n vehicles (:func:`_view_command` fills them)."""
+    return np.empty((9, n)), np.empty(n, np.int64), np.empty(n, vid.dtype), \
+        np.empty(1, np.int64)
+
+
+@numba.njit(**JIT)
+def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox, oy, ovx,
+                  ovy, k, obstacle, l_long, filt, f, o, road_length, road_width, t, nominal_x,
+                  nominal_y, scratch):
+    """(fx, fy, changed, fallbacks) of receiver r (frame position i) from the view of the
+    vehicles ``idx[:m]`` (i among them); ``first``: (m,) a permutation of the view, a
+    start for its ring order (the result is the same for any); ``scratch``: from
+    :func:`_scratch`. Arguments as :func:`receivers_kernel`'s."""
+    floats, hs, vvid, one = scratch
+    x_dr, y_dr, bx, by = floats[0, :m], floats[1, :m], floats[2, :m], floats[3, :m]
+    bvx, bvy, vl, vw, vvd = floats[4, :m], floats[5, :m], floats[6, :m], floats[7, :m], \
+        floats[8, :m]
+    hs, vvid = hs[:m], vvid[:m]
+    p = 0
+    for c in range(m):
+        j = idx[c]
+        vl[c], vw[c], vvd[c], vvid[c] = length[j], width[j], vd[j], vid[j]
+        if j == i:
+            p = c
+            bx[c], by[c], bvx[c], bvy[c] = ox[r], oy[r], ovx[r], ovy[r]
+            x_dr[c], y_dr[c] = ox[r], oy[r]
+            hs[c] = 1
+        else:
+            age = k - msent[r, j]
+            slot = msent[r, j] & (frames.shape[0] - 1)
+            bx[c], by[c] = frames[slot, j, 0], frames[slot, j, 1]
+            bvx[c], bvy[c] = frames[slot, j, 2], frames[slot, j, 3]
+            x_dr[c] = (bx[c] + bvx[c] * age * t) % road_length
+            y_dr[c] = by[c] + bvy[c] * age * t
+            hs[c] = age + 1
+    order, rank, sx = _resort_ring(x_dr, first)
+    _order_ties(order, rank, sx, idx[:m])
+    one[0] = p
+    if nominal_x.size:
+        fx, fy = nominal_x[r:r + 1], nominal_y[r:r + 1]
+    else:
+        fx, fy, _, _ = strategy_kernel(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, order,
+                                       rank, sx, one, False, f, o, road_length,
+                                       road_width, t)
+    if not filt:
+        return fx[0], fy[0], False, 0
+    return aged_filter(ox[r], oy[r], ovx[r], ovy[r], length[i], width[i], fx[0], fy[0], bx,
+                       by, bvx, bvy, vl, vw, hs, order, rank, sx, p, obstacle[r], l_long,
+                       road_length, road_width, -f[UX_MIN], f[UX_MAX], f[UY_MAX], t,
+                       f[LONG_FREE])
+
+
+@numba.njit(**JIT)
+def _full_view(r, i, msent, frames, ox, ovx, k, latency, anchor, range_m, road_length, a,
+               b, t, start, idx, in_view, first):
+    """Receiver r's whole view: every vehicle it holds a valid beacon of, and itself, in
+    the frame's order into ``idx``, and the order ``start`` restricted to them into
+    ``first`` (both (n,) scratch); returns their number."""
+    n = msent.shape[1]
+    m = 0
+    for j in range(n):
+        in_view[j] = -1
+        if j == i or held_valid(r, j, i, msent, frames, ox[r], ovx[r], k, latency, anchor,
+                                range_m, road_length, a, b, t):
+            idx[m] = j
+            in_view[j] = m
+            m += 1
+    c = 0
+    for j in start:
+        if in_view[j] >= 0:
+            first[c] = in_view[j]
+            c += 1
+    return m
+
+
+@numba.njit(**JIT)
+def receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, ovx, ovy, k,
+                     latency, anchor, range_m, obstacle, l_long, filt, f, o, road_length,
+                     road_width, t, start, nominal_x, nominal_y):
+    """The commands of E receivers, each from its whole view of its memory (the
+    reference: what a CAV node runs; :func:`local_receivers_kernel` gives the same).
 
     Args:
-        mx, my, mvx, mvy: (E, n) each receiver's last beacon of each vehicle, m and m/s.
-        msent: (E, n) int, the step each was sent; mown: (E, n) the receiver's x then, m
-            (which entries are used: :func:`tf_core.radio.channel.entry_valid`).
+        msent: (E, n) int, the step of each receiver's last beacon of each vehicle;
+            frames: (S, n, 4) the beacons (x, y, vx, vy, m and m/s) sent at step s in slot
+            s & (S - 1) (:class:`tf_core.radio.channel.Memory`; which entries are used:
+            :func:`tf_core.radio.channel.entry_valid`).
         length, width, vd, vid: (n,) the vehicles' sizes, desired speeds and ids.
         ego: (E,) the receivers' positions in the frame.
         ox, oy, ovx, ovy: (E,) the receivers' own states at step k.
@@ -183,6 +289,9 @@ def receivers_kernel(mx, my, mvx, mvy, msent, mown, length, width, vd, vid, ego,
         l_long: m, the longest vehicle class. filt: apply :func:`aged_filter`.
         f, o: the strategy's coefficients and options (safety filter off: the nominal
             strategy). road_length, road_width: L, W, m. t: T, s.
+        start: (n,) a permutation of the frame, a start for each view's ring order.
+        nominal_x, nominal_y: (E,) commands to filter instead of the strategy's, m/s^2
+            (size 0: the strategy's).
 
     Returns (fx, fy, changed, fallbacks), each (E,).
     """
@@ -190,70 +299,191 @@ def receivers_kernel(mx, my, mvx, mvy, msent, mown, length, width, vd, vid, ego,
     n = length.size
     fx_out, fy_out = np.empty(e_n), np.empty(e_n)
     changed, fallbacks = np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64)
-    idx = np.empty(n, np.int64)
-    in_view = np.empty(n, np.int64)
-    one = np.zeros(1, np.int64)
+    idx, in_view, first = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    scratch = _scratch(n, vid)
     for r in range(e_n):
         i = ego[r]
-        m = 0
-        for j in range(n):
-            in_view[j] = -1
-            if j == i or entry_valid(msent[r, j], mx[r, j], mvx[r, j], mown[r, j], ox[r],
-                                     ovx[r], k, latency, anchor, range_m, road_length,
-                                     f[UX_MAX], -f[UX_MIN], t):
-                idx[m] = j
-                in_view[j] = m
-                m += 1
-        x_dr, y_dr = np.empty(m), np.empty(m)
-        bx, by, bvx, bvy = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-        hs = np.empty(m, np.int64)
-        p = 0
-        for c in range(m):
-            j = idx[c]
-            if j == i:
-                p = c
-                bx[c], by[c], bvx[c], bvy[c] = ox[r], oy[r], ovx[r], ovy[r]
-                x_dr[c], y_dr[c] = ox[r], oy[r]
-                hs[c] = 1
-            else:
-                age = k - msent[r, j]
-                bx[c], by[c], bvx[c], bvy[c] = mx[r, j], my[r, j], mvx[r, j], mvy[r, j]
-                x_dr[c] = (bx[c] + bvx[c] * age * t) % road_length
-                y_dr[c] = by[c] + bvy[c] * age * t
-                hs[c] = age + 1
-        vl, vw, vvd, vvid = length[idx[:m]], width[idx[:m]], vd[idx[:m]], vid[idx[:m]]
-        first = np.empty(m, np.int64)
-        c = 0
-        for j in start:
-            if in_view[j] >= 0:
-                first[c] = in_view[j]
-                c += 1
-        order, rank, sx = _resort_ring(x_dr, first)
-        one[0] = p
-        if nominal_x.size:
-            fx, fy = nominal_x[r:r + 1], nominal_y[r:r + 1]
-        else:
-            fx, fy, _, _ = strategy_kernel(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, order,
-                                           rank, sx, one, False, f, o, road_length,
-                                           road_width, t)
-        if filt:
-            fx_out[r], fy_out[r], changed[r], fallbacks[r] = aged_filter(
-                ox[r], oy[r], ovx[r], ovy[r], length[i], width[i], fx[0], fy[0], bx, by, bvx,
-                bvy, vl, vw, hs, order, rank, sx, p, obstacle[r], l_long, road_length,
-                road_width, -f[UX_MIN], f[UX_MAX], f[UY_MAX], t, f[LONG_FREE])
-        else:
-            fx_out[r], fy_out[r] = fx[0], fy[0]
+        m = _full_view(r, i, msent, frames, ox, ovx, k, latency, anchor, range_m,
+                       road_length, f[UX_MAX], -f[UX_MIN], t, start, idx, in_view, first)
+        fx_out[r], fy_out[r], changed[r], fallbacks[r] = _view_command(
+            r, i, idx, m, first[:m], msent, frames, length, width, vd, vid, ox, oy, ovx, ovy,
+            k, obstacle, l_long, filt, f, o, road_length, road_width, t, nominal_x,
+            nominal_y, scratch)
     return fx_out, fy_out, changed, fallbacks
 
 
 @numba.njit(**JIT)
-def blind_pairs(x, vx, length, mx, mvx, msent, mown, k, latency, anchor, range_m, order,
-                rank, road_length, b, a, t):
+def recent_speeds(frames, steps, recent, k, x, cells, t, road_length):
+    """(drift, cell_v) of :func:`local_receivers_kernel` from a memory's frames (S, n, 4)
+    and the step each slot holds ((S,), -1: none): over the beacons sent at step
+    ``recent`` or later, the largest distance between one dead-reckoned to k as the views
+    do it and its sender's position x ((n,), m), and the largest v_x (m/s) of the
+    vehicles in each of ``cells`` equal cells of the ring from x = 0."""
+    drift = 0.0
+    cell_v = np.zeros(cells)
+    width = road_length / cells
+    for slot in range(steps.size):
+        if steps[slot] < recent:
+            continue
+        age = k - steps[slot]
+        for j in range(x.size):
+            x_dr = (frames[slot, j, 0] + frames[slot, j, 2] * age * t) % road_length
+            drift = max(drift, abs(signed_ring_offset(x_dr - x[j], road_length)))
+            c = min(int(x[j] / width), cells - 1)
+            cell_v[c] = max(cell_v[c], frames[slot, j, 2])
+    return drift, cell_v
+
+
+@numba.njit(**JIT)
+def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, ovx, ovy, k,
+                           latency, anchor, range_m, obstacle, l_long, filt, f, o,
+                           road_length, road_width, t, nominal_x, nominal_y, index_x,
+                           index_order, index_rank, recent, drift, cell_v, aura_own,
+                           aura_cell):
+    """:func:`receivers_kernel`'s commands, bit for bit, each receiver from the part of its
+    view that can change its command: the vehicles near it, found in one ring order of
+    the frame shared by all receivers, and those it holds old beacons of.
+
+    A receiver's command reads only the vehicles its strategy sees (the aura of eq. (9))
+    and those :func:`aged_filter` cannot show L at k + 1 (within :func:`scan_reach` of
+    their age and speed); every other vehicle of its view changes nothing. How far that
+    is depends on the speeds: the ring is cut into cells, each with the largest speed of
+    a recent beacon of a vehicle in it, and a receiver looks as far as a cell could hold
+    a vehicle that matters. The reaches only bound the scans, so a smaller view gives the
+    same command as long as no scan could reach a vehicle the short way round and again
+    the long way (ahead + behind < L); where that is not shown, the receiver takes its
+    whole view.
+
+    Args (besides :func:`receivers_kernel`'s):
+        index_x: (n,) the frame's true positions at k, m; index_order, index_rank: their
+            :class:`tf_core.road.neighbours.RingOrder` (the one search structure).
+        recent: the first sending step of the recent beacons (>= the hold window's
+            anchor); the others, older, are checked one by one.
+        drift: m, the largest distance between a recent beacon dead-reckoned to k and its
+            sender's true position.
+        cell_v: (C,) m/s, the largest v_x of a recent beacon of a vehicle in each of C
+            equal cells of the ring (:func:`recent_speeds`).
+        aura_own, aura_cell: (E,), (C,) m: the strategy's reach (eq. (9), capped at
+            Delta) at each receiver's speed and at each cell's: no pair farther apart
+            than the larger of the two interacts.
+    """
+    e_n = ego.size
+    n = length.size
+    a, b = f[UX_MAX], -f[UX_MIN]
+    l_max = length.max()
+    fx_out, fy_out = np.empty(e_n), np.empty(e_n)
+    changed, fallbacks = np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64)
+    idx, in_view, first = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    scratch = _scratch(n, vid)
+    old, walk = np.empty(n, np.int64), np.empty(n, np.int64)
+    h_recent = k - recent + 1
+    cells = cell_v.size
+    cell_w = road_length / cells
+    v_cells = cell_v.max()
+    # behind a receiver, what a cell can hold that matters does not depend on its speed
+    back = np.empty(cells)
+    for c in range(cells):
+        back[c] = max(scan_reach(0.0, l_max, h_recent, cell_v[c], l_max,
+                                 (h_recent - 1) * t * cell_v[c], b, a, t)[1], aura_cell[c])
+    back_far, aura_far = back.max(), aura_cell.max()
+    for r in range(e_n):
+        i = ego[r]
+        # the older beacons it may use, one by one: the view's largest age and speed
+        m_old = 0
+        h_max, v_max = h_recent, max(v_cells, ovx[r])
+        for j in range(n):
+            sent = msent[r, j]
+            if 0 <= sent < recent and j != i and held_valid(
+                    r, j, i, msent, frames, ox[r], ovx[r], k, latency, anchor, range_m,
+                    road_length, a, b, t):
+                old[m_old] = j
+                m_old += 1
+                h_max = max(h_max, k - sent + 1)
+                v_max = max(v_max, frames[sent & (frames.shape[0] - 1), j, 2])
+        whole_a, whole_b = scan_reach(ovx[r], length[i], h_max, v_max, l_max,
+                                      (h_max - 1) * t * v_max, b, a, t)
+        # how far a recent beacon can matter: the farthest cell that could hold one
+        x_e, c_e = index_x[i], min(int(index_x[i] / cell_w), cells - 1)
+        ahead = behind = 0.0
+        farthest_a = max(scan_reach(ovx[r], length[i], h_recent, v_cells, l_max,
+                                    (h_recent - 1) * t * v_cells, b, a, t)[0], aura_own[r],
+                         aura_far) + drift + 1.0
+        farthest_b = max(back_far, aura_own[r]) + drift + 1.0
+        for direction in (1, -1):
+            reach = 0.0
+            farthest = farthest_a if direction > 0 else farthest_b
+            for step in range(cells):
+                c = (c_e + direction * step) % cells
+                if direction > 0:
+                    near = ring_offset(c * cell_w - x_e, road_length) if step else 0.0
+                    need = max(scan_reach(ovx[r], length[i], h_recent, cell_v[c], l_max,
+                                          (h_recent - 1) * t * cell_v[c], b, a, t)[0],
+                               aura_own[r], aura_cell[c])
+                else:
+                    near = ring_offset(x_e - (c + 1) * cell_w, road_length) if step else 0.0
+                    need = max(back[c], aura_own[r])
+                need += drift + 1.0
+                if near > farthest:
+                    break
+                if near <= need:
+                    reach = max(reach, need)
+            if direction > 0:
+                ahead = reach
+            else:
+                behind = reach
+        if whole_a + whole_b >= road_length or ahead + behind >= road_length:
+            m = _full_view(r, i, msent, frames, ox, ovx, k, latency, anchor, range_m,
+                           road_length, a, b, t, index_order, idx, in_view, first)
+        else:
+            # the recent beacons near it, in ring order from `behind` to `ahead`
+            p = index_rank[i]
+            w = 0
+            for q in range(p - 1, p - n, -1):
+                j = index_order[q % n]
+                if ring_offset(index_x[i] - index_x[j], road_length) > behind:
+                    break
+                walk[w] = j
+                w += 1
+            m = 0
+            for c in range(w - 1, -1, -1):
+                if msent[r, walk[c]] >= recent:
+                    idx[m] = walk[c]
+                    m += 1
+            idx[m] = i
+            m += 1
+            for q in range(p + 1, p + n):
+                j = index_order[q % n]
+                if ring_offset(index_x[j] - index_x[i], road_length) > ahead:
+                    break
+                if msent[r, j] >= recent:
+                    idx[m] = j
+                    m += 1
+            # start the ring order at the smallest x (where the window wraps past L)
+            wrap = 0
+            for c in range(1, m):
+                if index_x[idx[c]] < index_x[idx[c - 1]]:
+                    wrap = c
+                    break
+            for c in range(m):
+                first[c] = (c + wrap) % m
+            idx[m:m + m_old] = old[:m_old]
+            first[m:m + m_old] = np.arange(m, m + m_old)
+            m += m_old
+        fx_out[r], fy_out[r], changed[r], fallbacks[r] = _view_command(
+            r, i, idx, m, first[:m], msent, frames, length, width, vd, vid, ox, oy, ovx, ovy,
+            k, obstacle, l_long, filt, f, o, road_length, road_width, t, nominal_x,
+            nominal_y, scratch)
+    return fx_out, fy_out, changed, fallbacks
+
+
+@numba.njit(**JIT)
+def blind_pairs(x, vx, length, msent, frames, k, latency, anchor, range_m, order, rank,
+                road_length, b, a, t):
     """Pairs of the true state that are not longitudinally safe while one of the two holds
     no valid beacon of the other (assumption H of docs/safety.md fails for them).
 
-    Args: the true x, vx, length (n,); mx, mvx, msent, mown (n, n), the memory of every
-    receiver (:class:`tf_core.radio.channel.Memory`); the step, the latency, the hold window's
+    Args: the true x, vx, length (n,); msent (n, n) and frames (S, n, 4), the memory of
+    every receiver in the frame's order (:class:`tf_core.radio.channel.Memory`); the step, the latency, the hold window's
     first sending step, the range (m); the true ring order; L, m; b, a: -u_x^b-, u_x^b+,
     m/s^2; T, s.
     """
@@ -271,13 +501,21 @@ def blind_pairs(x, vx, length, mx, mvx, msent, mown, k, latency, anchor, range_m
             gap = d - 0.5 * (length[i] + length[j]) - EDGE_MARGIN
             safe = gap >= -CHECK_TOL and d_i <= gap + _stopping_distance(vx[j], b, t) + CHECK_TOL
             if not safe and not (
-                    entry_valid(msent[i, j], mx[i, j], mvx[i, j], mown[i, j], x[i], vx[i],
-                                k, latency, anchor, range_m, road_length, a, b, t)
-                    and entry_valid(msent[j, i], mx[j, i], mvx[j, i], mown[j, i], x[j],
-                                    vx[j], k, latency, anchor, range_m, road_length, a, b,
-                                    t)):
+                    held_valid(i, j, i, msent, frames, x[i], vx[i], k, latency, anchor,
+                               range_m, road_length, a, b, t)
+                    and held_valid(j, i, j, msent, frames, x[j], vx[j], k, latency, anchor,
+                                   range_m, road_length, a, b, t)):
                 count += 1
     return count
+
+
+# Beacons at most this many steps older than the latency are the recent ones of
+# local_receivers_kernel, found near each receiver in the frame's ring order; at loss 0.3
+# 99 % of a receiver's beacons are, and the older ones it checks one by one.
+RECENT_AGES = 4
+# m: the cells of local_receivers_kernel's speed map; a receiver looks as far as the fastest
+# vehicle that matters in a cell of this length.
+CELL = 20.0
 
 
 class Receivers:
@@ -294,6 +532,7 @@ class Receivers:
 
     def __init__(self, strategy: Strategy, road: Road, radio: Radio, time_step: float,
                  l_long: float) -> None:
+        self.strategy = strategy
         self.floats, options = coefficients(strategy)
         self.options = options.copy()
         self.options[FILTER] = 0
@@ -305,6 +544,7 @@ class Receivers:
                  width: np.ndarray, desired_speed: np.ndarray, vehicle_id: np.ndarray,
                  start: np.ndarray | None = None,
                  nominal: tuple[np.ndarray, np.ndarray] | None = None,
+                 index: tuple[np.ndarray, RingOrder] | None = None,
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(fx, fy, changed, fallbacks), each (E,), of the receivers of ``memory``
         (:class:`tf_core.radio.channel.Memory`) at step k; ``own``: their own x, y, vx, vy (E,).
@@ -312,19 +552,36 @@ class Receivers:
         ``start``: (n,) the ring order of the frame (any permutation gives the same
         result; a nearly sorted one is faster); None: the order of the vehicles' last
         beacons as the first receiver holds them. ``nominal``: (fx, fy), each (E,) m/s^2,
-        commands of another strategy to filter instead of this one's."""
+        commands of another strategy to filter instead of this one's. ``index``: the
+        frame's true positions at k, (n,) m, and their ring order: each receiver then
+        takes its view from its neighbourhood in them (:func:`local_receivers_kernel`; the
+        same commands, far faster for many receivers; ``start`` is not used)."""
         road = self.road
         obstacle = memory.obstacle(k, own['x'], self.range_m, road.length)
         f64 = np.float64
-        if start is None:
-            start = np.argsort(memory.x[0], kind='stable')
-        return receivers_kernel(
-            memory.x, memory.y, memory.vx, memory.vy, memory.sent, memory.own_then, length,
-            width, desired_speed, vehicle_id, memory.receivers,
+        common = (
+            memory.sent, memory.frames, length, width, desired_speed, vehicle_id,
+            memory.receivers,
             *(np.ascontiguousarray(own[name], dtype=f64) for name in ('x', 'y', 'vx', 'vy')),
             k, memory.latency, memory.anchor(k), self.range_m,
             np.ascontiguousarray(obstacle, dtype=f64), self.l_long,
-            self.filt, self.floats, self.options, road.length, road.width, self.time_step,
-            np.ascontiguousarray(start, dtype=np.int64),
-            *(np.ascontiguousarray(a, dtype=f64) for a in (nominal or (np.empty(0),) * 2)))
-
+            self.filt, self.floats, self.options, road.length, road.width, self.time_step)
+        nominal = tuple(np.ascontiguousarray(a, dtype=f64)
+                        for a in (nominal or (np.empty(0),) * 2))
+        if index is None:
+            if start is None:
+                start = np.argsort(memory.x[0], kind='stable')
+            return receivers_kernel(*common, np.ascontiguousarray(start, dtype=np.int64),
+                                    *nominal)
+        x, ring = index
+        recent = max(memory.anchor(k), k - memory.latency - RECENT_AGES)
+        x = np.ascontiguousarray(x, dtype=f64)
+        drift, cell_v = recent_speeds(memory.frames, memory.steps, recent, k, x,
+                                      max(1, int(road.length // CELL)), self.time_step,
+                                      road.length)
+        s, e_n, l_max = self.strategy, len(own['vx']), float(length.max())
+        aura = np.minimum(aura_reach(np.concatenate([own['vx'], cell_v]), 0.0, l_max, l_max,
+                                     s.time_gap_x, s.omega, s.c_x_ca, s.aura_margin_x),
+                          s.interaction_range) + REACH_MARGIN
+        return local_receivers_kernel(*common, *nominal, x, ring.order, ring.rank, recent,
+                                      drift, cell_v, aura[:e_n], aura[e_n:])

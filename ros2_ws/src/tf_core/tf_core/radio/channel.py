@@ -23,6 +23,7 @@ receptions travel as a packed bit mask (:func:`pack`, :func:`unpack_rows`), n^2 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -37,6 +38,9 @@ from ..state import VehicleState
 RADIO_STREAM = 0x7261646F
 
 BEACON_FIELDS = ('x', 'y', 'vx', 'vy')
+# A Memory starts with slots for the frames of this many steps beyond the latency (it
+# doubles them when more are in use).
+RECENT_FRAMES = 8
 
 
 @dataclass(frozen=True)
@@ -88,21 +92,15 @@ class Channel:
         self.road_length = road.length
         self.n = n
         self.rng = np.random.default_rng([int(seed), RADIO_STREAM])
-        self.bursty = radio.loss_model == 'gilbert_elliott'
-        if self.bursty:
+        self.p_bg = self.p_gb = 0.0
+        self.bad = np.zeros((0, 0), dtype=bool)
+        if radio.loss_model == 'gilbert_elliott':
             # bad -> good with 1 / burst; good -> bad so that the bad share is ``loss``
             self.p_bg = 1.0 / radio.burst
             self.p_gb = min(1.0, radio.loss * self.p_bg / (1.0 - radio.loss))
             self.bad = self.rng.random((n, n)) < radio.loss      # the stationary start
+        self._draws = np.empty((n, n))
         self._sent: dict[int, Delivery] = {}
-
-    def _lost(self) -> np.ndarray:
-        """(n, n) bool: the links that lose this step's beacons (one draw per link)."""
-        u = self.rng.random((self.n, self.n))
-        if not self.bursty:
-            return u < self.radio.loss
-        self.bad = np.where(self.bad, u >= self.p_bg, u < self.p_gb)
-        return self.bad
 
     def transmit(self, k: int, state: VehicleState) -> Delivery | None:
         """Send the beacons of step k (``state``); the delivery that arrives at step k.
@@ -111,13 +109,37 @@ class Channel:
         beacons to every receiver within range; later, the beacons sent ``latency`` steps
         ago arrive where their links did not lose them (None before the first arrives).
         """
-        near = in_range(state.x, self.road_length, self.range_m)
+        self.rng.random(out=self._draws)        # one draw per link, as (n, n) in C order
         beacons = {name: getattr(state, name).copy() for name in BEACON_FIELDS}
-        self._sent[k] = Delivery(sent=k, mask=near & ~self._lost(), **beacons)
+        mask = _deliverable(state.x, self._draws, self.radio.loss, self.bad, self.p_bg,
+                            self.p_gb, self.road_length, self.range_m)
+        self._sent[k] = Delivery(sent=k, mask=mask, **beacons)
         due = self._sent.pop(k - self.radio.latency, None)
         if k == 0:
-            return Delivery(sent=0, mask=near, **beacons)
+            return Delivery(sent=0, mask=in_range(state.x, self.road_length, self.range_m),
+                            **beacons)
         return due
+
+
+@numba.njit(cache=True, nogil=True)
+def _deliverable(x, u, loss, bad, p_bg, p_gb, road_length, range_m):
+    """Channel.transmit: (n, n) bool, the links within range (:func:`in_range`) that do not
+    lose this step's beacons, from one uniform u per link: lost when u < loss; with bursts
+    (``bad`` (n, n), else size 0) lost while bad, a bad link staying bad unless u < p_bg
+    and a good one turning bad when u < p_gb (``bad`` is updated)."""
+    n = x.size
+    out = np.zeros((n, n), np.bool_)
+    bursty = bad.size > 0
+    for i in range(n):
+        for j in range(n):
+            if bursty:
+                bad[i, j] = u[i, j] >= p_bg if bad[i, j] else u[i, j] < p_gb
+                lost = bad[i, j]
+            else:
+                lost = u[i, j] < loss
+            if i != j and not lost:
+                out[i, j] = abs(signed_ring_offset(x[j] - x[i], road_length)) <= range_m
+    return out
 
 
 def pack(mask: np.ndarray) -> np.ndarray:
@@ -136,15 +158,31 @@ def unpack_rows(packed: np.ndarray, n: int, rows: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _store(sent, mx, my, mvx, mvy, mown, mask, step, x, y, vx, vy, receivers):
-    """Memory.receive: the beacons of ``step`` where ``mask`` is set and newer, with the
-    receiver's own position at that step (its own beacon of the same delivery)."""
+def _store(sent, mask, step):
+    """Memory.receive: ``step`` where ``mask`` is set and newer."""
     for r in range(mask.shape[0]):
         for j in range(mask.shape[1]):
             if mask[r, j] and step > sent[r, j]:
                 sent[r, j] = step
-                mx[r, j], my[r, j], mvx[r, j], mvy[r, j] = x[j], y[j], vx[j], vy[j]
-                mown[r, j] = x[receivers[r]]
+
+
+@numba.njit(cache=True, nogil=True)
+def _expire(sent, before):
+    """Memory.record_own: drop the entries of beacons sent before step ``before``."""
+    for r in range(sent.shape[0]):
+        for j in range(sent.shape[1]):
+            if sent[r, j] < before:
+                sent[r, j] = -1
+
+
+@numba.njit(cache=True, nogil=True)
+def _holds(sent, step):
+    """Whether an entry of ``sent`` is of ``step``."""
+    for r in range(sent.shape[0]):
+        for j in range(sent.shape[1]):
+            if sent[r, j] == step:
+                return True
+    return False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -176,45 +214,122 @@ def entry_valid(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency
     return d + ahead <= range_m and d - back >= -range_m
 
 
-class Memory:
-    """What the radio of each of E receivers delivered: per sender, its last beacon.
+@numba.njit(cache=True, nogil=True)
+def held_valid(r, j, i, sent, frames, own_now, own_vx, k, latency, anchor, range_m,
+               road_length, a, b, t):
+    """:func:`entry_valid` of receiver r's (frame position i, at ``own_now``, ``own_vx``)
+    entry of sender j in a :class:`Memory`'s ``sent`` and ``frames``."""
+    s = sent[r, j]
+    slot = s & (frames.shape[0] - 1)
+    return entry_valid(s, frames[slot, j, 0], frames[slot, j, 2], frames[slot, i, 0],
+                       own_now, own_vx, k, latency, anchor, range_m, road_length, a, b, t)
 
-    Arrays (E, n) in the frame's order: ``x, y, vx, vy`` (the beacon), ``sent`` (its step;
-    -1: never received), ``own_then`` (the receiver's x at that step). A receiver's own
-    column is never used (it knows its own state). Which entries are used:
-    :func:`entry_valid`.
+
+def horizon(radio: Radio, strategy: Strategy, road: Road, time_step: float) -> int | None:
+    """Steps after which a beacon can never be used again (:func:`entry_valid`): it is
+    older than the hold window, and so old that the receiver may have gone round the ring
+    whatever its speed (its braking alone covers half the ring); None when every vehicle
+    is within range of every other (then a beacon stays usable at any age)."""
+    if 2.0 * radio.reach(strategy) >= road.length:
+        return None
+    # one step more than the root: the comparison in entry_valid is then beyond rounding
+    braking = math.ceil(math.sqrt(road.length / -strategy.ux_min) / time_step) + 1
+    return max(radio.latency + radio.hold_steps, braking)
+
+
+class Memory:
+    """What the radio of each of E receivers delivered: per sender, the step of the last
+    beacon it received, and the beacons themselves, once per sending step.
+
+    ``sent`` (E, n) in the frame's order: the step of each sender's last beacon (-1: none,
+    or none that can be used any more, see ``horizon``). The beacons are the frames
+    delivered, x, y, vx, vy of every vehicle at a sending step: ``frames`` (S, n, 4), the
+    frame of step s in slot ``s & (S - 1)`` (S a power of two; ``steps`` (S,): the step
+    each slot holds, -1: none). ``x``, ``y``, ``vx``, ``vy``
+    and ``own_then`` (the receiver's x when each beacon was sent) are (E, n) copies of
+    what the entries hold. A receiver's own column is never used (it knows its own state).
+    Which entries are used: :func:`entry_valid`.
 
     Args:
         receivers: (E,) the receivers' positions in the frame.
         n: number of vehicles in the frame.
         radio: the radio (its latency and hold window).
+        horizon: steps after which a beacon can never be used again (:func:`horizon`):
+            every S / 2 steps the entries older than that are dropped, and S > 2 horizon,
+            so a frame is overwritten only when no entry holds it. None: entries are kept
+            at any age, and S doubles when a frame still held would be overwritten.
     """
 
-    def __init__(self, receivers: np.ndarray, n: int, radio: Radio) -> None:
+    def __init__(self, receivers: np.ndarray, n: int, radio: Radio,
+                 horizon: int | None = None) -> None:
         self.receivers = np.asarray(receivers, dtype=np.int64)
         e = self.receivers.size
-        self.latency, self.hold = radio.latency, radio.hold_steps
+        self.latency, self.hold, self.horizon = radio.latency, radio.hold_steps, horizon
         self.sent = np.full((e, n), -1, dtype=np.int64)
-        self.x, self.y, self.vx, self.vy = (np.zeros((e, n)) for _ in range(4))
-        self.own_then = np.zeros((e, n))    # the receiver's x when each beacon was sent
+        span = 2 * horizon + 2 if horizon is not None else radio.latency + RECENT_FRAMES
+        size = 1 << max(3, span.bit_length())
+        self.frames = np.zeros((size, n, len(BEACON_FIELDS)))
+        self.steps = np.full(size, -1, dtype=np.int64)      # the step each slot holds
+        self._expired = 0                                  # the last step entries expired
+        self._newest = -1                                  # the newest step received
         self._own_x: dict[int, np.ndarray] = {}
+
+    def _held(self, field: int) -> np.ndarray:
+        got = self.frames[self.sent & (self.steps.size - 1), np.arange(self.sent.shape[1]),
+                          field]
+        return np.where(self.sent >= 0, got, 0.0)
+
+    x = property(lambda self: self._held(0))
+    y = property(lambda self: self._held(1))
+    vx = property(lambda self: self._held(2))
+    vy = property(lambda self: self._held(3))
+
+    @property
+    def own_then(self) -> np.ndarray:
+        got = self.frames[self.sent & (self.steps.size - 1), self.receivers[:, None], 0]
+        return np.where(self.sent >= 0, got, 0.0)
 
     def anchor(self, k: int) -> int:
         """The first sending step of the hold window that serves step k."""
         return max(0, k - self.latency - self.hold + 1)
 
+    def _grow(self) -> None:
+        """Twice the slots, each frame moved to its slot among them."""
+        size = 2 * self.steps.size
+        frames, steps = np.zeros((size, *self.frames.shape[1:])), np.full(size, -1, np.int64)
+        for slot in np.flatnonzero(self.steps >= 0):
+            new = self.steps[slot] & (size - 1)
+            frames[new], steps[new] = self.frames[slot], self.steps[slot]
+        self.frames, self.steps = frames, steps
+
     def receive(self, delivery: Delivery, mask: np.ndarray) -> None:
-        """Store the beacons that ``mask`` ((E, n) bool) says each receiver got."""
+        """Store the beacons that ``mask`` ((E, n) bool) says each receiver got (none of a
+        delivery beyond the horizon of the newest one: they could not be used)."""
         d = delivery
-        _store(self.sent, self.x, self.y, self.vx, self.vy, self.own_then,
-               np.ascontiguousarray(mask), d.sent, d.x, d.y, d.vx, d.vy, self.receivers)
+        self._newest = max(self._newest, d.sent)
+        if self.horizon is not None and d.sent < self._newest - self.horizon:
+            return
+        slot = d.sent & (self.steps.size - 1)
+        while (self.horizon is None and self.steps[slot] not in (-1, d.sent)
+               and _holds(self.sent, self.steps[slot])):
+            self._grow()
+            slot = d.sent & (self.steps.size - 1)
+        if self.steps[slot] != d.sent:
+            for field, name in enumerate(BEACON_FIELDS):
+                self.frames[slot, :, field] = getattr(d, name)
+            self.steps[slot] = d.sent
+        _store(self.sent, np.ascontiguousarray(mask), d.sent)
 
     def record_own(self, k: int, own_x: np.ndarray) -> None:
         """The receivers' own positions at step k ((E,), m); forgets those before the
-        hold window of step k (they serve no later step)."""
+        hold window of step k (they serve no later step), and drops the entries beyond
+        the horizon every S / 2 steps."""
         self._own_x[k] = np.array(own_x, dtype=np.float64)
         for old in [s for s in self._own_x if s < self.anchor(k)]:
             del self._own_x[old]
+        if self.horizon is not None and k - self._expired >= self.steps.size // 2:
+            _expire(self.sent, k - self.horizon)
+            self._expired = k
 
     def obstacle(self, k: int, own_x: np.ndarray, range_m: float,
                  road_length: float) -> np.ndarray:

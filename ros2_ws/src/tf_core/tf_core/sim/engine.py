@@ -28,7 +28,7 @@ import numpy as np
 from ..model.kernel import accelerations_fn
 from ..params import Scenario
 from ..radio.aged_filter import Receivers, blind_pairs
-from ..radio.channel import Channel, Memory
+from ..radio.channel import Channel, Memory, horizon
 from ..road.neighbours import RingOrder
 from ..safety.monitor import SafetyMonitor
 from ..state import Commands, VehicleState
@@ -127,7 +127,7 @@ class AgedStrategy:
         s = scenario
         radio, t = s.radio, s.measurement.time_step
         self.channel = Channel(radio, s.strategy, s.road, n, seed)
-        self.memory = Memory(np.arange(n), n, radio)
+        self.memory = Memory(np.arange(n), n, radio, horizon(radio, s.strategy, s.road, t))
         l_long = max(length for length, _ in s.placement.classes)
         self.receivers = Receivers(s.strategy, s.road, radio, t, l_long)
         check = s.strategy if s.strategy.safety == 'filter' else dataclasses.replace(
@@ -149,13 +149,13 @@ class AgedStrategy:
         own = {'x': state.x, 'y': state.y, 'vx': state.vx, 'vy': state.vy}
         fx, fy, changed, fallbacks = self.receivers.commands(
             self.memory, k, own, state.length, state.width, state.desired_speed,
-            state.vehicle_id, ring.order)
+            state.vehicle_id, index=(state.x, ring))
         self.fallbacks += int(fallbacks.sum())
         m = self.memory
-        self.blind_pairs += blind_pairs(state.x, state.vx, state.length, m.x, m.vx, m.sent,
-                                        m.own_then, k, m.latency, m.anchor(k),
-                                        self.channel.range_m, ring.order, ring.rank,
-                                        self.channel.road_length, *self._limits)
+        self.blind_pairs += blind_pairs(state.x, state.vx, state.length, m.sent, m.frames, k,
+                                        m.latency, m.anchor(k), self.channel.range_m,
+                                        ring.order, ring.rank, self.channel.road_length,
+                                        *self._limits)
         self.k += 1
         return Commands(fx=fx, fy=fy, changed=changed,
                         unsafe_pairs=self.check(state, ring=ring).unsafe_pairs)
