@@ -98,7 +98,8 @@ def main() -> int:
         out = os.path.join('results', 'bench_sweep')
         start = time.perf_counter()
         subprocess.run([sys.executable, '-m', 'tf_core.studies.experiment', '--family', 'paper',
-                        '--seeds', '1', '--out', out], check=True, stdout=subprocess.DEVNULL)
+                        '--seeds', '1', '--no-resume', '--out', out], check=True,
+                       stdout=subprocess.DEVNULL)
         print(f'full four-FD sweep (paper family, 1 seed, {os.cpu_count()} jobs): '
               f'{time.perf_counter() - start:.1f} s wall; results in {out}/')
     print(f'load average after: {os.getloadavg()[0]:.2f}')
