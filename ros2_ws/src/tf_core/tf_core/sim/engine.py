@@ -130,8 +130,9 @@ class AgedStrategy:
         self.memory = Memory(np.arange(n), n, radio, horizon(radio, s.strategy, s.road, t))
         l_long = max(length for length, _ in s.placement.classes)
         self.receivers = Receivers(s.strategy, s.road, radio, t, l_long)
-        check = s.strategy if s.strategy.safety == 'filter' else dataclasses.replace(
-            s.strategy, safety='filter')
+        # the filter's pair test on the true state; its count does not depend on the
+        # strategy's terms, so none is evaluated (no repulsion, no nudging)
+        check = dataclasses.replace(s.strategy, safety='filter', n_rp=0, n_ng=0)
         self.check = accelerations_fn(check, s.road, t)
         self.k = 0
         self.fallbacks = 0
