@@ -46,6 +46,10 @@ from ..road.neighbours import REACH_MARGIN, RingOrder, _resort_ring, ring_offset
 from ..safety.filter import CHECK_TOL, EDGE_MARGIN
 from .channel import held_valid
 
+# m: a margin far beyond the rounding of the aged filter's tests (~1e-13 m), within which
+# their shortcuts leave the decision to the tests themselves.
+FAR = 1e-6
+
 
 @numba.njit(**JIT)
 def scan_reach(vxe, le, h_max, v_max, l_max, dev, b, a, t):
@@ -122,13 +126,23 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
             vj = bvx[j]
             d0 = signed_ring_offset(bx[j] - xe, road_length)
             half = 0.5 * (le + bl[j]) + EDGE_MARGIN
-            stop_j = d0 + _stopping_distance(vj, b, t)    # j's stopping point, a lower bound
-            j_lo = stop_j - _stopping_distance(max(vj - hj * b * t, 0.0), b, t)
+            # the two tests of L at k + 1 whatever either does, first without D where they
+            # hold beyond rounding (far ahead: j's lowest position and its stopping point
+            # are at least d0; far behind: D(v) <= v^2 / (2b) + b T^2 / 8)
+            if d0 - half - adv_max - d_e_max >= FAR:
+                continue
             j_hi = d0 + hj * t * vj + 0.5 * a * t * t * hj * hj
-            if j_lo - adv_max - half >= 0.0 and adv_max + d_e_max <= stop_j - half:
-                continue              # j ahead, L at k + 1 whatever either does
             behind = adv_min - j_hi - half >= 0.0
-            if behind and j_hi + _stopping_distance(vj + hj * a * t, b, t) <= d_e - half:
+            v_hi = vj + hj * a * t
+            if behind and j_hi + v_hi * v_hi / (2.0 * b) + 0.125 * b * t * t + FAR <= (
+                    d_e - half):
+                continue
+            stop_j = d0 + _stopping_distance(vj, b, t)    # j's stopping point, a lower bound
+            if (adv_max + d_e_max <= stop_j - half and stop_j
+                    - _stopping_distance(max(vj - hj * b * t, 0.0), b, t) - adv_max - half
+                    >= 0.0):
+                continue              # j ahead, L at k + 1 whatever either does
+            if behind and j_hi + _stopping_distance(v_hi, b, t) <= d_e - half:
                 continue              # j behind, L at k + 1 whatever either does
             # L against the virtual leader: j braking at the limit since its beacon
             vt = max(vj - (hj - 1) * b * t, 0.0)
