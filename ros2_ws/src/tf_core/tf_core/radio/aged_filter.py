@@ -239,7 +239,10 @@ def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox
             slot = msent[r, j] & (frames.shape[0] - 1)
             bx[c], by[c] = frames[slot, j, 0], frames[slot, j, 1]
             bvx[c], bvy[c] = frames[slot, j, 2], frames[slot, j, 3]
-            x_dr[c] = (bx[c] + bvx[c] * age * t) % road_length
+            # x mod L as numpy's % computes it (v >= 0; below 2 L, exact by subtraction)
+            v = bx[c] + bvx[c] * age * t
+            x_dr[c] = v if v < road_length else (
+                v - road_length if v < 2.0 * road_length else v % road_length)
             y_dr[c] = by[c] + bvy[c] * age * t
             hs[c] = age + 1
     order, rank, sx = _resort_ring(x_dr, first)
@@ -399,7 +402,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
     for c in range(cells):
         back[c] = max(scan_reach(0.0, l_max, h_recent, cell_v[c], l_max,
                                  (h_recent - 1) * t * cell_v[c], b, a, t)[1], aura_cell[c])
-    back_far, aura_far = back.max(), aura_cell.max()
+    back_far = back.max()
     for r in range(e_n):
         i = ego[r]
         # the older beacons it may use, one by one: the view's largest age and speed
@@ -416,12 +419,13 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                 v_max = max(v_max, frames[sent & (frames.shape[0] - 1), j, 2])
         whole_a, whole_b = scan_reach(ovx[r], length[i], h_max, v_max, l_max,
                                       (h_max - 1) * t * v_max, b, a, t)
-        # how far a recent beacon can matter: the farthest cell that could hold one
+        # how far a recent beacon can matter: the farthest cell that could hold one. Ahead,
+        # the filter's reach grows with a beacon's dead reckoning alone, and the strategy's
+        # with the ego's speed alone (repulsion: a faster leader only shortens D_x)
         x_e, c_e = index_x[i], min(int(index_x[i] / cell_w), cells - 1)
         ahead = behind = 0.0
-        farthest_a = max(scan_reach(ovx[r], length[i], h_recent, v_cells, l_max,
-                                    (h_recent - 1) * t * v_cells, b, a, t)[0], aura_own[r],
-                         aura_far) + drift + 1.0
+        own_a = scan_reach(ovx[r], length[i], h_recent, 0.0, l_max, 0.0, b, a, t)[0]
+        farthest_a = max(own_a + (h_recent - 1) * t * v_cells, aura_own[r]) + drift + 1.0
         farthest_b = max(back_far, aura_own[r]) + drift + 1.0
         for direction in (1, -1):
             reach = 0.0
@@ -430,9 +434,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                 c = (c_e + direction * step) % cells
                 if direction > 0:
                     near = ring_offset(c * cell_w - x_e, road_length) if step else 0.0
-                    need = max(scan_reach(ovx[r], length[i], h_recent, cell_v[c], l_max,
-                                          (h_recent - 1) * t * cell_v[c], b, a, t)[0],
-                               aura_own[r], aura_cell[c])
+                    need = max(own_a + (h_recent - 1) * t * cell_v[c], aura_own[r])
                 else:
                     near = ring_offset(x_e - (c + 1) * cell_w, road_length) if step else 0.0
                     need = max(back[c], aura_own[r])
