@@ -251,7 +251,7 @@ def test_the_local_views_give_the_reference_commands_bit_for_bit(family, scenari
             got = ag.receivers.commands(ag.memory, k, own, *fixed, nominal=nominal,
                                         index=(state.x, ring))
             for name, a, b in zip(('fx', 'fy', 'changed', 'fallbacks'), want, got):
-                assert np.array_equal(a, b), f'step {k}: {name} differs at {np.flatnonzero(a != b)}'
+                assert np.array_equal(a, b), f'step {k}: {name}: {np.flatnonzero(a != b)}'
             if nominal is None:
                 cmd = engine.applied(want[0], want[1])
         state = engine.step(state, cmd, sc)

@@ -499,9 +499,9 @@ def blind_pairs(x, vx, length, msent, frames, k, latency, anchor, range_m, order
     no valid beacon of the other (assumption H of docs/safety.md fails for them).
 
     Args: the true x, vx, length (n,); msent (n, n) and frames (S, n, 4), the memory of
-    every receiver in the frame's order (:class:`tf_core.radio.channel.Memory`); the step, the latency, the hold window's
-    first sending step, the range (m); the true ring order; L, m; b, a: -u_x^b-, u_x^b+,
-    m/s^2; T, s.
+    every receiver in the frame's order (:class:`tf_core.radio.channel.Memory`); the step,
+    the latency, the hold window's first sending step, the range (m); the true ring order;
+    L, m; b, a: -u_x^b-, u_x^b+, m/s^2; T, s.
     """
     n = x.size
     l_max = length.max()
