@@ -34,7 +34,7 @@ import sys
 import textwrap
 
 from ..params import scenario_names
-from . import experiment, pages
+from . import experiment, pages, scheduler
 from .fd_table import read_rows, write_csv
 
 FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
@@ -81,28 +81,34 @@ def curves() -> list[dict]:
 
 
 def run_sweeps(args: argparse.Namespace) -> None:
-    """Run every curve's sweep (and the two cost sweeps) not already complete."""
-    common = (['--seeds', *map(str, args.seeds), '--jobs', str(args.jobs), '--grid',
-               *map(str, args.grid), '--no-extend', '--no-refine']
+    """Run every curve's sweep (and the two cost sweeps) not already complete: our sweeps
+    all at once on the backend, then SUMO's (one command each, on local processes)."""
+    common = (['--seeds', *map(str, args.seeds), '--grid', *map(str, args.grid),
+               '--no-extend', '--no-refine']
               + (['--steps', str(args.steps), '--window', str(args.window)]
                  if args.steps else []))
+    plans = []
     for c in curves():
         out = os.path.join(args.out, c['slug'])
         extra = incident_argv(c['stopped'], c['lane_drop'], args.incident_step)
         if c['engine'] == 'batch':
-            argv = (['--family', c['family'], '--scenarios', SCENARIO, '--safety', 'filter',
-                     '--out', out] + common + extra)
-            experiment.run_kept(argv, out, args.rerun, f'incident_study: {c["slug"]}')
-        else:
-            argv = (['--models', SUMO_MODEL, '--out', out, '--ours',
-                     os.path.join(out, 'none.csv')] + common + extra)
-            _run_baseline_kept(argv, out, args.rerun, f'incident_study: {c["slug"]}')
+            plans.append((f'incident_study: {c["slug"]}',
+                          ['--family', c['family'], '--scenarios', SCENARIO, '--safety',
+                           'filter', '--out', out] + common + extra))
     for name in (FAMILY, FAMILY + '+passing'):
-        out = os.path.join(args.out, f'fd_{name}')
-        argv = (['--family', name, '--safety', 'filter', '--seeds',
-                 *map(str, args.cost_seeds), '--jobs', str(args.jobs), '--out', out]
-                + (['--quick'] if args.quick else []))
-        experiment.run_kept(argv, out, args.rerun, f'incident_study: FD of {name}')
+        plans.append((f'incident_study: FD of {name}',
+                       ['--family', name, '--safety', 'filter', '--seeds',
+                        *map(str, args.cost_seeds), '--out',
+                        os.path.join(args.out, f'fd_{name}')]
+                       + (['--quick'] if args.quick else [])))
+    experiment.run_kept(plans, args.rerun, args.backend, 'incident_study')
+    for c in curves():
+        if c['engine'] == 'sumo':
+            out = os.path.join(args.out, c['slug'])
+            argv = (['--models', SUMO_MODEL, '--out', out, '--ours',
+                     os.path.join(out, 'none.csv'), '--jobs', str(args.jobs)] + common
+                    + incident_argv(c['stopped'], c['lane_drop'], args.incident_step))
+            _run_baseline_kept(argv, out, args.rerun, f'incident_study: {c["slug"]}')
 
 
 def _run_baseline_kept(argv: list[str], out: str, rerun: bool, label: str) -> None:
@@ -291,9 +297,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="seeds of the incident-free FDs (the headline's) [%(default)s]")
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes [%(default)s]')
+    scheduler.add_options(ap)
     ap.add_argument('--out', default='results/incidents', help='output folder [%(default)s]')
     ap.add_argument('--rerun', action='store_true',
-                    help='rerun the sweeps even where complete ones are kept')
+                    help='rerun the sweeps even where complete ones are kept (every run: '
+                         'implies --no-resume)')
     ap.add_argument('--table-only', action='store_true',
                     help='only write the tables and plots from the sweeps in --out')
     ap.add_argument('--doc', default=None, metavar='PATH',
@@ -305,6 +313,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    if args.rerun:
+        args.resume = False
+    args.backend = scheduler.backend_of(args, ap)
     args.grid, args.steps, args.window, args.incident_step = GRID, None, None, INCIDENT_STEP
     if args.quick:
         args.grid, args.steps, args.window, args.incident_step = (50, 150, 250), 600, 300, 100
