@@ -60,22 +60,105 @@ LOSS_MODELS = ('bernoulli', 'gilbert_elliott')
 HOLD_RISK = 1e-9
 
 
+ROAD_KINDS = ('ring', 'open')
+# An open road is simulated on a ring this many times its length (docs/roads.md): with the
+# vehicles on [0, L] and Delta < L, no two of them ever interact across the seam.
+OPEN_RING_FACTOR = 4.0
+
+
+def _points(name: str, value: Any) -> tuple[tuple[float, float], ...]:
+    """A profile of (a, b) points as a tuple of float pairs, the first coordinate
+    non-decreasing; ParameterError naming ``name`` otherwise."""
+    try:
+        out = tuple((float(a), float(b)) for a, b in value)
+    except (TypeError, ValueError):
+        raise ParameterError(f'{name}={value!r} is invalid: accepted is a list of '
+                             '[x, value] pairs') from None
+    _require(all(math.isfinite(a) and math.isfinite(b) for a, b in out)
+             and all(p[0] <= q[0] for p, q in zip(out, out[1:])), name, value,
+             'finite [x, value] pairs, x non-decreasing')
+    return out
+
+
 @dataclass(frozen=True)
-class Road:
-    """The ring road (Section 4.G).
+class OnRamp:
+    """An on-ramp of an open road: a merge zone on the right edge, fed by a ramp whose
+    vehicles enter at its end (docs/roads.md).
 
     Attributes:
-        length: ring length L in m; x wraps modulo L. Paper: 1000 m.
+        x0: m, the ramp's end and the merge zone's start: ramp vehicles enter here.
+        x1: m, the merge zone's end; the right edge tapers back to y = 0 from x1 on.
+        width: m, the merge zone beside the carriageway, y in [-width, 0]. 3.4 m, a lane.
+        taper: m, the length over which the right edge returns to y = 0 after x1.
+        speed: m/s, the ramp vehicles' entry speed at most (the ramp's design speed).
+    """
+
+    x0: float
+    x1: float
+    width: float = 3.4
+    taper: float = 50.0
+    speed: float = 25.0
+
+    def __post_init__(self) -> None:
+        _non_negative('on_ramp.x0', self.x0)
+        _require(math.isfinite(self.x1) and self.x1 > self.x0, 'on_ramp.x1', self.x1,
+                 f'> x0 = {self.x0} m (finite)')
+        _positive('on_ramp.width', self.width)
+        _positive('on_ramp.taper', self.taper)
+        _positive('on_ramp.speed', self.speed)
+
+
+@dataclass(frozen=True)
+class Road:
+    """The road: the ring of Section 4.G, or an open motorway (docs/roads.md).
+
+    Attributes:
+        length: L in m. A ring: its length, x wraps modulo L. Paper: 1000 m. An open road:
+            vehicles enter at x = 0 and leave at x = L.
         width: road width W in m; y = 0 is the right boundary, y = W the left one.
-            Paper: 10.2 m (11.9 m in the widened scenario).
+            Paper: 10.2 m (11.9 m in the widened scenario). With a ``profile``: W(0).
+        kind: ``ring`` (Section 4.G) or ``open`` (a motorway with demand at its ends).
+        profile: open roads: the width profile W(x) as [x, W] points in m (the left edge;
+            linear between points, a repeated x a step, constant beyond the ends), e.g. a
+            lane drop or a local widening; empty: W everywhere.
+        on_ramps: open roads: the on-ramps (:class:`OnRamp`), their merge zones apart.
     """
 
     length: float = 1000.0
     width: float = 10.2
+    kind: str = 'ring'
+    profile: tuple[tuple[float, float], ...] = ()
+    on_ramps: tuple[OnRamp, ...] = ()
 
     def __post_init__(self) -> None:
         _positive('road.length', self.length)
         _positive('road.width', self.width)
+        _one_of('road.kind', self.kind, ROAD_KINDS)
+        object.__setattr__(self, 'profile', _points('road.profile', self.profile))
+        object.__setattr__(self, 'on_ramps', tuple(
+            r if isinstance(r, OnRamp) else OnRamp(**dict(r)) for r in self.on_ramps))
+        if self.kind == 'ring':
+            _require(not self.profile and not self.on_ramps, 'road.kind', self.kind,
+                     'open for a width profile or on-ramps (the ring has constant edges)')
+            return
+        if self.profile:
+            _require(self.profile[0][1] == self.width, 'road.width', self.width,
+                     f'the profile\'s first width ({self.profile[0][1]} m)')
+            _require(all(w > 0 for _, w in self.profile), 'road.profile', self.profile,
+                     'widths > 0')
+        ramps = sorted(self.on_ramps, key=lambda r: r.x0)
+        for r in ramps:
+            _require(r.x1 + r.taper <= self.length, 'on_ramp.x1', r.x1,
+                     f'<= L - taper = {self.length - r.taper} m (on the road)')
+        for a, b in zip(ramps, ramps[1:]):
+            _require(b.x0 > a.x1 + a.taper, 'on_ramp.x0', b.x0,
+                     f'> {a.x1 + a.taper} m (after the merge zone before it)')
+
+    @property
+    def ring_length(self) -> float:
+        """m: the ring the vehicles move on: L itself, or for an open road
+        ``OPEN_RING_FACTOR`` L (vehicles on [0, L], the rest empty)."""
+        return self.length if self.kind == 'ring' else OPEN_RING_FACTOR * self.length
 
 
 @dataclass(frozen=True)
@@ -506,6 +589,60 @@ def lane_drop(road: Road) -> Obstacle:
 
 
 @dataclass(frozen=True)
+class Demand:
+    """What arrives at an open road's boundaries, veh/h, as time profiles (docs/roads.md).
+
+    A profile is a list of [t, q] points, t in s from the start, q in veh/h: linear
+    between points (a linear ramp), a repeated t a step, constant beyond the ends (one
+    point: a constant demand). Arrivals are a Poisson process of that rate, drawn from the
+    run's seed; each vehicle draws its class and desired speed as the placement of 4.G
+    does (``Scenario.placement``).
+
+    Attributes:
+        upstream: the demand at the upstream end x = 0; empty: none.
+        ramps: one profile per on-ramp, in the order of ``Road.on_ramps``.
+    """
+
+    upstream: tuple[tuple[float, float], ...] = ()
+    ramps: tuple[tuple[tuple[float, float], ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'upstream', _points('demand.upstream', self.upstream))
+        object.__setattr__(self, 'ramps', tuple(
+            _points(f'demand.ramps[{k}]', r) for k, r in enumerate(self.ramps)))
+        for name, profile in [('demand.upstream', self.upstream)] + [
+                (f'demand.ramps[{k}]', r) for k, r in enumerate(self.ramps)]:
+            _require(all(t >= 0 and q >= 0 for t, q in profile), name, profile,
+                     '[t, q] points with t >= 0 s and q >= 0 veh/h')
+
+    @property
+    def empty(self) -> bool:
+        """No demand anywhere (the ring's)."""
+        return not self.upstream and not self.ramps
+
+
+@dataclass(frozen=True)
+class Detectors:
+    """The measurement of an open road (docs/roads.md): detectors and the heat map's cells.
+
+    Attributes:
+        spacing: m; detectors stand at x = spacing, 2 spacing, ... < L.
+        interval: s; the aggregation interval of the detectors and of the heat map.
+        cell: m; the heat map's cells along the road (Edie's flow, density and speed over
+            cell x interval).
+    """
+
+    spacing: float = 250.0
+    interval: float = 60.0
+    cell: float = 100.0
+
+    def __post_init__(self) -> None:
+        _positive('detectors.spacing', self.spacing)
+        _positive('detectors.interval', self.interval)
+        _positive('detectors.cell', self.cell)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One scenario of the experiment: a named combination of the parameter sets, and
     what happens on the road besides the strategy (incidents, obstacles)."""
@@ -518,8 +655,15 @@ class Scenario:
     radio: Radio = field(default_factory=Radio)
     incidents: tuple[Incident, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
+    demand: Demand = field(default_factory=Demand)
+    detectors: Detectors = field(default_factory=Detectors)
 
     def __post_init__(self) -> None:
+        if self.road.kind == 'open':
+            self._check_open()
+        else:
+            _require(self.demand.empty, 'demand', self.demand,
+                     'none on a ring (road.kind open for a demand)')
         for ob in self.obstacles:
             _require(0.0 <= ob.y - 0.5 * ob.width and ob.y + 0.5 * ob.width <= self.road.width,
                      'obstacle.y', ob.y, f'[width / 2, W - width / 2] = [{0.5 * ob.width}, '
@@ -530,12 +674,32 @@ class Scenario:
                  'strategy.safety', self.strategy.safety,
                  "none or filter with an imperfect radio (the safety layer assumes every "
                  "vehicle sees the same frame)")
-        _require(self.strategy.interaction_range < 0.5 * self.road.length,
+        _require(self.strategy.interaction_range < 0.5 * self.road.ring_length,
                  'strategy.interaction_range', self.strategy.interaction_range,
-                 f'(0, L/2 = {0.5 * self.road.length}) m')
+                 f'(0, L/2 = {0.5 * self.road.ring_length}) m')
         widest = max(w for _, w in self.placement.classes)
         _require(widest < self.road.width, 'road.width', self.road.width,
                  f'> the widest vehicle class ({widest} m)')
+
+    def _check_open(self) -> None:
+        """The conditions of an open road (docs/roads.md)."""
+        road = self.road
+        _require(self.radio.perfect(self.strategy), 'radio', self.radio,
+                 'the perfect radio on an open road')
+        _require(not self.incidents and not self.obstacles, 'incidents', self.incidents,
+                 'none on an open road (nor obstacles)')
+        # vehicles live on [0, L] of a ring of OPEN_RING_FACTOR L: the seam is out of reach
+        _require(self.strategy.interaction_range < road.length, 'strategy.interaction_range',
+                 self.strategy.interaction_range, f'(0, L = {road.length}) m on an open road')
+        _require(len(self.demand.ramps) == len(road.on_ramps), 'demand.ramps',
+                 self.demand.ramps, f'one profile per on-ramp ({len(road.on_ramps)})')
+        narrowest = min([w for _, w in road.profile] or [road.width])
+        widest = max(w for _, w in self.placement.classes)
+        _require(widest < narrowest, 'road.profile', road.profile,
+                 f'widths > the widest vehicle class ({widest} m) everywhere')
+        for ramp in road.on_ramps:
+            _require(widest < ramp.width, 'on_ramp.width', ramp.width,
+                     f'> the widest vehicle class ({widest} m)')
 
     @property
     def detector_x(self) -> float:
@@ -555,10 +719,11 @@ class Scenario:
                 kwargs[key] = tuple(v if isinstance(v, kind) else kind(**dict(v))
                                     for v in value)
                 continue
-            if key not in ('strategy', 'road', 'placement', 'measurement', 'radio'):
+            if key not in ('strategy', 'road', 'placement', 'measurement', 'radio', 'demand',
+                           'detectors'):
                 raise ParameterError(f'unknown parameter group {key!r}: accepted are '
                                      'name, strategy, road, placement, measurement, radio, '
-                                     'incidents, obstacles')
+                                     'incidents, obstacles, demand, detectors')
             current = getattr(self, key)
             kwargs[key] = _replace_fields(current, key, value)
         return dataclasses.replace(self, **kwargs)
@@ -652,14 +817,41 @@ def _text_values(scenario: str, groups: Mapping[str, Mapping[str, Any]]) -> dict
 
 
 def scenario_names(family: str = 'paper') -> list[str]:
-    """Names of the scenarios in one preset family (see :func:`family_overrides`)."""
+    """Names of the scenarios in one preset family (see :func:`family_overrides`): the
+    ring's four."""
     return list(family_overrides(family))
 
 
-def load_scenario(name: str, family: str = 'paper', **overrides: Any) -> Scenario:
-    """The preset scenario ``name`` of ``family``, with optional group overrides."""
-    groups = family_overrides(family)
-    if name not in groups:
-        raise ParameterError(f'unknown scenario {name!r}: accepted are ' + ', '.join(groups))
-    scenario = Scenario(name=name).replace(**groups[name])
+def road_names() -> list[str]:
+    """Names of the open-road presets (section ``roads`` of ``presets/scenarios.yaml``);
+    each takes its strategy from a family's ring scenario (:func:`load_scenario`)."""
+    return list(_presets()['roads'])
+
+
+def road_family(name: str) -> str:
+    """The family an open-road preset runs with unless another is named."""
+    return _presets()['roads'][name]['family']
+
+
+def load_scenario(name: str, family: str | None = None, **overrides: Any) -> Scenario:
+    """The preset scenario ``name`` of ``family``, with optional group overrides.
+
+    ``name`` is a ring scenario of the family (:func:`scenario_names`; family None:
+    ``paper``) or an open road (:func:`road_names`): the family's scenario the road names
+    under ``strategy_of`` gives the strategy and the vehicles (placement), the road its
+    geometry, demand, measurement and detectors (family None: the road's own ``family``).
+    """
+    roads = _presets()['roads']
+    if name in roads:
+        entry = roads[name]
+        groups = family_overrides(family or entry['family'])[entry['strategy_of']]
+        groups = _merge(groups, {g: v for g, v in entry.items()
+                                 if g not in ('family', 'strategy_of')})
+    else:
+        known = family_overrides(family or 'paper')
+        if name not in known:
+            raise ParameterError(f'unknown scenario {name!r}: accepted are '
+                                 + ', '.join(list(known) + list(roads)))
+        groups = known[name]
+    scenario = Scenario(name=name).replace(**groups)
     return scenario.replace(**overrides) if overrides else scenario

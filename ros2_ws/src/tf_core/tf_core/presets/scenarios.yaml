@@ -89,3 +89,45 @@ modifiers:
   # ahead, repulsion along x only within a vehicle's band, the creep of eq. (14).
   passing:
     '*': {strategy: {passing: true}}
+
+# Open motorways (docs/roads.md): each takes the strategy and the vehicles (class mix and
+# desired speeds of 4.G) of the ring scenario `strategy_of` of a family (`family` unless
+# another is named: python -m tf_core.run --scenario motorway_onramp --family F), and adds
+# the road (kind open: vehicles enter at x = 0, leave at x = L), the demand at its
+# boundaries (veh/h, [t s, q] points) and the measurement. 4 km of 10.2 m; the upstream
+# 2 km feed the bottleneck, the detectors stand every 250 m.
+roads:
+  motorway_onramp:          # an on-ramp: a 300 m merge zone of 3.4 m on the right edge
+    family: authors2019+passing
+    strategy_of: nominal_nudging
+    road:
+      kind: open
+      length: 4000.0
+      width: 10.2
+      on_ramps: [{x0: 2000.0, x1: 2300.0, width: 3.4, taper: 50.0, speed: 25.0}]
+    demand: {upstream: [[0, 7000]], ramps: [[[0, 1500]]]}
+    measurement: {steps: 4500}
+    detectors: {spacing: 250.0, interval: 60.0, cell: 100.0}
+  motorway_onramp_widened:  # the same, the road 1.7 m wider over the merge zone (tapers)
+    family: authors2019+passing
+    strategy_of: nominal_nudging
+    road:
+      kind: open
+      length: 4000.0
+      width: 10.2
+      profile: [[0, 10.2], [1900, 10.2], [2000, 11.9], [2400, 11.9], [2500, 10.2]]
+      on_ramps: [{x0: 2000.0, x1: 2300.0, width: 3.4, taper: 50.0, speed: 25.0}]
+    demand: {upstream: [[0, 7000]], ramps: [[[0, 1500]]]}
+    measurement: {steps: 4500}
+    detectors: {spacing: 250.0, interval: 60.0, cell: 100.0}
+  motorway_lanedrop:        # 10.2 m to 6.8 m (three lanes' width to two) over a 150 m taper
+    family: authors2019+passing
+    strategy_of: nominal_nudging
+    road:
+      kind: open
+      length: 4000.0
+      width: 10.2
+      profile: [[0, 10.2], [2000, 10.2], [2150, 6.8]]
+    demand: {upstream: [[0, 7000]]}
+    measurement: {steps: 4500}
+    detectors: {spacing: 250.0, interval: 60.0, cell: 100.0}
