@@ -16,6 +16,7 @@ from tf_core.road.neighbours import RingOrder
 from .helpers import T, make_state
 
 ROAD = Road()
+NO_EDGES = np.empty(0)          # constant edges (tf_core.road.profile.Profile of the ring)
 ON = Strategy(passing=True, safety='none')
 
 
@@ -29,8 +30,9 @@ def _speeds(state, i, s=ON, road=ROAD):
     ring = RingOrder.of(state.x)
     count = passing.reachable_speeds(i, state.x, state.y, state.vx, state.length,
                                      state.width, state.desired_speed, ring.order,
-                                     ring.rank, road.length, road.width,
-                                     float(state.length.max()), s.interaction_range, p, fwd)
+                                     ring.rank, road.length, road.width, NO_EDGES, NO_EDGES,
+                                     NO_EDGES, float(state.length.max()),
+                                     s.interaction_range, 0.0, p, fwd)
     lo = 0.5 * state.width[i] + s.passing_clearance
     return lo + s.passing_grid * np.arange(count), fwd[:count].copy(), fwd[count]
 

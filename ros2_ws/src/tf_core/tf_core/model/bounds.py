@@ -73,7 +73,8 @@ def bound_lateral(fy: np.ndarray, y: np.ndarray, vy: np.ndarray, vx: np.ndarray,
                   width: np.ndarray, road_width: float, uy_max: float, beta: float,
                   time_step: float, side_lower: np.ndarray | None = None,
                   side_upper: np.ndarray | None = None, speed_factor: float = 1.0,
-                  order: str = 'safety_first') -> np.ndarray:
+                  order: str = 'safety_first',
+                  right_edge: float | np.ndarray = 0.0) -> np.ndarray:
     """Lateral acceleration after the bounds of 4.F, m/s^2.
 
     Args:
@@ -81,7 +82,9 @@ def bound_lateral(fy: np.ndarray, y: np.ndarray, vy: np.ndarray, vx: np.ndarray,
         y, vy: (n,) lateral positions (m) and speeds (m/s); vx: (n,) the longitudinal
             speeds that eq. (14) caps |v_y| by (with passing, max(v_x, creep) where a
             lateral target is set: :mod:`tf_core.model.passing`).
-        width: (n,) vehicle widths, m. road_width: W, m.
+        width: (n,) vehicle widths, m. road_width: W, m, the left edge; on a road whose
+            width varies, (n,) the left edge each vehicle meets ahead (the nearest over its
+            footprint and stopping distance, :func:`tf_core.model.kernel.edges_ahead`).
         uy_max: u_y^b. beta: eq. (14). time_step: T.
         side_lower, side_upper: (n,) optional safety bounds from side-by-side neighbours
             (the safety layer); they rank below the road bounds, above all others.
@@ -90,11 +93,12 @@ def bound_lateral(fy: np.ndarray, y: np.ndarray, vy: np.ndarray, vx: np.ndarray,
         order: ``safety_first`` (module doc) or ``authors2019``: the road bounds first,
             then the technical range, then eq. (14), each overriding the one before (the
             authors' code; no side bounds).
+        right_edge: the right edge, m: 0, or (n,) the right edge each vehicle meets ahead.
     """
     t = time_step
     half = 0.5 * width
     d_left = road_width - (y + half) - EDGE_MARGIN
-    d_right = y - half - EDGE_MARGIN
+    d_right = y - half - right_edge - EDGE_MARGIN
     upper = boundary_accel_limit(d_left, speed_factor * vy, uy_max, t)    # left, eq. (10)
     lower = -boundary_accel_limit(d_right, -speed_factor * vy, uy_max, t)  # right, (10)
     if order == 'authors2019':

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..params import Road, Strategy
 from ..road.neighbours import REACH_MARGIN, RingOrder, ring_offset
+from ..road.profile import Profile, edge_exit, edge_extreme
 from ..safety.filter import CHANGE_TOL, CHECK_TOL, EDGE_MARGIN
 from ..state import Commands, VehicleState
 from . import passing as pas
@@ -234,13 +235,80 @@ def filter_clip(fx, fy, hi_x, lo_y, hi_y, y, vx, vy, w, road_width, b, u, t):
     m/s^2; T, s. Returns (fx, fy, changed): see :func:`tf_core.safety.filter.apply`.
     """
     half = 0.5 * w
-    lo, hi = _add_wall(road_width - (y + half) - EDGE_MARGIN, vy, True, u, t, lo_y, hi_y)
-    lo, hi = _add_wall(y - half - EDGE_MARGIN, vy, False, u, t, lo, hi)
+    return clip_walls(fx, fy, hi_x, lo_y, hi_y, road_width - (y + half) - EDGE_MARGIN,
+                      y - half - EDGE_MARGIN, vx, vy, b, u, t)
+
+
+@numba.njit(**JIT)
+def clip_walls(fx, fy, hi_x, lo_y, hi_y, room_left, room_right, vx, vy, b, u, t):
+    """:func:`filter_clip` with the road's walls given: ``room_left`` (``room_right``) m
+    between the vehicle's side and the wall on its left (right)."""
+    lo, hi = _add_wall(room_left, vy, True, u, t, lo_y, hi_y)
+    lo, hi = _add_wall(room_right, vy, False, u, t, lo, hi)
     lo_x = max(-b, -vx / t)
     a_y = min(max(-vy / t, -u), u)
     out_x = min(max(fx, lo_x), max(hi_x, lo_x))
     out_y = min(max(fy, min(lo, a_y)), max(hi, a_y))
     return out_x, out_y, abs(out_x - fx) > CHANGE_TOL or abs(out_y - fy) > CHANGE_TOL
+
+
+@numba.njit(**JIT)
+def road_walls(x, y, vx, vy, length, width, road_width, px, pr, pl, b, u, a, t):
+    """The safety filter's road condition for one vehicle on edges that vary with x
+    (docs/safety.md, "A road whose width varies").
+
+    Per edge: the wall is the edge's nearest position over the stretch the vehicle could
+    need to stop from full acceleration (its footprint, this step's travel at u_x^b+ and
+    the stopping distance after it). Where the edge comes closer within that stretch than
+    at the footprint and the vehicle's lateral stopping edge does not fit under it, the
+    vehicle instead keeps that stopping edge where it is (a wall at S(v_y)) and keeps able
+    to stop before the point where it would leave the road (a bound on f_x, as behind a
+    stopped leader there). Constant edges (``px`` empty) are the ring's walls.
+
+    Args: the vehicle's x, y (m), v_x, v_y (m/s), length and width (m); W, m (constant
+    edges); the profile's breakpoints and edges (:class:`tf_core.road.profile.Profile`);
+    b = -u_x^b-, u = u_y^b, a = u_x^b+, m/s^2; T, s.
+
+    Returns (room_left, room_right, hi_x): m to each wall, and the bound on f_x, m/s^2
+    (inf: none).
+    """
+    half = 0.5 * width
+    if px.size == 0:
+        return road_width - (y + half) - EDGE_MARGIN, y - half - EDGE_MARGIN, np.inf
+    rear, front = x - 0.5 * length, x + 0.5 * length
+    reach = front + vx * t + 0.5 * a * t * t + _stopping_distance(vx + a * t, b, t)
+    hi_x = np.inf
+    here = edge_extreme(px, pl, rear, front, 1.0)
+    full = edge_extreme(px, pl, rear, reach, 1.0)
+    room_left = full - (y + half) - EDGE_MARGIN
+    stop = _stopping_distance(vy, u, t)
+    if full < here and stop > room_left:
+        out = edge_exit(px, pl, rear, y + half + EDGE_MARGIN + stop, 1.0)
+        if out < np.inf:              # (inf: its stopping edge touches the edge, rounded)
+            hi_x = min(hi_x, _wall_limit(out - front - EDGE_MARGIN, vx, b, t))
+        room_left = stop
+    here = edge_extreme(px, pr, rear, front, -1.0)
+    full = edge_extreme(px, pr, rear, reach, -1.0)
+    room_right = (y - half - full) - EDGE_MARGIN
+    stop = _stopping_distance(-vy, u, t)
+    if full > here and stop > room_right:
+        out = edge_exit(px, pr, rear, y - half - EDGE_MARGIN - stop, -1.0)
+        if out < np.inf:
+            hi_x = min(hi_x, _wall_limit(out - front - EDGE_MARGIN, vx, b, t))
+        room_right = stop
+    return room_left, room_right, hi_x
+
+
+@numba.njit(**JIT)
+def edges_ahead(x, vx, length, road_width, px, pr, pl, b, t):
+    """(right, left) edges, m, that eq. (10) bounds a vehicle by: the nearest positions of
+    each edge over its footprint and its stopping distance ahead (the edge it meets before
+    it could stop); constant edges (``px`` empty): 0 and W."""
+    if px.size == 0:
+        return 0.0, road_width
+    rear = x - 0.5 * length
+    end = x + 0.5 * length + _stopping_distance(vx, b, t)
+    return edge_extreme(px, pr, rear, end, -1.0), edge_extreme(px, pl, rear, end, 1.0)
 
 
 @numba.njit(**JIT)
@@ -305,9 +373,22 @@ def _keep_strongest(mag, vid, j, dist, dy, count, k, b_mag, b_id, b_j, b_dist, b
     return count
 
 
+# The edges of a ring (constant): an empty profile (tf_core.road.profile.Profile).
+_NO_EDGES = np.empty(0)
+
+
 @numba.njit(**JIT)
 def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
                     o, road_length, road_width, t):
+    """Commands, m/s^2, of the ego vehicles on the ring (constant edges): see
+    :func:`road_kernel`."""
+    return road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
+                       o, road_length, road_width, _NO_EDGES, _NO_EDGES, _NO_EDGES, t)
+
+
+@numba.njit(**JIT)
+def road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f, o,
+                road_length, road_width, px, pr, pl, t):
     """Commands, m/s^2, of the ego vehicles: eqs. (1)-(2) + 4.F, then the safety filter.
 
     Args:
@@ -318,7 +399,13 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
             follower sees it, for both (as :func:`tf_core.safety.filter.apply`); otherwise
             each ego also looks back for the followers it leads, with their own windows.
         f, o: the strategy's coefficients and options (:func:`coefficients`).
-        road_length, road_width: L, W in m. t: T in s.
+        road_length: L, m (an open road: the ring it is simulated on, ``Road.ring_length``).
+        road_width: W, m (with a profile: its widest section, which sizes passing's
+            candidates).
+        px, pr, pl: the road's edges (:class:`tf_core.road.profile.Profile`; empty: constant,
+            0 and W): eq. (10), passing's candidates and the filter's road walls take the
+            edges ahead.
+        t: T in s.
 
     Returns:
         (fx, fy, changed, unsafe_pairs), each (E,): as :class:`tf_core.state.Commands`.
@@ -345,6 +432,7 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
     passing = o[PASSING] != 0
     pf = f[PASSING_FIRST:]
     fwd = np.empty(int(road_width / pf[pas.GRID]) + 3 if passing else 1)   # candidates
+    slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
     # the safety filter's interval of each ego: [lo_fx, hi_fx] x [flt_lo, flt_hi]
     hi_fx, flt_hi = np.full(ego.size, ux_max), np.full(ego.size, u)
     flt_lo = np.full(ego.size, -u)
@@ -546,7 +634,8 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
         v_cap = vx_e
         if passing:
             y_to = pas.lateral_target(i, x, y, vx, vy, length, width, vd, order, rank,
-                                      road_length, road_width, l_max, rng, b, pf, fwd)
+                                      road_length, road_width, px, pr, pl, l_max, rng,
+                                      slow[i], b, pf, fwd)
             if y_to != y_e:
                 # eq. (4) with a lateral target speed, and the creep of eq. (14)
                 fy = (-math.erf(vy_e - pas.lateral_speed(y_e, y_to, pf))
@@ -562,8 +651,9 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
         # the lateral bounds of 4.F (bounds.bound_lateral)
         half = 0.5 * w_e
         sf = f[SPEED_FACTOR]
-        upper = _boundary_limit(road_width - (y_e + half) - EDGE_MARGIN, sf * vy_e, u, t)
-        lower = -_boundary_limit(y_e - half - EDGE_MARGIN, -sf * vy_e, u, t)    # eq. (10)
+        right, left = edges_ahead(x_e, vx_e, l_e, road_width, px, pr, pl, b, t)
+        upper = _boundary_limit(left - (y_e + half) - EDGE_MARGIN, sf * vy_e, u, t)
+        lower = -_boundary_limit(y_e - half - right - EDGE_MARGIN, -sf * vy_e, u, t)  # (10)
         cap_lo, cap_hi = -(f[BETA] * v_cap + vy_e) / t, (f[BETA] * v_cap - vy_e) / t  # (14)
         if o[ORDER_AUTHORS] != 0:
             fy = min(max(fy, lower), upper)
@@ -583,9 +673,12 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
         return fx_out, fy_out, changed, unsafe
     for a in range(ego.size):
         i = ego[a]
-        fx_out[a], fy_out[a], changed[a] = filter_clip(
-            fx_out[a], fy_out[a], hi_fx[a], flt_lo[a], flt_hi[a], y[i], vx[i], vy[i],
-            width[i], road_width, b, u, t)
+        room_left, room_right, hi_road = road_walls(x[i], y[i], vx[i], vy[i], length[i],
+                                                    width[i], road_width, px, pr, pl, b, u,
+                                                    ux_max, t)
+        fx_out[a], fy_out[a], changed[a] = clip_walls(
+            fx_out[a], fy_out[a], min(hi_fx[a], hi_road), flt_lo[a], flt_hi[a], room_left,
+            room_right, vx[i], vy[i], b, u, t)
     return fx_out, fy_out, changed, unsafe
 
 
@@ -595,19 +688,30 @@ def accelerations_fn(strategy: Strategy, road: Road,
 
     ``ego``: (E,) positions in ``state`` of the vehicles to compute, None for all;
     ``ring``: the state's :class:`tf_core.road.neighbours.RingOrder` when the caller has it. The
-    safety filter (``safety='filter'``) is compiled in too.
+    safety filter (``safety='filter'``) is compiled in too. On the ring the kernel is
+    :func:`strategy_kernel`; on an open road :func:`road_kernel` with the road's edges, on
+    the ring it is simulated on (``Road.ring_length``).
     """
     floats, options = coefficients(strategy)
+    profile = Profile.of(road)
 
     def fn(state: VehicleState, ego: np.ndarray | None = None,
            ring: RingOrder | None = None) -> Commands:
         e = (np.arange(state.n, dtype=np.int64) if ego is None
              else np.asarray(ego, dtype=np.int64))
         ring = RingOrder.of(state.x) if ring is None else ring
-        fx, fy, changed, unsafe = strategy_kernel(
-            state.x, state.y, state.vx, state.vy, state.length, state.width,
-            state.desired_speed, state.vehicle_id, ring.order, ring.rank, ring.sorted_x, e,
-            ego is None, floats, options, road.length, road.width, time_step)
+        if profile.constant:
+            fx, fy, changed, unsafe = strategy_kernel(
+                state.x, state.y, state.vx, state.vy, state.length, state.width,
+                state.desired_speed, state.vehicle_id, ring.order, ring.rank,
+                ring.sorted_x, e, ego is None, floats, options, road.ring_length,
+                road.width, time_step)
+        else:
+            fx, fy, changed, unsafe = road_kernel(
+                state.x, state.y, state.vx, state.vy, state.length, state.width,
+                state.desired_speed, state.vehicle_id, ring.order, ring.rank,
+                ring.sorted_x, e, ego is None, floats, options, road.ring_length,
+                profile.widest, profile.x, profile.right, profile.left, time_step)
         return Commands(fx=fx, fy=fy, changed=changed, unsafe_pairs=unsafe)
 
     return fn

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..params import Road, Strategy
 from ..road.neighbours import RingOrder, ring_offset
+from ..road.profile import Profile, edge_exit, edge_extreme
 from ..state import VehicleState
 
 JIT = dict(cache=True, nogil=True, error_model='numpy')
@@ -51,32 +52,101 @@ FLOATS = ('passing_horizon', 'passing_decel', 'passing_clearance', 'passing_grid
 
 
 def candidates(width: float, road_width: float, clearance: float, grid: float) -> int:
-    """The number of candidate lateral positions of a vehicle ``width`` m wide (their
-    centres lie every ``grid`` m from ``width / 2 + clearance`` up to the far edge)."""
-    return _grid(width, road_width, clearance, grid)[1]
+    """The number of candidate lateral positions of a vehicle ``width`` m wide on a road
+    ``road_width`` m wide (their centres lie every ``grid`` m from ``width / 2 +
+    clearance`` up to the far edge)."""
+    return _grid(width, 0.0, road_width, clearance, grid)[1]
 
 
 @numba.njit(**JIT)
-def _grid(width, road_width, clearance, grid):
-    """(lowest candidate centre in m, number of candidates)."""
-    lo = 0.5 * width + clearance
-    hi = road_width - 0.5 * width - clearance
+def _grid(width, right, left, clearance, grid):
+    """(lowest candidate centre in m, number of candidates) between the edges ``right``
+    and ``left`` (m)."""
+    lo = right + 0.5 * width + clearance
+    hi = left - 0.5 * width - clearance
     if hi < lo:
         return lo, 0
     return lo, int(math.floor((hi - lo) / grid)) + 1
 
 
 @numba.njit(**JIT)
+def _footprint(x_e, l_e, road_width, px, pr, pl):
+    """(right, left) edges, m, the road has along the ego's footprint (x_e, l_e in m):
+    where its candidates lie; constant edges (``px`` empty): 0 and W."""
+    if px.size == 0:
+        return 0.0, road_width
+    rear, front = x_e - 0.5 * l_e, x_e + 0.5 * l_e
+    return edge_extreme(px, pr, rear, front, -1.0), edge_extreme(px, pl, rear, front, 1.0)
+
+
+@numba.njit(**JIT)
+def _edge_speed(y_c, w_e, rear, front, clear, reach, px, pr, pl, two_b, horizon):
+    """The speed, m/s, a candidate at y_c (m) is worth for the road ahead: where its body
+    with ``clear`` m on each side leaves the road within ``reach`` m ahead of ``front``,
+    that point counts as a stopped vehicle there (inf: it stays on the road)."""
+    half = 0.5 * w_e + clear
+    out = min(edge_exit(px, pl, rear, y_c + half, 1.0),
+              edge_exit(px, pr, rear, y_c - half, -1.0))
+    gap = out - front
+    if gap > reach:
+        return np.inf
+    gap = max(gap, 0.0)
+    return min(math.sqrt(two_b * gap), gap / horizon)
+
+
+@numba.njit(**JIT)
+def slowest_ahead(x, vx, order, road_length, reach):
+    """(n,) for each vehicle, the lowest v_x (m/s) among the vehicles its scan ahead in
+    :func:`reachable_speeds` can visit (those within min(reach, L / 2) ahead, 1 m more for
+    rounding; inf where there are none): one sliding minimum over the ring order.
+
+    The scan uses it to stop where no farther vehicle could lower a candidate even at
+    that speed, which changes nothing it computes (it skips only vehicles it would skip).
+    """
+    n = x.size
+    out = np.full(n, np.inf)
+    if n < 2:
+        return out
+    span = min(reach, 0.5 * road_length) + 1.0
+    window = np.empty(2 * n, np.int64)     # ring ranks (doubled), speeds increasing
+    head = tail = 0
+    end = 0
+    for r in range(n):
+        i = order[r]
+        end = max(end, r + 1)
+        while end <= r + n - 1:
+            j = order[end % n]
+            if ring_offset(x[j] - x[i], road_length) > span:
+                break
+            while tail > head and vx[order[window[tail - 1] % n]] >= vx[j]:
+                tail -= 1
+            window[tail] = end
+            tail += 1
+            end += 1
+        while head < tail and window[head] <= r:
+            head += 1
+        if head < tail:
+            out[i] = vx[order[window[head] % n]]
+    return out
+
+
+@numba.njit(**JIT)
 def reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length, road_width,
-                     l_max, reach, p, fwd):
+                     px, pr, pl, l_max, reach, v_low, p, fwd):
     """The speed, m/s, ego i could hold at each candidate lateral position.
 
     Args:
         i: the ego's position in the state arrays.
         x, y, vx, length, width, vd: (n,) the state's arrays (m, m/s).
         order, rank: (n,) the state's ring order.
-        road_length, road_width: L, W in m. l_max: the longest vehicle, m.
+        road_length, road_width: L, W in m. px, pr, pl: the road's edges
+            (:class:`tf_core.road.profile.Profile`, empty for constant ones): the
+            candidates span the road along the ego's footprint, and where a candidate
+            would leave the road ahead, that point lowers it as a stopped vehicle would.
+        l_max: the longest vehicle, m.
         reach: m, the look-ahead (Delta: what the V2V frame holds).
+        v_low: m/s, at most the speed of any vehicle the scan ahead can visit
+            (:func:`slowest_ahead`; 0 always does).
         p: the passing coefficients (:data:`FLOATS`).
         fwd: (>= count + 1,) out: fwd[g] for candidate g < count, fwd[count] at the ego's
             own position.
@@ -86,16 +156,32 @@ def reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length, r
         every vehicle j ahead (or alongside) whose body, with ``passing_clearance``, would
         overlap the ego's there: to min(sqrt(v_j^2 + 2 b_c g), v_j + g / H), g >= 0 the
         bumper gap (0 alongside). The scan stops where no farther vehicle can lower any
-        candidate (g / H and sqrt(2 b_c g) both above the best so far).
+        candidate (its bound, with v_low for v_j, above the best so far).
     """
     n = x.size
     x_e, y_e, l_e, w_e = x[i], y[i], length[i], width[i]
     clear, step, horizon = p[CLEARANCE], p[GRID], p[HORIZON]
     two_b = 2.0 * p[DECEL]
-    lo, count = _grid(w_e, road_width, clear, step)
+    right, left = _footprint(x_e, l_e, road_width, px, pr, pl)
+    lo, count = _grid(w_e, right, left, clear, step)
     for g in range(count + 1):
         fwd[g] = vd[i]
     top = vd[i]
+    if px.size > 0:
+        rear, front = x_e - 0.5 * l_e, x_e + 0.5 * l_e
+        # candidates whose body stays between the edges' nearest positions ahead are
+        # never lowered by the road: only the others are looked at
+        r_ahead = edge_extreme(px, pr, rear, front + reach, -1.0)
+        l_ahead = edge_extreme(px, pl, rear, front + reach, 1.0)
+        half = 0.5 * w_e + clear
+        for g in range(count + 1):
+            y_c = lo + g * step if g < count else y_e
+            if y_c - half < r_ahead or y_c + half > l_ahead:
+                fwd[g] = min(fwd[g], _edge_speed(y_c, w_e, rear, front, clear, reach, px, pr,
+                                                 pl, two_b, horizon))
+        top = fwd[0]
+        for g in range(1, count + 1):
+            top = max(top, fwd[g])
     half = 0.5 * road_length
     p0 = rank[i]
     for k in range(1, n):
@@ -107,7 +193,8 @@ def reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length, r
         if d > reach or d > half:
             break
         nearest = d - 0.5 * (l_e + l_max)
-        if nearest > 0.0 and two_b * nearest >= top * top and nearest >= top * horizon:
+        if nearest > 0.0 and min(math.sqrt(v_low * v_low + two_b * nearest),
+                                 v_low + nearest / horizon) >= top:
             break
         gap = max(d - 0.5 * (l_e + length[j]), 0.0)
         s = min(math.sqrt(vx[j] * vx[j] + two_b * gap), vx[j] + gap / horizon)
@@ -116,14 +203,14 @@ def reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length, r
         band = 0.5 * (w_e + width[j]) + clear
         first = max(int(math.ceil((y[j] - band - lo) / step)), 0)
         last = min(int(math.floor((y[j] + band - lo) / step)), count - 1)
-        lowered = False
+        lowered = False                 # a candidate at the best so far was lowered
         for g in range(first, last + 1):
             if abs(lo + g * step - y[j]) < band and s < fwd[g]:
+                lowered = lowered or fwd[g] == top
                 fwd[g] = s
-                lowered = True
         if abs(y_e - y[j]) < band and s < fwd[count]:
+            lowered = lowered or fwd[count] == top
             fwd[count] = s
-            lowered = True
         if lowered:
             top = fwd[0]
             for g in range(1, count + 1):
@@ -180,7 +267,7 @@ def _way_is_free(i, x, y, vx, length, width, order, rank, road_length, l_max, y_
 
 @numba.njit(**JIT)
 def lateral_target(i, x, y, vx, vy, length, width, vd, order, rank, road_length, road_width,
-                   l_max, reach, brake, p, fwd):
+                   px, pr, pl, l_max, reach, v_low, brake, p, fwd):
     """The lateral position, m, ego i heads for; y[i] itself when it keeps its place.
 
     The candidate with the best reachable speed (:func:`reachable_speeds`) less
@@ -188,14 +275,17 @@ def lateral_target(i, x, y, vx, vy, length, width, vd, order, rank, road_length,
     ego's own position by
     ``passing_margin`` (by anything while the ego already moves towards it faster than
     ``passing_commit``), and only while :func:`_way_is_free`. Arrays and ``reach``, ``p``
-    as in :func:`reachable_speeds`; ``brake``: -u_x^b-, m/s^2; ``fwd``: scratch.
+    as in :func:`reachable_speeds` (and the road's edges ``px``, ``pr``, ``pl``, and
+    ``v_low``);
+    ``brake``: -u_x^b-, m/s^2; ``fwd``: scratch.
     """
     y_e = y[i]
     count = reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length,
-                             road_width, l_max, reach, p, fwd)
+                             road_width, px, pr, pl, l_max, reach, v_low, p, fwd)
     if count == 0:
         return y_e
-    lo, _ = _grid(width[i], road_width, p[CLEARANCE], p[GRID])
+    right, left = _footprint(x[i], length[i], road_width, px, pr, pl)
+    lo, _ = _grid(width[i], right, left, p[CLEARANCE], p[GRID])
     best, pick, away = -np.inf, -1, np.inf
     for g in range(count):
         dy = abs(lo + g * p[GRID] - y_e)
@@ -223,12 +313,17 @@ def targets(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: Str
     """(E,) the lateral targets (m) of the ego vehicles (:func:`lateral_target`), as the
     numpy reference of the strategy asks for them."""
     p = coefficients(strategy)
-    fwd = np.empty(int(road.width / strategy.passing_grid) + 3)
+    profile = Profile.of(road)
+    fwd = np.empty(int(profile.widest / strategy.passing_grid) + 3)
     l_max = float(state.length.max())
+    slow = slowest_ahead(state.x, state.vx, ring.order, road.ring_length,
+                         strategy.interaction_range)
     return np.array([lateral_target(int(i), state.x, state.y, state.vx, state.vy,
                                     state.length, state.width, state.desired_speed,
-                                    ring.order, ring.rank, road.length, road.width, l_max,
-                                    strategy.interaction_range, -strategy.ux_min, p, fwd)
+                                    ring.order, ring.rank, road.ring_length, profile.widest,
+                                    profile.x, profile.right, profile.left, l_max,
+                                    strategy.interaction_range, slow[i], -strategy.ux_min,
+                                    p, fwd)
                      for i in ego], dtype=np.float64)
 
 

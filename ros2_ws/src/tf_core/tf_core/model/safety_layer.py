@@ -74,7 +74,8 @@ def gap_bound(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: S
     v_top = v + s.ux_max * t
     reach = (v * t + 0.5 * s.ux_max * t * t + v_top * v_top / (2.0 * b)
              + 0.5 * (state.length[e] + state.length.max()))
-    win = window(ring, state.x, road.length, e, reach, s.interaction_range, forward=True)
+    win = window(ring, state.x, road.ring_length, e, reach, s.interaction_range,
+                 forward=True)
     j = win.index
     ei = e[:, None]
     # pairs that could come to overlap laterally within the guard horizon
@@ -107,7 +108,7 @@ def lateral_bounds(state: VehicleState, ring: RingOrder, ego: np.ndarray, strate
     lower = np.full(e.size, -np.inf)
     upper = np.full(e.size, np.inf)
     for forward in (True, False):
-        win = window(ring, state.x, road.length, e, reach, s.interaction_range, forward)
+        win = window(ring, state.x, road.ring_length, e, reach, s.interaction_range, forward)
         j = win.index
         long_room = (0.5 * (state.length[ei] + state.length[j])
                      + np.abs(state.vx[ei] - state.vx[j]) * h

@@ -11,7 +11,9 @@ import numpy as np
 
 from ..params import Road, Strategy
 from ..road.neighbours import RingOrder
+from ..road.profile import Profile
 from ..safety import filter as safety_filter
+from ..safety.stopping import stopping_distance
 from ..state import Commands, VehicleState
 from . import bounds, forces, passing, safety_layer
 
@@ -30,7 +32,7 @@ def evaluate(state: VehicleState, strategy: Strategy, road: Road, time_step: flo
     Args:
         state: all vehicles the ego vehicles know of (n,).
         strategy: the strategy parameters.
-        road: the ring road.
+        road: the road (the ring, or an open road on its ``ring_length``).
         time_step: T, s.
         ego: (E,) positions in ``state`` of the vehicles to compute; None for all.
     """
@@ -48,12 +50,12 @@ def evaluate(state: VehicleState, strategy: Strategy, road: Road, time_step: flo
                               for y0, y1, h in zip(state.y[e], y_to, heads)])
         v_cap = np.where(heads, np.maximum(vx, s.passing_creep), vx)       # creep of (14)
     fts_x, fts_y = forces.target_speed_force(vx, vy - vy_target, vd)     # eqs. (3)-(4)
-    rep = forces.repulsion(state, ring, e, s, road.length)                # 4.C-4.E
+    rep = forces.repulsion(state, ring, e, s, road.ring_length)           # 4.C-4.E
     if s.passing:
         rep = forces.band_limited(rep, state, e, s.passing_clearance)
     frp_x, frp_y = rep.total()
     if s.n_ng > 0:
-        fng_x, fng_y = forces.nudging(state, ring, e, s, road.length).total()
+        fng_x, fng_y = forces.nudging(state, ring, e, s, road.ring_length).total()
     else:
         fng_x = fng_y = np.zeros(e.size)
     fx = fts_x + s.c_x_ca * (frp_x + s.gamma_x * fng_x)                   # eq. (1)
@@ -76,9 +78,16 @@ def evaluate(state: VehicleState, strategy: Strategy, road: Road, time_step: flo
         speed_factor, order = 1.0, 'safety_first'
     else:
         speed_factor, order = s.boundary_speed_factor, s.bound_order
-    fy = bounds.bound_lateral(fy, state.y[e], vy, v_cap, state.width[e], road.width,
+    # eq. (10) against the edges the vehicle meets before it could stop
+    profile = Profile.of(road)
+    right, left = profile.over(state.x[e] - 0.5 * state.length[e],
+                               state.x[e] + 0.5 * state.length[e]
+                               + stopping_distance(vx, -s.ux_min, time_step))
+    if profile.constant:
+        right, left = 0.0, road.width
+    fy = bounds.bound_lateral(fy, state.y[e], vy, v_cap, state.width[e], left,
                               s.uy_max, s.beta, time_step, side_lower, side_upper,
-                              speed_factor, order)
+                              speed_factor, order, right)
     if s.safety != 'filter':
         return Commands(fx=fx, fy=fy, changed=np.zeros(e.size, dtype=bool),
                         unsafe_pairs=np.zeros(e.size, dtype=np.int64))

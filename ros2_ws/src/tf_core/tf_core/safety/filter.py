@@ -36,6 +36,7 @@ import numpy as np
 
 from ..params import Road, Strategy
 from ..road.neighbours import RingOrder, window
+from ..road.profile import Profile, edge_exit
 from ..state import VehicleState
 from .stopping import (backup_lateral, backup_longitudinal, max_next_speed,
                        stopping_distance)
@@ -194,7 +195,7 @@ def apply(state: VehicleState, ring: RingOrder, ego: np.ndarray, fx: np.ndarray,
         fx, fy: (E,) nominal accelerations, m/s^2 (any values; clipped to the technical
             range here too).
         strategy: limits and ``filter_long_accel``.
-        road: the ring road (its edges are walls).
+        road: the road (its edges are walls: :func:`road_walls`).
         time_step: T, s.
     """
     s = strategy
@@ -203,7 +204,7 @@ def apply(state: VehicleState, ring: RingOrder, ego: np.ndarray, fx: np.ndarray,
     e = np.asarray(ego, dtype=np.int64)
     every = e.size == state.n and np.array_equal(e, np.arange(state.n))
     # only vehicles within half the ring are ahead (behind): one orientation per pair
-    max_distance = np.nextafter(0.5 * road.length, 0.0)
+    max_distance = np.nextafter(0.5 * road.ring_length, 0.0)
     l_max = float(state.length.max())
     hi_x = np.full(e.size, s.ux_max)
     bounds = _Walls(e.size, u, t)
@@ -211,7 +212,7 @@ def apply(state: VehicleState, ring: RingOrder, ego: np.ndarray, fx: np.ndarray,
 
     # the ego as follower: its leaders ahead
     reach = forward_reach(state.vx[e], state.length[e], l_max, s, t)
-    win = window(ring, state.x, road.length, e, reach, max_distance, forward=True)
+    win = window(ring, state.x, road.ring_length, e, reach, max_distance, forward=True)
     p = pair_terms(win.distance, _arrays(state, e[:, None]), _arrays(state, win.index), s, t)
     bound = np.where(win.valid & (p.keep_long | p.unsafe), p.long_limit, np.inf)
     hi_x = np.minimum(hi_x, bound.min(axis=1, initial=np.inf))
@@ -228,7 +229,7 @@ def apply(state: VehicleState, ring: RingOrder, ego: np.ndarray, fx: np.ndarray,
         # the ego as leader: followers behind it that could reach it (the fastest)
         reach = forward_reach(np.full(e.size, state.vx.max()), np.full(e.size, l_max),
                               l_max, s, t)
-        win = window(ring, state.x, road.length, e, reach, max_distance, forward=False)
+        win = window(ring, state.x, road.ring_length, e, reach, max_distance, forward=False)
         p = pair_terms(win.distance, _arrays(state, win.index), _arrays(state, e[:, None]),
                        s, t)
         rows, cols = np.nonzero(win.valid & (p.keep_lat | p.unsafe))
@@ -236,11 +237,12 @@ def apply(state: VehicleState, ring: RingOrder, ego: np.ndarray, fx: np.ndarray,
                    ~p.leader_left[rows, cols])
         unsafe += (win.valid & p.unsafe).sum(axis=1)
     # the road edges
-    half = 0.5 * state.width[e]
     y, vy = state.y[e], state.vy[e]
     every_row = np.arange(e.size)
-    bounds.add(every_row, road.width - (y + half) - EDGE_MARGIN, vy, np.ones(e.size, bool))
-    bounds.add(every_row, y - half - EDGE_MARGIN, vy, np.zeros(e.size, bool))
+    room_left, room_right, hi_road = road_walls(state, e, s, road, t)
+    hi_x = np.minimum(hi_x, hi_road)
+    bounds.add(every_row, room_left, vy, np.ones(e.size, bool))
+    bounds.add(every_row, room_right, vy, np.zeros(e.size, bool))
     # widen to the backup command (a no-op from a safe state, up to rounding)
     lo_x = backup_longitudinal(state.vx[e], b, t)
     hi_x = np.maximum(hi_x, lo_x)
@@ -250,6 +252,50 @@ def apply(state: VehicleState, ring: RingOrder, ego: np.ndarray, fx: np.ndarray,
     out_y = np.clip(fy, lo_y, hi_y)
     changed = (np.abs(out_x - fx) > CHANGE_TOL) | (np.abs(out_y - fy) > CHANGE_TOL)
     return Filtered(fx=out_x, fy=out_y, changed=changed, unsafe_pairs=unsafe)
+
+
+def road_walls(state: VehicleState, ego: np.ndarray, strategy: Strategy, road: Road,
+               time_step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The road condition of the ego vehicles: (room to the left wall, room to the right
+    wall, m; bound on f_x, m/s^2, inf for none), arrays (E,) (docs/safety.md, "A road
+    whose width varies").
+
+    Each edge is a wall at its nearest position over the stretch the vehicle could need
+    to stop from full acceleration (footprint, this step's travel at u_x^b+, the stopping
+    distance after it). Where the edge comes closer within it than along the footprint
+    and the vehicle's lateral stopping edge does not fit under it, the vehicle keeps that
+    stopping edge (a wall at S(v_y)) and keeps able to stop before the first point where
+    the edge would cut it (a stopped leader there). Constant edges: the ring's walls.
+    """
+    s, t = strategy, time_step
+    b, u, a = -s.ux_min, s.uy_max, s.ux_max
+    x, y = state.x[ego], state.y[ego]
+    vx, vy = state.vx[ego], state.vy[ego]
+    half, half_l = 0.5 * state.width[ego], 0.5 * state.length[ego]
+    profile = Profile.of(road)
+    hi_x = np.full(ego.size, np.inf)
+    if profile.constant:
+        return road.width - (y + half) - EDGE_MARGIN, y - half - EDGE_MARGIN, hi_x
+    rear, front = x - half_l, x + half_l
+    reach = front + vx * t + 0.5 * a * t * t + stopping_distance(vx + a * t, b, t)
+    right_here, left_here = profile.over(rear, front)
+    right_full, left_full = profile.over(rear, reach)
+    rooms = []
+    for sign, here, full, room, stop, edge in (
+            (1.0, left_here, left_full, left_full - (y + half) - EDGE_MARGIN,
+             stopping_distance(vy, u, t), profile.left),
+            (-1.0, right_here, right_full, (y - half - right_full) - EDGE_MARGIN,
+             stopping_distance(-vy, u, t), profile.right)):
+        narrows = (sign * full < sign * here) & (stop > room)
+        for k in np.flatnonzero(narrows):
+            reach_y = (y[k] + half[k] + EDGE_MARGIN + stop[k] if sign > 0
+                       else y[k] - half[k] - EDGE_MARGIN - stop[k])   # its stopping edge
+            out = edge_exit(profile.x, edge, rear[k], reach_y, sign)
+            if out < np.inf:          # (inf: its stopping edge touches the edge, rounded)
+                hi_x[k] = min(hi_x[k], wall_accel_limit(out - front[k] - EDGE_MARGIN,
+                                                        vx[k], b, t))
+        rooms.append(np.where(narrows, stop, room))
+    return rooms[0], rooms[1], hi_x
 
 
 class _Walls:

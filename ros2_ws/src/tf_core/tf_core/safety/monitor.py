@@ -2,7 +2,9 @@
 
 Vehicles are axis-aligned rectangles l x w centred at (x, y) on the ring. Two overlap when
 |dx| < (l_i + l_j) / 2 and |dy| < (w_i + w_j) / 2 (dx across the wrap); touching is not an
-overlap. A vehicle is off the road when y - w/2 < 0 or y + w/2 > W.
+overlap. A vehicle is off the road when y - w/2 < 0 or y + w/2 > W; on a road whose edges
+vary (:class:`tf_core.road.profile.Profile`), when anywhere along its length
+[x - l/2, x + l/2] the right edge lies above y - w/2 or the left edge below y + w/2.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import numba
 import numpy as np
 
 from ..road.neighbours import RingOrder, ring_offset
+from ..road.profile import Profile, footprint_edges
 from ..state import VehicleState
 
 
@@ -71,9 +74,17 @@ def overlapping_pairs(state: VehicleState, road_length: float,
     return {(int(a), int(b)) for a, b in _pair_rows(state, road_length, ring)}
 
 
-def off_road(state: VehicleState, road_width: float) -> np.ndarray:
-    """(n,) mask of vehicles not fully on the road."""
-    return _off_road(state.y, state.width, road_width)
+def off_road(state: VehicleState, road_width: float,
+             profile: Profile | None = None) -> np.ndarray:
+    """(n,) mask of vehicles not fully on the road: of width W, or with ``profile``'s
+    edges along each vehicle's length."""
+    if profile is None or profile.constant:
+        return _off_road(state.y, state.width, road_width)
+    half_l = 0.5 * state.length
+    right, left = footprint_edges(state.x - half_l, state.x + half_l, profile.x,
+                                  profile.right, profile.left)
+    half = 0.5 * state.width
+    return (state.y - half < right) | (state.y + half > left)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -128,11 +139,13 @@ class SafetyMonitor:
     """Counts crash and road-exit events over a run (an observer of states).
 
     A crash is the start of an overlap of a pair (a pair that stays overlapping counts
-    once); a road exit is the start of a vehicle being off the road.
+    once); a road exit is the start of a vehicle being off the road (of width W, or of
+    ``profile``'s edges).
     """
 
     road_length: float
     road_width: float
+    profile: Profile | None = None
     crashes: int = 0
     road_exits: int = 0
     overlap_steps: int = 0
@@ -145,8 +158,8 @@ class SafetyMonitor:
         self.crashes += int(_new_rows(pairs, self._pairs))
         self.overlap_steps += pairs.shape[0]
         self._pairs = pairs
-        ids = np.asarray(state.vehicle_id, dtype=np.int64)[off_road(state, self.road_width)]
-        off = np.sort(ids).reshape(-1, 1)
+        mask = off_road(state, self.road_width, self.profile)
+        off = np.sort(np.asarray(state.vehicle_id, dtype=np.int64)[mask]).reshape(-1, 1)
         self.road_exits += int(_new_rows(off, self._off))
         self._off = off
 
