@@ -4,6 +4,12 @@ exactly ``flow_veh_h=<value>``, the value the launch script prints for the same 
     python -m tf_core.run --vehicles 150 --scenario nominal_nudging --family authors2019 \\
         --steps 600 --seed 1 --v2v-loss 0.3 --v2v-latency 1
     python -m tf_core.run --vehicles 100 --family authors2019+passing --incident 500:0
+    python -m tf_core.run --scenario motorway_onramp --steps 3000 --out results/onramp
+
+An open road (``--scenario`` one of the ``roads`` presets: docs/roads.md) runs with its
+demand instead of n vehicles (``--upstream``, ``--ramp`` change it); its last line is the
+flow at its most downstream detector over the run, and ``--out`` writes its measurement
+(detectors, the heat map's cells, travel times, queues; CSV and plots).
 
 The radio's receptions are drawn from the seed (:mod:`tf_core.radio.channel`), so the distributed
 run, whose world node draws them the same way, gives the same flow.
@@ -15,19 +21,34 @@ import argparse
 import sys
 import time
 
-from .params import SAFETY_MODES, ParameterError, family_names, load_scenario, scenario_names
+from .params import SAFETY_MODES, ParameterError, family_names, load_scenario, road_family, \
+    road_names, scenario_names
 from .radio.options import radio_of, radio_options
 from .sim.engine import run
 from .sim.options import incident_options, incidents_of
 
 
+def demand_profile(text: str) -> list[list[float]]:
+    """The [t, q] points of ``Q`` (a constant, veh/h) or ``T:Q,T:Q,...`` (t in s)."""
+    try:
+        if ':' not in text:
+            return [[0.0, float(text)]]
+        return [[float(a), float(b)] for a, b in (p.split(':') for p in text.split(','))]
+    except ValueError:
+        raise ParameterError(f'demand={text!r} is invalid: accepted forms are Q or '
+                             'T:Q,T:Q,... (s, veh/h)') from None
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m tf_core.run', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--vehicles', type=int, default=150, help='n [%(default)s]')
-    ap.add_argument('--scenario', default='nominal_nudging', help='preset [%(default)s]')
-    ap.add_argument('--family', default='paper',
-                    help='preset family: ' + ', '.join(family_names()) + ' [%(default)s]')
+    ap.add_argument('--vehicles', type=int, default=150, help='n, the ring [%(default)s]')
+    ap.add_argument('--scenario', default='nominal_nudging',
+                    help='preset: a ring scenario, or an open road (' + ', '.join(road_names())
+                    + ') [%(default)s]')
+    ap.add_argument('--family', default=None,
+                    help='preset family: ' + ', '.join(family_names()) + ' [paper; an open '
+                    "road: its preset's, authors2019+passing]")
     ap.add_argument('--steps', type=int, default=0,
                     help="K; 0 = the scenario's [%(default)s]")
     ap.add_argument('--window', type=int, default=0,
@@ -38,8 +59,17 @@ def main(argv: list[str] | None = None) -> int:
                     help='what keeps the vehicles apart [%(default)s]')
     radio_options(ap)
     incident_options(ap)
+    g = ap.add_argument_group('open roads (docs/roads.md)')
+    g.add_argument('--upstream', metavar='Q|T:Q,...', help='the upstream demand, veh/h '
+                   "[the preset's]")
+    g.add_argument('--ramp', action='append', default=[], metavar='Q|T:Q,...',
+                   help="an on-ramp's demand, veh/h, one per on-ramp in order [the preset's]")
+    g.add_argument('--out', help='write the measurement (CSV and plots) into this folder')
     ap.add_argument('--quiet', action='store_true', help='no progress on stderr')
     args = ap.parse_args(argv)
+    if args.scenario in road_names():
+        return _open_road(ap, args, argv)
+    args.family = args.family or 'paper'
     try:
         if args.scenario not in scenario_names(args.family):
             raise ParameterError(f'scenario={args.scenario!r} is invalid: accepted are '
@@ -76,6 +106,54 @@ def main(argv: list[str] | None = None) -> int:
           f'pairs {r.unsafe_pairs}, filter changed {100 * r.filter_changed_share:.1f} % of '
           f'commands, froze {r.fallbacks} times ({r.wall_time_s:.1f} s)', file=sys.stderr)
     print(f'flow_veh_h={r.flow_veh_h}')
+    return 0
+
+
+def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
+               argv: list[str] | None) -> int:
+    """One run of an open road (docs/roads.md)."""
+    from .sim import open_road
+    family = args.family or road_family(args.scenario)
+    try:
+        base = load_scenario(args.scenario, family)
+        k = args.steps or base.measurement.steps
+        if args.steps < 0:
+            raise ParameterError(f'steps={args.steps} is invalid: accepted range is >= 0')
+        demand = {}
+        if args.upstream is not None:
+            demand['upstream'] = demand_profile(args.upstream)
+        if args.ramp:
+            demand['ramps'] = [demand_profile(text) for text in args.ramp]
+        scenario = load_scenario(args.scenario, family, strategy={'safety': args.safety},
+                                 measurement={'steps': k, 'window': min(k, base.measurement
+                                                                        .window)},
+                                 radio=vars(radio_of(args)), demand=demand,
+                                 **incidents_of(args, base.road))
+    except ParameterError as err:
+        print(f'{ap.prog}: error: {err}', file=sys.stderr)
+        return 2
+    start = time.monotonic()
+
+    def progress(step: int, steps: int) -> None:
+        if not args.quiet and (step % max(100, steps // 10) == 0):
+            rate = step / max(time.monotonic() - start, 1e-9)
+            print(f'[run] step {step}/{steps} ({rate:.0f} steps/s)', file=sys.stderr)
+
+    r = open_road.run(scenario, args.seed, progress=progress)
+    m = r.measure
+    flow = float(m.count[-1].sum() * 3600.0 / m.duration_s.sum()) if m.count.size else 0.0
+    print(f'[run] {scenario.name} ({family}) seed={r.seed} K={r.steps}: arrived '
+          f'{sum(r.arrived)}, entered {sum(r.entered)}, left {r.left}, on the road '
+          f'{r.present}, queued {sum(r.queued)}; crashes {r.crashes}, road exits '
+          f'{r.road_exits}, unsafe pairs {r.unsafe_pairs}, filter changed '
+          f'{100 * r.filter_changed_share:.1f} % of commands; {r.vehicle_steps} '
+          f'vehicle-steps in {r.wall_time_s:.1f} s', file=sys.stderr)
+    if args.out:
+        from .studies.road_report import write
+        command = 'python -m tf_core.run ' + ' '.join(sys.argv[1:] if argv is None else argv)
+        for path in write(r, scenario, args.out, command):
+            print(f'[run] wrote {path}', file=sys.stderr)
+    print(f'flow_veh_h={flow}')
     return 0
 
 

@@ -1,0 +1,188 @@
+"""The batch engine of an open road (docs/roads.md): demand in, vehicles through, out.
+
+The vehicles live on [0, L] of a ring ``Road.ring_length`` = 4 L long, the rest of which
+stays empty: with Delta < L no two vehicles ever interact across the seam, so the ring's
+whole machinery (its order, windows, the compiled strategy and filter, the kinematics)
+serves unchanged, and the road's edges reach the kernel as its profile
+(:func:`tf_core.model.kernel.road_kernel`). One step, from the state at k - 1:
+
+1. the commands of every vehicle (the kernel: strategy, passing, safety filter);
+2. the kinematics of 4.G; the measurement of the step (:mod:`tf_core.sim.road_measure`);
+3. vehicles whose centre reached x = L leave;
+4. each boundary's arrivals join its point queue, and its queue enters where the safety
+   filter's invariant holds with the vehicle placed (:mod:`tf_core.sim.boundaries`);
+5. the exact safety measurement of the new state (against the road's edges), and the
+   conservation of vehicles: arrived = left + on the road + queued.
+
+Every random draw is an arrival's, from the boundaries' generators seeded by the run's
+seed: a (scenario, seed) pair always gives the same run.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from ..model.kernel import accelerations_fn
+from ..params import ParameterError, Scenario
+from ..road.neighbours import RingOrder
+from ..road.profile import Profile
+from ..safety.monitor import SafetyMonitor
+from ..state import Commands, VehicleState
+from .boundaries import Boundary, admit, boundaries
+from .kinematics import advance
+from .road_measure import RoadMeasure
+
+
+def empty_state() -> VehicleState:
+    """No vehicles: the road at t = 0."""
+    f = np.empty(0)
+    return VehicleState(vehicle_id=np.empty(0, dtype=np.int64), x=f, y=f, vx=f, vy=f,
+                        length=f, width=f, desired_speed=f)
+
+
+@dataclass
+class Ledger:
+    """Every vehicle that arrived, by id (ids are given in order of entry, from 0).
+
+    Attributes (lists, one entry per entered vehicle): origin (boundary index), arrival
+    and entry steps, and the exit step (-1 while on the road).
+    """
+
+    origin: list[int]
+    arrival: list[int]
+    entry: list[int]
+    exit: list[int]
+
+    @property
+    def entered(self) -> int:
+        return len(self.entry)
+
+
+class RoadObserver(Protocol):
+    """Consumes the steps of an open-road run: the state after step k (vehicles left and
+    entered), its ring order, the boundaries and the ledger."""
+
+    def on_road_step(self, k: int, state: VehicleState, ring: RingOrder,
+                     bounds: list[Boundary], ledger: Ledger) -> None:
+        ...
+
+
+@dataclass(frozen=True)
+class OpenRunResult:
+    """One open-road run: its counts, its safety and the measurement.
+
+    Attributes:
+        scenario, seed, steps: the run; time_step: T, s.
+        arrived, entered, queued: per boundary (upstream first, then the ramps).
+        left, present: vehicles that left at x = L, and on the road at the end.
+        crashes, road_exits: the exact measurement (overlap and road-exit onsets).
+        unsafe_pairs: pairs the safety filter found neither L nor Y (0 from a safe start).
+        filter_changed_share: share of the vehicle-steps whose command the filter changed.
+        vehicle_steps: the sum over steps of the vehicles on the road.
+        wall_time_s: wall-clock time of the run, s.
+        measure: the detectors, cells and queues (:class:`RoadMeasure`).
+        ledger: every vehicle's origin, arrival, entry and exit steps.
+        boundary_names: the boundaries' names, in order.
+    """
+
+    scenario: str
+    seed: int
+    steps: int
+    time_step: float
+    arrived: tuple[int, ...]
+    entered: tuple[int, ...]
+    queued: tuple[int, ...]
+    left: int
+    present: int
+    crashes: int
+    road_exits: int
+    unsafe_pairs: int
+    filter_changed_share: float
+    vehicle_steps: int
+    wall_time_s: float
+    measure: RoadMeasure
+    ledger: Ledger
+    boundary_names: tuple[str, ...]
+
+
+def run(scenario: Scenario, seed: int, steps: int | None = None,
+        evaluate: Callable[..., Commands] | None = None,
+        observers: tuple[RoadObserver, ...] = (),
+        progress: Callable[[int, int], None] | None = None) -> OpenRunResult:
+    """Simulate an open road for ``steps`` steps (default: the scenario's K) from ``seed``.
+
+    Args:
+        scenario: an open road (``Road.kind`` open).
+        seed: the seed of the arrivals (an integer >= 0).
+        steps: number of steps, overriding the scenario's K.
+        evaluate: the strategy, ``evaluate(state, ego=None, ring=None) -> Commands``;
+            None: the compiled kernel (the tests pass the numpy reference here).
+        observers: called after every step (:class:`RoadObserver`).
+        progress: called as progress(step, steps) every 100 steps.
+    """
+    s = scenario
+    if s.road.kind != 'open':
+        raise ParameterError(f'road.kind={s.road.kind!r} is invalid: accepted is open '
+                             '(the ring runs in tf_core.sim.engine)')
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f'seed={seed!r} is invalid: accepted range is an integer >= 0')
+    k_steps = s.measurement.steps if steps is None else int(steps)
+    if k_steps <= 0:
+        raise ParameterError(f'steps={k_steps} is invalid: accepted range is an integer > 0')
+    start = time.perf_counter()
+    t, road = s.measurement.time_step, s.road
+    profile = Profile.of(road)
+    if evaluate is None:
+        evaluate = accelerations_fn(s.strategy, road, t)
+    bounds = boundaries(s, int(seed), k_steps)
+    measure = RoadMeasure(s, k_steps, len(bounds))
+    monitor = SafetyMonitor(road.ring_length, road.width, profile)
+    ledger = Ledger([], [], [], [])
+    state = empty_state()
+    ring = RingOrder.of(state.x)
+    left = changed = unsafe = vehicle_steps = 0
+    for k in range(1, k_steps + 1):
+        if state.n:
+            cmd = evaluate(state, ring=ring)
+            changed += int(np.count_nonzero(cmd.changed))
+            unsafe += int(cmd.unsafe_pairs.sum())
+            vehicle_steps += state.n
+            moved = advance(state, cmd.fx, cmd.fy, t, road.ring_length)
+            measure.on_move(k, state.x, moved.x)
+            out = moved.x >= road.length
+            if out.any():
+                for vid in moved.vehicle_id[out]:
+                    ledger.exit[vid] = k
+                left += int(np.count_nonzero(out))
+                moved = moved.take(np.flatnonzero(~out))
+        else:
+            moved = state
+        for index, b in enumerate(bounds):
+            measure.arrivals[index, (k - 1) // measure.interval_steps] += b.arrive(k)
+            first = b.entered
+            moved, count = admit(moved, b, s, profile, ledger.entered)
+            if count:
+                ledger.origin += [index] * count
+                ledger.arrival += b.step[first:first + count].tolist()
+                ledger.entry += [k] * count
+                ledger.exit += [-1] * count
+            measure.queue[k, index] = b.queued
+        ring = RingOrder.of(moved.x, ring)
+        monitor.observe(moved, ring)
+        state = moved
+        for obs in observers:
+            obs.on_road_step(k, state, ring, bounds, ledger)
+        if progress is not None and k % 100 == 0:
+            progress(k, k_steps)
+    return OpenRunResult(
+        scenario=s.name, seed=int(seed), steps=k_steps, time_step=t,
+        arrived=tuple(b.arrived for b in bounds), entered=tuple(b.entered for b in bounds),
+        queued=tuple(b.queued for b in bounds), left=left, present=state.n,
+        crashes=monitor.crashes, road_exits=monitor.road_exits, unsafe_pairs=unsafe,
+        filter_changed_share=changed / max(vehicle_steps, 1), vehicle_steps=vehicle_steps,
+        wall_time_s=time.perf_counter() - start, measure=measure, ledger=ledger,
+        boundary_names=tuple(b.name for b in bounds))
