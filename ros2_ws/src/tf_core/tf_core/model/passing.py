@@ -219,6 +219,40 @@ def reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length, r
 
 
 @numba.njit(**JIT)
+def _own_speed(i, x, y, vx, length, width, vd, order, rank, road_length, road_width, px, pr,
+               pl, l_max, reach, v_low, p):
+    """The speed, m/s, ego i could hold where it is: what :func:`reachable_speeds` gives at
+    the ego's own position (its fwd[count]), from the vehicles ahead in its band alone."""
+    n = x.size
+    x_e, y_e, l_e, w_e = x[i], y[i], length[i], width[i]
+    clear, horizon = p[CLEARANCE], p[HORIZON]
+    two_b = 2.0 * p[DECEL]
+    own = vd[i]
+    if px.size > 0:
+        rear, front = x_e - 0.5 * l_e, x_e + 0.5 * l_e
+        own = min(own, _edge_speed(y_e, w_e, rear, front, clear, reach, px, pr, pl, two_b,
+                                   horizon))
+    half = 0.5 * road_length
+    p0 = rank[i]
+    for k in range(1, n):
+        pos = p0 + k
+        if pos >= n:
+            pos -= n
+        j = order[pos]
+        d = ring_offset(x[j] - x_e, road_length)
+        if d > reach or d > half:
+            break
+        nearest = d - 0.5 * (l_e + l_max)
+        if nearest > 0.0 and min(math.sqrt(v_low * v_low + two_b * nearest),
+                                 v_low + nearest / horizon) >= own:
+            break
+        if abs(y_e - y[j]) < 0.5 * (w_e + width[j]) + clear:
+            gap = max(d - 0.5 * (l_e + length[j]), 0.0)
+            own = min(own, min(math.sqrt(vx[j] * vx[j] + two_b * gap), vx[j] + gap / horizon))
+    return own
+
+
+@numba.njit(**JIT)
 def _way_is_free(i, x, y, vx, length, width, order, rank, road_length, l_max, y_to, brake,
                  p):
     """Whether the next ``passing_path`` m of ego i's way towards ``y_to`` are free: no
@@ -280,6 +314,12 @@ def lateral_target(i, x, y, vx, vy, length, width, vd, order, rank, road_length,
     ``brake``: -u_x^b-, m/s^2; ``fwd``: scratch.
     """
     y_e = y[i]
+    # no candidate beats v_d: where the ego could hold v_d less the margin it needs, it
+    # keeps its place whatever the candidates are (the same answer, without them)
+    need = 0.0 if abs(vy[i]) > p[COMMIT] else p[MARGIN]
+    if _own_speed(i, x, y, vx, length, width, vd, order, rank, road_length, road_width, px,
+                  pr, pl, l_max, reach, v_low, p) + need >= vd[i]:
+        return y_e
     count = reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length,
                              road_width, px, pr, pl, l_max, reach, v_low, p, fwd)
     if count == 0:

@@ -20,12 +20,16 @@ on-ramp), at rest laterally, with its rear on the boundary, at the largest speed
   (``L_x = v T^x`` of 4.D: what the strategy treats as the space a vehicle at v claims);
 * it does not exceed its desired speed (nor the ramp's speed at an on-ramp);
 
-and only where that speed is at least the speed of the nearest vehicle ahead in its band
-(up to its own limit): it arrives from upstream as a follower of that vehicle would, so
-it waits until the gap is one time gap at the leader's speed instead of entering at a
-crawl behind a fast vehicle (which would hold up the queue behind it).
+and only where that speed is free flow: at least the slowest desired speed of 4.G
+(``Placement.vd_min``, 25 m/s; or its own limit, if lower). A vehicle arrives from
+upstream in free flow; one that could only enter at a crawl waits instead, so the
+boundary never starts a jam of its own (entering at the speed of a slow leader, measured,
+kept the entry's first metres in a standing queue that halved its throughput), and a
+queue that spills back to the boundary closes it until it has cleared.
 
-Of the positions, the fastest wins, and of equal ones the nearest to where the vehicle's
+Of the positions, the fastest wins; of equal ones the one with the most room ahead in
+its band (so that the entering stream spreads over the width the strategy can use, not
+only over the three zones of 4.G), and of equal ones the nearest to where the vehicle's
 zone of 4.G would put it. Queues are first in, first out: the head waits until it enters.
 """
 
@@ -169,14 +173,16 @@ def boundaries(scenario: Scenario, seed: int, steps: int) -> list[Boundary]:
 
 
 @numba.njit(**JIT)
-def entry_speed(x_e, y_e, l_e, w_e, cap, x, y, vx, vy, length, width, near, px, pr, pl,
-                road_width, b, u, t, time_gap, clearance):
-    """The largest speed, m/s (<= cap), at which a vehicle may enter at (x_e, y_e), at
-    rest laterally; -1 where none may (see the module doc).
+def entry_speed(x_e, y_e, l_e, w_e, cap, floor, x, y, vx, vy, length, width, near, px, pr,
+                pl, road_width, b, u, t, time_gap, clearance):
+    """(the largest speed, m/s (<= cap), at which a vehicle may enter at (x_e, y_e), at
+    rest laterally, -1 where none may (see the module doc); the bumper gap to the nearest
+    vehicle ahead in its band, m, inf for none).
 
     Args:
         x_e, y_e, l_e, w_e: the entering vehicle's centre, length and width, m.
-        cap: m/s, its desired speed (or the ramp's speed).
+        cap: m/s, its desired speed (or the ramp's speed); floor: m/s, the least speed it
+            enters at (``Placement.vd_min``; its own cap if lower).
         x, y, vx, vy, length, width: (n,) the road's vehicles (m, m/s).
         near: positions of the vehicles that may form a pair with it (within reach).
         px, pr, pl: the road's edges (empty: constant, 0 and ``road_width``).
@@ -187,20 +193,20 @@ def entry_speed(x_e, y_e, l_e, w_e, cap, x, y, vx, vy, length, width, near, px, 
     low, high = y_e - 0.5 * w_e - EDGE_MARGIN, y_e + 0.5 * w_e + EDGE_MARGIN
     if px.size == 0:
         if low < 0.0 or high > road_width:
-            return -1.0
+            return -1.0, 0.0
         v_hi = cap
     else:
         # the footprint on the road, and the road condition: it can stop before the first
         # point at which the road would no longer hold it where it is
         if (low < edge_extreme(px, pr, rear, front, -1.0)
                 or high > edge_extreme(px, pl, rear, front, 1.0)):
-            return -1.0
+            return -1.0, 0.0
         out = min(edge_exit(px, pl, rear, high, 1.0), edge_exit(px, pr, rear, low, -1.0))
         v_hi = cap
         if out < np.inf:
             v_hi = min(cap, _safe_speed(out - front - EDGE_MARGIN, b, t))
     v_lo = 0.0
-    lead_gap, lead_v = np.inf, cap
+    lead_gap = np.inf
     for j in near:
         d = x[j] - x_e
         toward = -vy[j] if y[j] > y_e else vy[j]             # j's lateral speed towards it
@@ -208,12 +214,11 @@ def entry_speed(x_e, y_e, l_e, w_e, cap, x, y, vx, vy, length, width, near, px, 
         gap = abs(d) - 0.5 * (l_e + length[j]) - EDGE_MARGIN
         if d > 0.0 and gap >= 0.0 and h < clearance:
             v_hi = min(v_hi, gap / time_gap)                 # the aura's space ahead
-            if gap < lead_gap:
-                lead_gap, lead_v = gap, vx[j]
+            lead_gap = min(lead_gap, gap)
         if h >= 0.0 and _stopping_distance(toward, u, t) <= h:
             continue                                         # laterally safe
         if gap < 0.0:
-            return -1.0                                      # alongside, not laterally safe
+            return -1.0, 0.0                                 # alongside, not laterally safe
         if d > 0.0:                                          # j leads: it can stop behind j
             v_hi = min(v_hi, _safe_speed(gap + _stopping_distance(vx[j], b, t), b, t))
         else:                                                # j follows: j can stop behind it
@@ -222,16 +227,17 @@ def entry_speed(x_e, y_e, l_e, w_e, cap, x, y, vx, vy, length, width, near, px, 
                 v_lo = max(v_lo, _safe_speed(need, b, t))
                 while _stopping_distance(v_lo, b, t) < need:    # the inverse's rounding
                     v_lo = np.nextafter(v_lo, np.inf)
-    # no slower than the vehicle ahead in its band (as it would arrive behind it)
-    return v_hi if v_hi >= max(v_lo, min(cap, lead_v)) else -1.0
+    # at the fastest it may, if that is free flow (floor)
+    return (v_hi if v_hi >= max(v_lo, min(cap, floor)) else -1.0), lead_gap
 
 
 @numba.njit(**JIT)
-def best_place(x_e, ys, y_pref, l_e, w_e, cap, x, y, vx, vy, length, width, px, pr, pl,
-               road_width, b, u, t, time_gap, clearance, l_max, v_max):
+def best_place(x_e, ys, y_pref, l_e, w_e, cap, floor, x, y, vx, vy, length, width, px, pr,
+               pl, road_width, b, u, t, time_gap, clearance, l_max, v_max):
     """(lateral position m, speed m/s) of the best place for a vehicle entering with its
-    centre at x_e among the lateral candidates ``ys``: the fastest, ties to the nearest to
-    ``y_pref``; speed -1 where there is none. Arguments as :func:`entry_speed`; l_max, v_max:
+    centre at x_e among the lateral candidates ``ys``: the fastest, of equal ones the one
+    with the most room ahead in its band, of equal ones the nearest to ``y_pref``; speed
+    -1 where there is none. Arguments as :func:`entry_speed`; l_max, v_max:
     the longest vehicle (m) and the fastest speed (m/s) on the road, which bound the pairs
     it can form."""
     ahead = cap * time_gap + 0.5 * cap * cap / b + 0.5 * (l_e + l_max) + 1.0
@@ -243,14 +249,15 @@ def best_place(x_e, ys, y_pref, l_e, w_e, cap, x, y, vx, vy, length, width, px, 
             near[count] = j
             count += 1
     near = near[:count]
-    best_y, best_v = np.nan, -1.0
+    best_y, best_v, best_room = np.nan, -1.0, -1.0
     for k in range(ys.size):
-        v = entry_speed(x_e, ys[k], l_e, w_e, cap, x, y, vx, vy, length, width, near, px,
-                        pr, pl, road_width, b, u, t, time_gap, clearance)
+        v, room = entry_speed(x_e, ys[k], l_e, w_e, cap, floor, x, y, vx, vy, length, width,
+                              near, px, pr, pl, road_width, b, u, t, time_gap, clearance)
         if v < 0.0:
             continue
-        if v > best_v or (v == best_v and abs(ys[k] - y_pref) < abs(best_y - y_pref)):
-            best_y, best_v = ys[k], v
+        if v > best_v or (v == best_v and (room > best_room or (
+                room == best_room and abs(ys[k] - y_pref) < abs(best_y - y_pref)))):
+            best_y, best_v, best_room = ys[k], v, room
     return best_y, best_v
 
 
@@ -279,10 +286,12 @@ def admit(state: VehicleState, boundary: Boundary, scenario: Scenario, profile: 
         # which belongs to the road's edge there
         x_e = b.entry.x + 0.5 * l_e + EDGE_MARGIN
         v_max = float(vx.max()) if vx.size else 0.0
-        y_e, v_e = best_place(x_e, b.entry.y, b.y_pref[q], l_e, w_e, min(vd, b.entry.speed),
-                              x, y, vx, vy, length, width, profile.x, profile.right,
-                              profile.left, profile.width, -st.ux_min, st.uy_max, t,
-                              st.time_gap_x, st.passing_clearance, l_max, v_max)
+        cap = min(vd, b.entry.speed)
+        y_e, v_e = best_place(x_e, b.entry.y, b.y_pref[q], l_e, w_e, cap,
+                              s.placement.vd_min, x, y, vx, vy, length, width, profile.x,
+                              profile.right, profile.left, profile.width, -st.ux_min,
+                              st.uy_max, t, st.time_gap_x, st.passing_clearance, l_max,
+                              v_max)
         if v_e < 0.0:
             break
         b.entered += 1
