@@ -5,7 +5,7 @@ PY := python
 SEEDS ?= 1 2
 JOBS ?= $(shell nproc)
 
-.PHONY: setup run safety radio ablation baseline quick test bench help
+.PHONY: setup run safety radio ablation baseline bottleneck quick test bench help
 
 help:
 	@echo "make run      - the main job: the four FDs as the authors ran them, with the safety"
@@ -16,6 +16,8 @@ help:
 	@echo "                combination, nominal FD with the filter (results/radio/)"
 	@echo "make ablation - which differences of the authors' code carry the published FDs"
 	@echo "make baseline - claim 2 against SUMO: lane-based FDs on the same ring (results/baseline/)"
+	@echo "make bottleneck - open motorways: on-ramp, local widening, lane drop, lane-free and in"
+	@echo "                SUMO's lanes, from demand ramps (results/bottleneck/)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
 	@echo "make test     - the test suite (setup included)"
 	@echo "make bench    - benchmarks (batch engine speed, full sweep wall time)"
@@ -56,6 +58,11 @@ test: setup
 bench: setup
 	@$(ENV) && $(PY) benchmarks/bench_radio.py
 	@$(ENV) && $(PY) benchmarks/bench_engine.py
+	@$(ENV) && $(PY) benchmarks/bench_roads.py
 
 baseline: setup
 	@$(ENV) && $(PY) -m tf_core.baseline --out results/baseline --seeds $(SEEDS) --jobs $(JOBS)
+
+bottleneck: setup
+	@$(ENV) && $(PY) -m tf_core.baseline.bottleneck --seeds 1 2 3 --jobs $(JOBS) \
+		--out results/bottleneck

@@ -162,9 +162,11 @@ def run(scenario: Scenario, seed: int, steps: int | None = None,
         else:
             moved = state
         for index, b in enumerate(bounds):
-            measure.arrivals[index, (k - 1) // measure.interval_steps] += b.arrive(k)
+            col = (k - 1) // measure.interval_steps
+            measure.arrivals[index, col] += b.arrive(k)
             first = b.entered
             moved, count = admit(moved, b, s, profile, ledger.entered)
+            measure.entries[index, col] += count
             if count:
                 ledger.origin += [index] * count
                 ledger.arrival += b.step[first:first + count].tolist()

@@ -70,7 +70,8 @@ class RoadMeasure:
             dist: (C, I) distance travelled, m; time: (C, I) time spent, s, per cell and
             interval.
         queue: (K + 1, B) each boundary's queue length after each step (row 0: t = 0).
-        arrivals: (B, I) the vehicles that arrived at each boundary per interval.
+        arrivals, entries: (B, I) the vehicles that arrived at (entered the road from)
+            each boundary per interval.
     """
 
     def __init__(self, scenario: Scenario, steps: int, n_boundaries: int) -> None:
@@ -95,6 +96,7 @@ class RoadMeasure:
         self.dist, self.time = np.zeros(cells), np.zeros(cells)
         self.queue = np.zeros((steps + 1, n_boundaries), dtype=np.int64)
         self.arrivals = np.zeros((n_boundaries, n_int), dtype=np.int64)
+        self.entries = np.zeros((n_boundaries, n_int), dtype=np.int64)
 
     def on_move(self, k: int, x_old: np.ndarray, x_new: np.ndarray) -> None:
         """The step into k (1-based) of the same vehicles, before any leaves or enters."""

@@ -1,0 +1,444 @@
+"""The bottleneck study (``make bottleneck``, ``python -m tf_core.baseline.bottleneck``;
+docs/roads.md): on-ramps, local widening and a lane drop, lane-free and in SUMO's lanes,
+from demand ramps. (SUMO's runs come from :mod:`tf_core.baseline.bottleneck`, above this
+layer; ``python -m tf_core.studies.bottleneck`` runs the lane-free cases alone.)
+
+Each case is an open road of ``tf_core.params.road_names`` (or one derived from it) fed by
+an upstream demand that rises linearly and then holds, the on-ramps by a constant demand.
+Each run is measured by our detectors (:mod:`tf_core.sim.road_measure`):
+
+* **breakdown**: the first interval at which the space-mean speed at the detector just
+  upstream of the bottleneck falls below ``BREAKDOWN_SHARE`` of its free-flow speed (its
+  median over the run's first ``FREE_FLOW_MIN`` minutes) and stays below for
+  ``BREAKDOWN_HOLD`` intervals;
+* **capacity**: the largest flow over ``WINDOW`` consecutive intervals (5 min) at the
+  detector downstream of the bottleneck, ending before breakdown (the largest flow held
+  before queues grow; with no breakdown, the largest of the run: the bottleneck held all
+  that came, which the entry's own limit then bounds);
+* **queue discharge flow**: the mean flow downstream over the intervals from ``WINDOW``
+  intervals after breakdown to the end of the run in which the upstream detector is still
+  congested (the capacity drop is 1 - discharge / capacity);
+* **the entry's own limit**: the largest 5-minute rate at which vehicles entered from
+  upstream, in each run and in the plain road's (no bottleneck) under a demand far above
+  it.
+
+Writes into ``--out`` (default ``results/bottleneck``): ``runs.csv`` (one row per case and
+seed), ``summary.csv`` (per case: mean, min and max over seeds), ``series.csv`` (per run
+and interval: demand, flow and speed up- and downstream, entry queue), ``bottleneck.md``
+(the tables and the paper's claim judged), ``series.png`` and ``heatmap_breakdown.png``
+(a breakdown and its recovery, lane-free and in SUMO).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import Scenario, load_scenario
+from ..road.profile import widening
+from ..sim import open_road
+from ..sim.boundaries import cumulative_demand
+from . import road_report
+
+FAMILY = 'authors2019+passing'
+SUMO_MODELS = ('sumo_krauss_tau1.0', 'sumo_krauss_tau0.65')
+WINDOW = 5              # intervals (of the detectors' 60 s): the capacity's 5 minutes
+FREE_FLOW_MIN = 10.0    # min: the free-flow speed is the median over the first minutes
+BREAKDOWN_SHARE = 0.7   # of the free-flow speed
+BREAKDOWN_HOLD = 5      # intervals the speed stays below for a breakdown
+UPSTREAM_X = 1750.0     # m: the detector upstream of every bottleneck (at x = 2000 m)
+DOWNSTREAM_X = 3000.0   # m: the detector downstream of every bottleneck
+RAMP_DEMAND = 2000.0    # veh/h at the on-ramp
+
+
+@dataclass(frozen=True)
+class Case:
+    """One road of the study: its name, the preset it derives from, the widening (m) over
+    the merge zone, and the demand ramp (veh/h) of the lane-free and the lane runs."""
+
+    name: str
+    preset: str
+    widen: float = 0.0
+    ramp: bool = True
+
+
+CASES = (
+    Case('onramp', 'motorway_onramp'),
+    Case('onramp_widened_1.7', 'motorway_onramp', 1.7),
+    Case('onramp_widened_3.4', 'motorway_onramp', 3.4),
+    Case('lanedrop', 'motorway_lanedrop', ramp=False),
+    Case('plain', 'motorway_lanedrop', ramp=False),
+)
+# The widening: over the merge zone [2000, 2300] m and its taper, 100 m on either side
+# with 100 m tapers (motorway_onramp_widened's, 1.7 m there).
+WIDEN_START, WIDEN_END, WIDEN_TAPER = 2000.0, 2400.0, 100.0
+# veh/h: the upstream demand rises from the first to the second over the first
+# RAMP_SHARE of a run (60 min), then holds; lane-free and in SUMO's lanes
+LANE_FREE_DEMAND = (6000.0, 20000.0)
+SUMO_DEMAND = (2000.0, 9000.0)
+RUN_MIN, RAMP_SHARE = 60.0, 2.0 / 3.0
+# The breakdown and recovery of the heat map: up to the peak over the first 2/5 of the
+# run, down again over the next 2/5, the last fifth at the low demand
+TRIANGLE = {'lane_free': (6000.0, 17000.0), 'sumo': (2000.0, 7500.0)}
+TRIANGLE_SHARES = (0.4, 0.8)
+
+
+def scenario(case: Case, demand: tuple[float, float], minutes: float = RUN_MIN,
+             profile: list[list[float]] | None = None) -> Scenario:
+    """The case's open road with the upstream demand ramp (veh/h) and ``minutes`` long."""
+    base = load_scenario(case.preset, FAMILY)
+    t = base.measurement.time_step
+    steps = int(round(minutes * 60.0 / t))
+    road: dict = {'profile': []}
+    if case.widen:
+        road['profile'] = [list(p) for p in widening(base.road.width, WIDEN_START,
+                                                     WIDEN_END, case.widen, WIDEN_TAPER)]
+    elif case.preset == 'motorway_lanedrop' and case.name != 'plain':
+        road['profile'] = [list(p) for p in base.road.profile]
+    upstream = profile or [[0.0, demand[0]], [RAMP_SHARE * minutes * 60.0, demand[1]]]
+    groups = {'road': road, 'measurement': {'steps': steps, 'window': steps},
+              'demand': {'upstream': upstream,
+                         'ramps': [[[0.0, RAMP_DEMAND]]] if case.ramp else []}}
+    return load_scenario(case.preset, FAMILY, **groups).replace(name=case.name)
+
+
+def analyse(measure, time_step: float) -> dict:
+    """Breakdown, capacity, discharge and entry figures of one run's measurement."""
+    m = measure
+    det = list(m.detector_x)
+    up, down = det.index(UPSTREAM_X), det.index(DOWNSTREAM_X)
+    interval_min = m.interval_s / 60.0
+    speed_up = m.space_mean_speed[up]
+    flow_down = m.flow_veh_h[down]
+    n_free = min(max(1, int(FREE_FLOW_MIN / interval_min)), speed_up.size - 1)
+    free = float(np.nanmedian(speed_up[:n_free]))
+    slow = np.nan_to_num(speed_up, nan=0.0) < BREAKDOWN_SHARE * free
+    breakdown = None
+    for i in range(n_free, slow.size - BREAKDOWN_HOLD + 1):
+        if slow[i:i + BREAKDOWN_HOLD].all():
+            breakdown = i
+            break
+    rolling = np.convolve(flow_down, np.ones(WINDOW) / WINDOW, mode='valid')
+    ends = np.arange(WINDOW - 1, flow_down.size)            # the last interval of each
+    held = rolling[ends < breakdown] if breakdown is not None else rolling
+    capacity = float(held.max()) if held.size else float('nan')
+    discharge = float('nan')
+    if breakdown is not None:
+        after = np.arange(flow_down.size) >= breakdown + WINDOW
+        congested = after & slow
+        if congested.any():
+            discharge = float(flow_down[congested].mean())
+    entry = np.convolve(m.entries[0] * 3600.0 / m.duration_s, np.ones(WINDOW) / WINDOW,
+                        mode='valid')
+    return {'free_speed_m_s': free, 'breakdown_min': breakdown * interval_min
+            if breakdown is not None else float('nan'),
+            'capacity_veh_h': capacity, 'discharge_veh_h': discharge,
+            'capacity_drop_pct': 100.0 * (1.0 - discharge / capacity)
+            if np.isfinite(discharge) else float('nan'),
+            'entry_max_veh_h': float(entry.max()), 'max_entry_queue': int(m.queue[:, 0].max())}
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run: a case on an engine (``lane_free`` or a SUMO model), a seed, ``minutes``
+    long; ``triangle``: the demand up and down again (the heat map's run)."""
+
+    case: Case
+    engine: str
+    seed: int
+    minutes: float = RUN_MIN
+    triangle: bool = False
+
+
+def _demand(job: Job) -> tuple[float, float]:
+    return LANE_FREE_DEMAND if job.engine == 'lane_free' else SUMO_DEMAND
+
+
+def _triangle_profile(job: Job) -> list[list[float]]:
+    low, high = TRIANGLE['lane_free' if job.engine == 'lane_free' else 'sumo']
+    up, down = (share * job.minutes * 60.0 for share in TRIANGLE_SHARES)
+    return [[0.0, low], [up, high], [down, low]]
+
+
+def run_job(job: Job, lanes=None) -> dict:
+    """Run one job; its analysis, counts and series (and its measurement for the heat map
+    when ``job.triangle``). ``lanes(scenario, engine, seed)``: the run of a SUMO model
+    (:func:`tf_core.baseline.bottleneck.sumo_runner`), for jobs whose engine is not
+    ``lane_free``."""
+    s = scenario(job.case, _demand(job), job.minutes,
+                 _triangle_profile(job) if job.triangle else None)
+    start = time.perf_counter()
+    if job.engine == 'lane_free':
+        r = open_road.run(s, job.seed)
+        safety = {'crashes': r.crashes, 'road_exits': r.road_exits,
+                  'unsafe_pairs': r.unsafe_pairs, 'vehicle_steps': r.vehicle_steps}
+    else:
+        r = lanes(s, job.engine, job.seed)
+        safety = {'crashes': r.crashes, 'road_exits': 0, 'unsafe_pairs': 0,
+                  'vehicle_steps': 0}
+    out = {'case': job.case.name, 'engine': job.engine, 'seed': job.seed,
+           'widen_m': job.case.widen, 'arrived': sum(r.arrived), 'entered': sum(r.entered),
+           'queued': sum(r.queued), 'left': r.left, **safety,
+           'wall_time_s': time.perf_counter() - start, **analyse(r.measure, s.measurement
+                                                                 .time_step)}
+    out['series'] = _series(r.measure, s)
+    if job.triangle:
+        out['measure'] = r.measure
+        out['scenario'] = s
+    return out
+
+
+def _series(m, s: Scenario) -> list[dict]:
+    det = list(m.detector_x)
+    up, down = det.index(UPSTREAM_X), det.index(DOWNSTREAM_X)
+    rows, t0 = [], 0.0
+    per = m.interval_steps
+    for i, dur in enumerate(m.duration_s):
+        demand = (cumulative_demand(s.demand.upstream, t0 + dur)
+                  - cumulative_demand(s.demand.upstream, t0)) * 3600.0 / dur
+        rows.append({'t_start_s': t0, 'upstream_demand_veh_h': demand,
+                     'entered_veh_h': m.entries[0, i] * 3600.0 / dur,
+                     'up_flow_veh_h': m.flow_veh_h[up, i],
+                     'up_speed_m_s': m.space_mean_speed[up, i],
+                     'down_flow_veh_h': m.flow_veh_h[down, i],
+                     'down_speed_m_s': m.space_mean_speed[down, i],
+                     'entry_queue': int(m.queue[min((i + 1) * per, m.queue.shape[0] - 1), 0])})
+        t0 += dur
+    return rows
+
+
+RUN_COLUMNS = ('case', 'engine', 'seed', 'widen_m', 'capacity_veh_h', 'breakdown_min',
+               'discharge_veh_h', 'capacity_drop_pct', 'entry_max_veh_h', 'free_speed_m_s',
+               'max_entry_queue', 'arrived', 'entered', 'queued', 'left', 'crashes',
+               'road_exits', 'unsafe_pairs', 'vehicle_steps', 'wall_time_s')
+SUMMARY_COLUMNS = ('case', 'engine', 'widen_m', 'seeds', 'capacity_veh_h',
+                   'capacity_min_veh_h', 'capacity_max_veh_h', 'breakdowns',
+                   'discharge_veh_h', 'discharge_min_veh_h', 'discharge_max_veh_h',
+                   'capacity_drop_pct', 'entry_max_veh_h', 'crashes', 'road_exits',
+                   'unsafe_pairs')
+
+
+def summarise(rows: list[dict]) -> list[dict]:
+    """Per (case, engine): the mean and the spread over seeds."""
+    out = []
+    keys = sorted({(r['engine'], r['case']) for r in rows},
+                  key=lambda k: (k[0] != 'lane_free', k[0],
+                                 [c.name for c in CASES].index(k[1])))
+    for engine, case in keys:
+        at = [r for r in rows if r['engine'] == engine and r['case'] == case]
+        cap = np.array([r['capacity_veh_h'] for r in at])
+        dis = np.array([r['discharge_veh_h'] for r in at])
+        drop = np.array([r['capacity_drop_pct'] for r in at])
+        ok = np.isfinite(dis)
+        out.append({'case': case, 'engine': engine, 'widen_m': at[0]['widen_m'],
+                    'seeds': len(at), 'capacity_veh_h': float(cap.mean()),
+                    'capacity_min_veh_h': float(cap.min()),
+                    'capacity_max_veh_h': float(cap.max()),
+                    'breakdowns': int(np.isfinite([r['breakdown_min'] for r in at]).sum()),
+                    'discharge_veh_h': float(dis[ok].mean()) if ok.any() else float('nan'),
+                    'discharge_min_veh_h': float(dis[ok].min()) if ok.any() else float('nan'),
+                    'discharge_max_veh_h': float(dis[ok].max()) if ok.any() else float('nan'),
+                    'capacity_drop_pct': float(drop[ok].mean()) if ok.any() else float('nan'),
+                    'entry_max_veh_h': float(max(r['entry_max_veh_h'] for r in at)),
+                    'crashes': sum(r['crashes'] for r in at),
+                    'road_exits': sum(r['road_exits'] for r in at),
+                    'unsafe_pairs': sum(r['unsafe_pairs'] for r in at)})
+    return out
+
+
+def _write(path: str, rows: list[dict], columns) -> None:
+    with open(path, 'w', newline='') as fh:
+        w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction='ignore')
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f'{v:.6g}' if isinstance(v, float) else v) for k, v in r.items()
+                        if k in columns})
+
+
+def jobs_of(seeds: list[int], models=(), minutes: float = RUN_MIN) -> list[Job]:
+    """Every case lane-free and in each of SUMO's ``models``, per seed, and the runs of
+    the heat map (the first seed)."""
+    engines = ['lane_free', *models]
+    out = []
+    for engine in engines:
+        for case in CASES:
+            if engine != 'lane_free' and case.widen == 1.7:
+                continue          # no lane: the lane network of 1.7 m more is the on-ramp's
+            out += [Job(case, engine, seed, minutes) for seed in seeds]
+    out.append(Job(CASES[0], 'lane_free', seeds[0], minutes, triangle=True))
+    if models:
+        out.append(Job(CASES[0], models[0], seeds[0], minutes, triangle=True))
+    return out
+
+
+def study(argv: list[str] | None, prog: str, lanes=None, models=SUMO_MODELS,
+          sumo_version: str | None = None) -> int:
+    """The study's command line (``python -m tf_core.baseline.bottleneck``, which passes
+    the SUMO runner ``lanes``; without it the lane-free runs only)."""
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
+    ap.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3])
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
+    ap.add_argument('--out', default='results/bottleneck')
+    ap.add_argument('--no-sumo', action='store_true', help='the lane-free runs only')
+    ap.add_argument('--minutes', type=float, default=RUN_MIN,
+                    help='length of each run; the demand ramps over its first 2/3 '
+                    '[%(default)s]')
+    args = ap.parse_args(argv)
+    sumo = lanes is not None and not args.no_sumo
+    os.makedirs(args.out, exist_ok=True)
+    start = time.perf_counter()
+    load = os.getloadavg()[0]
+    jobs = jobs_of(args.seeds, models if sumo else (), args.minutes)
+    # the longest first, so that the pool ends together
+    order = sorted(range(len(jobs)), key=lambda k: jobs[k].engine != 'lane_free')
+    results: list[dict | None] = [None] * len(jobs)
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        futures = {k: pool.submit(run_job, jobs[k], lanes) for k in order}
+        for k in order:
+            results[k] = futures[k].result()
+            r = results[k]
+            print(f'[bottleneck] {r["engine"]} {r["case"]} seed {r["seed"]}'
+                  f'{" (breakdown and recovery)" if jobs[k].triangle else ""}: capacity '
+                  f'{r["capacity_veh_h"]:.0f} veh/h, breakdown {r["breakdown_min"]:.0f} min, '
+                  f'discharge {r["discharge_veh_h"]:.0f}, entry {r["entry_max_veh_h"]:.0f}, '
+                  f'crashes {r["crashes"]} ({r["wall_time_s"]:.0f} s)', flush=True)
+    command = f'python -m {prog} ' + ' '.join(sys.argv[1:] if argv is None else argv)
+    meta = {'command': command, 'wall_time_s': time.perf_counter() - start,
+            'load_average_start': load, 'load_average_end': os.getloadavg()[0],
+            'cores': os.cpu_count(), 'jobs': args.jobs, 'seeds': args.seeds,
+            'sumo': sumo_version if sumo else None}
+    write_outputs(results, jobs, args.out, meta)
+    print(f'[bottleneck] {len(jobs)} runs in {meta["wall_time_s"]:.0f} s; '
+          f'{args.out}/bottleneck.md')
+    return 0
+
+
+def write_outputs(results: list[dict], jobs: list[Job], out: str, meta: dict) -> None:
+    """runs.csv, summary.csv, series.csv, the plots, bottleneck.md and study.json."""
+    runs = [r for r, j in zip(results, jobs) if not j.triangle]
+    _write(os.path.join(out, 'runs.csv'), runs, RUN_COLUMNS)
+    summary = summarise(runs)
+    _write(os.path.join(out, 'summary.csv'), summary, SUMMARY_COLUMNS)
+    series = [{'case': r['case'], 'engine': r['engine'], 'seed': r['seed'],
+               'run': 'triangle' if j.triangle else 'ramp', **row}
+              for r, j in zip(results, jobs) for row in r['series']]
+    _write(os.path.join(out, 'series.csv'), series, list(series[0]))
+    caption = road_report.stamp(meta['command'])
+    _plot_series(runs, os.path.join(out, 'series.png'), caption)
+    _plot_heatmaps([r for r, j in zip(results, jobs) if j.triangle],
+                   os.path.join(out, 'heatmap_breakdown.png'), caption)
+    with open(os.path.join(out, 'bottleneck.md'), 'w') as fh:
+        fh.write(report(summary, runs))
+    with open(os.path.join(out, 'study.json'), 'w') as fh:
+        json.dump(meta, fh, indent=1)
+
+
+def per_metre(summary: list[dict]) -> list[dict]:
+    """Per engine: each widening's capacity gain over the plain on-ramp, and per metre."""
+    out = []
+    for engine in sorted({r['engine'] for r in summary}):
+        at = {r['case']: r for r in summary if r['engine'] == engine}
+        if 'onramp' not in at:
+            continue
+        base = at['onramp']['capacity_veh_h']
+        for case in ('onramp_widened_1.7', 'onramp_widened_3.4'):
+            if case in at:
+                gain = at[case]['capacity_veh_h'] - base
+                out.append({'engine': engine, 'case': case, 'widen_m': at[case]['widen_m'],
+                            'gain_veh_h': gain, 'per_m_veh_h': gain / at[case]['widen_m']})
+    return out
+
+
+def report(summary: list[dict], runs: list[dict]) -> str:
+    """bottleneck.md: the summary, the gain per metre of widening, the runs."""
+    def f(v, fmt='{:.0f}'):
+        return '·' if not np.isfinite(v) else fmt.format(v)
+
+    lines = ['# Bottleneck study', '',
+             '| engine | case | capacity (veh/h), mean (min-max) | breakdowns | '
+             'discharge (veh/h) | capacity drop | entry max (veh/h) | crashes / exits / '
+             'unsafe |', '|---|---|---|---|---|---|---|---|']
+    for r in summary:
+        lines.append(f'| {r["engine"]} | {r["case"]} | {f(r["capacity_veh_h"])} '
+                     f'({f(r["capacity_min_veh_h"])}-{f(r["capacity_max_veh_h"])}) | '
+                     f'{r["breakdowns"]}/{r["seeds"]} | {f(r["discharge_veh_h"])} | '
+                     f'{f(r["capacity_drop_pct"], "{:.1f} %")} | {f(r["entry_max_veh_h"])} | '
+                     f'{r["crashes"]} / {r["road_exits"]} / {r["unsafe_pairs"]} |')
+    lines += ['', '| engine | widening | capacity gain over the on-ramp (veh/h) | per metre |',
+              '|---|---|---|---|']
+    for r in per_metre(summary):
+        lines.append(f'| {r["engine"]} | {r["widen_m"]} m | {r["gain_veh_h"]:+.0f} | '
+                     f'{r["per_m_veh_h"]:+.0f} |')
+    lines += ['', '## Runs', '', '| ' + ' | '.join(RUN_COLUMNS[:10]) + ' |',
+              '|' + '---|' * 10]
+    for r in runs:
+        lines.append('| ' + ' | '.join(f(r[c], '{:.4g}') if isinstance(r[c], float)
+                                       else str(r[c]) for c in RUN_COLUMNS[:10]) + ' |')
+    return '\n'.join(lines) + '\n'
+
+
+def _plot_series(runs: list[dict], path: str, caption: str) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    engines = sorted({r['engine'] for r in runs}, key=lambda e: e != 'lane_free')
+    fig, axes = plt.subplots(2, len(engines), figsize=(5.5 * len(engines), 7.0), dpi=110,
+                             squeeze=False)
+    colours = dict(zip([c.name for c in CASES], plt.get_cmap('tab10').colors))
+    for col, engine in enumerate(engines):
+        for r in runs:
+            if r['engine'] != engine or r['seed'] != min(x['seed'] for x in runs):
+                continue
+            t = np.array([row['t_start_s'] for row in r['series']]) / 60.0
+            axes[0, col].plot(t, [row['down_flow_veh_h'] for row in r['series']],
+                              color=colours[r['case']], lw=1.0, label=r['case'])
+            axes[1, col].plot(t, [row['up_speed_m_s'] for row in r['series']],
+                              color=colours[r['case']], lw=1.0)
+        demand = [row['upstream_demand_veh_h'] for row in r['series']]
+        axes[0, col].plot(t, demand, color='k', ls=':', lw=1.0, label='upstream demand')
+        axes[0, col].set_title(f'{engine}: flow at {DOWNSTREAM_X:g} m (60 s)')
+        axes[1, col].set_title(f'speed at {UPSTREAM_X:g} m')
+        axes[1, col].set_xlabel('time (min)')
+        axes[0, col].set_ylabel('veh/h')
+        axes[1, col].set_ylabel('m/s')
+        axes[0, col].legend(fontsize=7)
+    fig.text(0.01, 0.005, caption, fontsize=6.5, color='0.35')
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _plot_heatmaps(runs: list[dict], path: str, caption: str) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(runs), figsize=(6.5 * len(runs), 5.0), dpi=110,
+                             squeeze=False)
+    mesh = None
+    for ax, r in zip(axes[0], runs):
+        road_report.heatmap(_AsResult(r['measure']), r['scenario'], path, caption, ax=ax)
+        ax.set_title(f'{r["engine"]}, {r["case"]}: speed (km/h)')
+        mesh = ax.collections[0]
+    fig.colorbar(mesh, ax=axes[0].tolist(), label='speed (km/h)')
+    fig.text(0.01, 0.005, caption, fontsize=6.5, color='0.35')
+    fig.savefig(path)
+    plt.close(fig)
+
+
+@dataclass(frozen=True)
+class _AsResult:
+    """A measurement where :func:`road_report.heatmap` wants a run."""
+
+    measure: object
+
+
+if __name__ == '__main__':
+    sys.exit(study(None, 'tf_core.studies.bottleneck'))
