@@ -6,7 +6,7 @@ PY := python
 SEEDS ?= 1 2
 JOBS ?= $(shell nproc)
 
-.PHONY: setup run safety radio ablation baseline incidents quick test bench help
+.PHONY: setup run safety radio ablation baseline incidents bottleneck quick test bench help
 
 help:
 	@echo "make run      - the main job: the four FDs as the authors ran them, with the safety"
@@ -24,6 +24,8 @@ help:
 	@echo "make incidents - flowing around stopped vehicles and the lane-drop block, with and"
 	@echo "                without passing, beside SUMO's lanes (results/incidents/;"
 	@echo "                docs/incidents.md)"
+	@echo "make bottleneck - open motorways: on-ramp, local widening, lane drop, lane-free and in"
+	@echo "                SUMO's lanes, from demand ramps (results/bottleneck/)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
 	@echo "make test     - the test suite (setup included)"
 	@echo "make bench    - benchmarks (batch engine speed, full sweep wall time)"
@@ -65,6 +67,7 @@ test: setup
 bench: setup
 	@$(ENV) && $(PY) benchmarks/bench_radio.py
 	@$(ENV) && $(PY) benchmarks/bench_engine.py
+	@$(ENV) && $(PY) benchmarks/bench_roads.py
 
 baseline: setup
 	@$(ENV) && $(PY) -m tf_core.baseline --out results/baseline --seeds $(SEEDS) --jobs $(JOBS) \
@@ -73,3 +76,7 @@ baseline: setup
 incidents: setup
 	@$(ENV) && $(PY) -m tf_core.studies.incident_study --jobs $(JOBS) --out results/incidents \
 		--doc docs/incidents.md
+
+bottleneck: setup
+	@$(ENV) && $(PY) -m tf_core.baseline.bottleneck --seeds 1 2 3 --jobs $(JOBS) \
+		--out results/bottleneck
