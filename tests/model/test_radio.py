@@ -259,6 +259,34 @@ def test_the_local_views_give_the_reference_commands_bit_for_bit(family, scenari
     assert ag.memory.horizon is None or ag.memory.horizon < 160
 
 
+def test_with_passing_the_batch_engine_gives_every_receiver_its_whole_view():
+    """Passing scans beyond what a local view holds (across the road's width ahead, and
+    behind for followers that could not stop), so with ``+passing`` the batch engine's
+    receivers take their whole views: the commands of a CAV node (receivers_kernel, a
+    host's own memory), bit for bit, at every step of a flowing and passing ring."""
+    sc = load_scenario('nominal_nudging', 'authors2019+passing',
+                       radio=dict(loss=0.3, latency=1))
+    n, seed = 100, 1
+    state = engine.init(sc, n, seed)
+    batch = engine.AgedStrategy(sc, n, seed)
+    host = engine.AgedStrategy(sc, n, seed)
+    moved = 0
+    for k in range(300):
+        cmd = batch(state)
+        delivery = host.channel.transmit(k, state)
+        if delivery is not None:
+            host.memory.receive(delivery, delivery.mask)
+        host.memory.record_own(k, state.x)
+        own = {name: getattr(state, name) for name in ('x', 'y', 'vx', 'vy')}
+        fx, fy, _, _ = host.receivers.commands(host.memory, k, own, state.length,
+                                               state.width, state.desired_speed,
+                                               state.vehicle_id)
+        assert np.array_equal(cmd.fx, fx) and np.array_equal(cmd.fy, fy), f'step {k}'
+        moved += int((np.abs(state.vy) > sc.strategy.passing_commit).sum())
+        state = engine.step(state, engine.applied(cmd.fx, cmd.fy), sc)
+    assert moved > 0        # vehicles did move out to pass
+
+
 def test_the_memory_keeps_every_beacon_it_may_use():
     """Against a memory of plain copies: every entry a receiver may still use holds the
     beacon and the receiver's own x of its sending step, with a horizon or without one."""

@@ -131,6 +131,10 @@ class AgedStrategy:
         self.memory = Memory(np.arange(n), n, radio, horizon(radio, s.strategy, s.road, t))
         l_long = max(length for length, _ in s.placement.classes)
         self.receivers = Receivers(s.strategy, s.road, radio, t, l_long)
+        # local views hold what the strategy's aura and the filter read, not what passing
+        # scans (its look-ahead over the road's width, its look back for followers): with
+        # passing every receiver takes its whole view, as a CAV node does
+        self.local_views = not s.strategy.passing
         # the filter's pair test on the true state; its count does not depend on the
         # strategy's terms, so none is evaluated (no repulsion, no nudging)
         check = dataclasses.replace(s.strategy, safety='filter', n_rp=0, n_ng=0)
@@ -151,7 +155,7 @@ class AgedStrategy:
         own = {'x': state.x, 'y': state.y, 'vx': state.vx, 'vy': state.vy}
         fx, fy, changed, fallbacks = self.receivers.commands(
             self.memory, k, own, state.length, state.width, state.desired_speed,
-            state.vehicle_id, index=(state.x, ring))
+            state.vehicle_id, index=(state.x, ring) if self.local_views else None)
         self.fallbacks += int(fallbacks.sum())
         m = self.memory
         self.blind_pairs += blind_pairs(state.x, state.vx, state.length, m.sent, m.frames, k,
