@@ -48,8 +48,19 @@ CORE_LAYERS = (
 
 def is_ros_package(name: str) -> bool:
     """The imports a package.xml must declare: ROS packages (not pip/system modules)."""
-    return (name.startswith('tf_') or name in ('rclpy', 'rcl_interfaces', 'builtin_interfaces')
+    return (name.startswith('tf_') or name in ('rclpy', 'rcl_interfaces', 'builtin_interfaces',
+                                               'launch', 'launch_ros')
             or name.endswith('_msgs'))
+
+
+def launched(package: str) -> set[str]:
+    """The ROS packages a package's launch files import or start nodes of
+    (``package='...'``)."""
+    found = set()
+    for path in sorted((SRC / package / 'launch').glob('*.launch.py')):
+        text = path.read_text()
+        found |= set(imports(path.parent)) | set(re.findall(r"package='(\w+)'", text))
+    return found
 
 
 def imports(package_dir: Path) -> dict[str, set[str]]:
@@ -133,7 +144,8 @@ def test_no_import_points_up_the_layers(package):
 
 @pytest.mark.parametrize('package', PYTHON_PACKAGES)
 def test_package_xml_declares_exactly_the_ros_packages_imported(package):
-    used = {m for m in imports(SRC / package / package) if is_ros_package(m)} - {package}
+    used = {m for m in set(imports(SRC / package / package)) | launched(package)
+            if is_ros_package(m)} - {package}
     listed = {d for d in declared(package) if is_ros_package(d)}
     assert listed == used, f'{package}/package.xml: missing {sorted(used - listed)}, ' \
                            f'not imported {sorted(listed - used)}'
