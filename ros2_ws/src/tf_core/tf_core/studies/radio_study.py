@@ -172,8 +172,8 @@ def plot(fds: dict[str, list[dict]], path: str) -> None:
 
 
 INTRO = (f'The nominal FD of `{FAMILY}` ({SCENARIO}) with the safety filter, on the V2V radio '
-         'of `tf_core/radio/channel.py` (range, loss, latency; [radio.md](radio.md) has the '
-         'model and the options) and the aged filter ([safety.md](safety.md), "Aged '
+         'of `tf_core/radio/channel.py` (range, loss, latency; [usage.md](usage.md#the-v2v-radio) '
+         'has the model and the options) and the aged filter ([safety.md](safety.md), "Aged '
          'information"): one factor at a time around the perfect radio, then their worst '
          'combination; the scenario\'s K and the published grid of n. Range 450 m is Delta, '
          'the perfect radio\'s. "hold H": the steps a sender within range is assumed heard '
