@@ -25,7 +25,7 @@ help:
 	@echo "                without passing, beside SUMO's lanes (results/incidents/;"
 	@echo "                docs/incidents.md)"
 	@echo "make bottleneck - open motorways: on-ramp, local widening, lane drop, lane-free and in"
-	@echo "                SUMO's lanes, from demand ramps (results/bottleneck/)"
+	@echo "                SUMO's lanes, from demand ramps (results/bottleneck/; docs/roads.md)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
 	@echo "make test     - the test suite (setup included)"
 	@echo "make bench    - benchmarks (batch engine speed, full sweep wall time)"
@@ -79,4 +79,4 @@ incidents: setup
 
 bottleneck: setup
 	@$(ENV) && $(PY) -m tf_core.baseline.bottleneck --seeds 1 2 3 --jobs $(JOBS) \
-		--out results/bottleneck
+		--out results/bottleneck --doc docs/roads.md

@@ -26,7 +26,11 @@ Writes into ``--out`` (default ``results/bottleneck``): ``runs.csv`` (one row pe
 seed), ``summary.csv`` (per case: mean, min and max over seeds), ``series.csv`` (per run
 and interval: demand, flow and speed up- and downstream, entry queue), ``bottleneck.md``
 (the tables and the paper's claim judged), ``series.png`` and ``heatmap_breakdown.png``
-(a breakdown and its recovery, lane-free and in SUMO).
+(a breakdown and its recovery, lane-free and in SUMO), ``breakdown_runs.pkl`` (the heat
+map's runs, so that ``--table-only`` redraws it), ``study.json`` and ``made.json``
+(:func:`tf_core.studies.pages.record`). ``--doc PATH`` writes the study's page
+(docs/roads.md: the open road, how to run it, the figures and tables);
+``--table-only`` redraws the tables, plots and page from the runs kept in ``--out``.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ import argparse
 import csv
 import json
 import os
+import pickle
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -46,7 +51,7 @@ from ..params import Scenario, load_scenario
 from ..road.profile import widening
 from ..sim import open_road
 from ..sim.boundaries import cumulative_demand
-from . import road_report
+from . import pages, road_report
 
 FAMILY = 'authors2019+passing'
 SUMO_MODELS = ('sumo_krauss_tau1.0', 'sumo_krauss_tau0.65')
@@ -279,19 +284,63 @@ def jobs_of(seeds: list[int], models=(), minutes: float = RUN_MIN) -> list[Job]:
     return out
 
 
+def parse_args(argv: list[str] | None, prog: str, sumo: bool) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(
+        prog=f'python -m {prog}',
+        description='The bottleneck study (docs/roads.md): an on-ramp, the same widened by '
+        "1.7 and 3.4 m, a lane drop and the plain road, lane-free and in SUMO's lanes, "
+        'from demand ramps.')
+    ap.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3],
+                    help='seeds of every case on every engine (the arrivals); the heat '
+                    "map's breakdown-and-recovery runs use the first [1 2 3]")
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+                    help='parallel worker processes, one run each [%(default)s]')
+    ap.add_argument('--out', default='results/bottleneck',
+                    help='output folder of the tables, series and plots [%(default)s]')
+    ap.add_argument('--no-sumo', action='store_true',
+                    help='the lane-free runs only' if sumo else argparse.SUPPRESS)
+    ap.add_argument('--minutes', type=float, default=RUN_MIN,
+                    help='length of each run; the demand ramps over its first 2/3 '
+                    '[%(default)s]')
+    ap.add_argument('--table-only', action='store_true',
+                    help='run nothing: redraw the tables, plots and --doc from the runs '
+                    'kept in --out (runs.csv, series.csv, breakdown_runs.pkl)')
+    ap.add_argument('--doc', default=None, metavar='PATH',
+                    help="also write the study's page there (the tables, the plots copied "
+                    'beside it, stamped with the command, machine and date)')
+    args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    return args
+
+
 def study(argv: list[str] | None, prog: str, lanes=None, models=SUMO_MODELS,
           sumo_version: str | None = None) -> int:
     """The study's command line (``python -m tf_core.baseline.bottleneck``, which passes
     the SUMO runner ``lanes``; without it the lane-free runs only)."""
-    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
-    ap.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3])
-    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
-    ap.add_argument('--out', default='results/bottleneck')
-    ap.add_argument('--no-sumo', action='store_true', help='the lane-free runs only')
-    ap.add_argument('--minutes', type=float, default=RUN_MIN,
-                    help='length of each run; the demand ramps over its first 2/3 '
-                    '[%(default)s]')
-    args = ap.parse_args(argv)
+    args = parse_args(argv, prog, lanes is not None)
+    command = pages.command_line(prog, argv)
+    if args.table_only:
+        try:
+            runs, series, breakdowns = read_outputs(args.out)
+        except FileNotFoundError as err:
+            print(f'{prog}: error: no {err.filename}; run without --table-only',
+                  file=sys.stderr)
+            return 1
+        with open(os.path.join(args.out, 'study.json')) as fh:
+            meta = json.load(fh)
+        draw(runs, series, breakdowns, args.out, road_report.stamp(meta['command']))
+    else:
+        runs = run_study(args, command, lanes, models, sumo_version)
+    if args.doc:
+        write_doc(args.doc, command, args.out, runs)
+        print(f'wrote {args.doc}')
+    return 0
+
+
+def run_study(args: argparse.Namespace, command: str, lanes, models,
+              sumo_version: str | None) -> list[dict]:
+    """Every run of the study; their outputs in ``args.out``; the runs' rows."""
     sumo = lanes is not None and not args.no_sumo
     os.makedirs(args.out, exist_ok=True)
     start = time.perf_counter()
@@ -310,35 +359,76 @@ def study(argv: list[str] | None, prog: str, lanes=None, models=SUMO_MODELS,
                   f'{r["capacity_veh_h"]:.0f} veh/h, breakdown {r["breakdown_min"]:.0f} min, '
                   f'discharge {r["discharge_veh_h"]:.0f}, entry {r["entry_max_veh_h"]:.0f}, '
                   f'crashes {r["crashes"]} ({r["wall_time_s"]:.0f} s)', flush=True)
-    command = f'python -m {prog} ' + ' '.join(sys.argv[1:] if argv is None else argv)
-    meta = {'command': command, 'wall_time_s': time.perf_counter() - start,
+    wall = time.perf_counter() - start
+    meta = {'command': command, 'wall_time_s': wall,
             'load_average_start': load, 'load_average_end': os.getloadavg()[0],
             'cores': os.cpu_count(), 'jobs': args.jobs, 'seeds': args.seeds,
-            'sumo': sumo_version if sumo else None}
+            'minutes': args.minutes, 'sumo': sumo_version if sumo else None}
     write_outputs(results, jobs, args.out, meta)
-    print(f'[bottleneck] {len(jobs)} runs in {meta["wall_time_s"]:.0f} s; '
-          f'{args.out}/bottleneck.md')
-    return 0
+    pages.record(args.out, command, wall)
+    print(f'[bottleneck] {len(jobs)} runs in {wall:.0f} s; {args.out}/bottleneck.md')
+    return [r for r, j in zip(results, jobs) if not j.triangle]
+
+
+BREAKDOWN_RUNS = 'breakdown_runs.pkl'
 
 
 def write_outputs(results: list[dict], jobs: list[Job], out: str, meta: dict) -> None:
-    """runs.csv, summary.csv, series.csv, the plots, bottleneck.md and study.json."""
+    """runs.csv, summary.csv, series.csv, the heat map's runs (``BREAKDOWN_RUNS``), the
+    plots, bottleneck.md and study.json."""
     runs = [r for r, j in zip(results, jobs) if not j.triangle]
     _write(os.path.join(out, 'runs.csv'), runs, RUN_COLUMNS)
-    summary = summarise(runs)
-    _write(os.path.join(out, 'summary.csv'), summary, SUMMARY_COLUMNS)
     series = [{'case': r['case'], 'engine': r['engine'], 'seed': r['seed'],
                'run': 'triangle' if j.triangle else 'ramp', **row}
               for r, j in zip(results, jobs) for row in r['series']]
     _write(os.path.join(out, 'series.csv'), series, list(series[0]))
-    caption = road_report.stamp(meta['command'])
-    _plot_series(runs, os.path.join(out, 'series.png'), caption)
-    _plot_heatmaps([r for r, j in zip(results, jobs) if j.triangle],
-                   os.path.join(out, 'heatmap_breakdown.png'), caption)
-    with open(os.path.join(out, 'bottleneck.md'), 'w') as fh:
-        fh.write(report(summary, runs))
+    breakdowns = [{k: r[k] for k in ('engine', 'case', 'seed', 'measure', 'scenario')}
+                  for r, j in zip(results, jobs) if j.triangle]
+    with open(os.path.join(out, BREAKDOWN_RUNS), 'wb') as fh:
+        pickle.dump(breakdowns, fh)
     with open(os.path.join(out, 'study.json'), 'w') as fh:
         json.dump(meta, fh, indent=1)
+    draw(runs, series, breakdowns, out, road_report.stamp(meta['command']))
+
+
+def draw(runs: list[dict], series: list[dict], breakdowns: list[dict] | None, out: str,
+         caption: str) -> None:
+    """summary.csv, bottleneck.md, series.png and (from the heat map's runs, where kept)
+    heatmap_breakdown.png, from the runs' rows and series."""
+    summary = summarise(runs)
+    _write(os.path.join(out, 'summary.csv'), summary, SUMMARY_COLUMNS)
+    _plot_series(runs, series, os.path.join(out, 'series.png'), caption)
+    if breakdowns:
+        _plot_heatmaps(breakdowns, os.path.join(out, 'heatmap_breakdown.png'), caption)
+    with open(os.path.join(out, 'bottleneck.md'), 'w') as fh:
+        fh.write(report(summary, runs))
+
+
+def read_outputs(out: str) -> tuple[list[dict], list[dict], list[dict] | None]:
+    """The runs' rows (runs.csv), the series (series.csv) and the heat map's runs (None
+    where not kept) of a study in ``out``."""
+    def num(v: str):
+        for kind in (int, float):
+            try:
+                return kind(v)
+            except ValueError:
+                pass
+        return v
+
+    def rows(name: str) -> list[dict]:
+        with open(os.path.join(out, name), newline='') as fh:
+            return [{k: (v if k in ('case', 'engine', 'run') else num(v))
+                     for k, v in r.items()} for r in csv.DictReader(fh)]
+
+    runs, series = rows('runs.csv'), rows('series.csv')
+    for r in runs:
+        r['widen_m'] = float(r['widen_m'])
+    breakdowns = None
+    path = os.path.join(out, BREAKDOWN_RUNS)
+    if os.path.isfile(path):
+        with open(path, 'rb') as fh:
+            breakdowns = pickle.load(fh)
+    return runs, series, breakdowns
 
 
 def per_metre(summary: list[dict]) -> list[dict]:
@@ -385,7 +475,243 @@ def report(summary: list[dict], runs: list[dict]) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def _plot_series(runs: list[dict], path: str, caption: str) -> None:
+TITLE = 'Open roads: an on-ramp, local widening and a lane drop'
+INTRO = """\
+Every other page is a ring with a fixed number of vehicles. This one is an open motorway
+(issue 19): a demand enters upstream, vehicles leave downstream, and a bottleneck in
+between (an on-ramp, the same with the road widened around its merge, a lane drop) sets
+what gets through. The paper (Papageorgiou et al., "Lane-free Artificial-Fluid Concept for
+Vehicular Traffic") claims that "limited road widening around problematic bottleneck areas
+(e.g. on-ramps ...) may be sufficient to dissolve local capacity problems" and
+"incremental capacity increases, as a result of incremental road widening, in contrast to
+the need to widen conventional roads by lane quanta". The study below measures both, in
+TrafficFluid and in SUMO's lanes on the same roads.
+
+## The open road
+
+**The road as data** (`Road` in `tf_core/params.py`, kind `open`; `tf_core/road/profile.py`).
+A straight road of length L with a right edge r(x) and a left edge l(x), both piecewise
+linear; the width is W(x) = l(x) - r(x) and y = 0 is the right edge of the main
+carriageway. The width profile (`Road.profile`, [x, W] points) is the left edge: a lane
+drop lowers it (10.2 -> 6.8 m over a 150 m taper at x = 2000 m), a widening raises it
+(by 1.7 or 3.4 m over [2000, 2400] m, with 100 m tapers either side). An on-ramp
+(`Road.on_ramps`) is a merge zone on the right: r = -3.4 m over [x0, x1] = [2000, 2300] m,
+back to 0 over a 50 m taper; its vehicles enter at the ramp's end (the zone's start, on
+the ramp's centre line, at most at the ramp's 25 m/s) and merge with the strategy's forces
+and nudging. The ring is the road whose profile is empty (constant edges), bit for bit as
+before. The presets `motorway_onramp`,
+`motorway_onramp_widened` (1.7 m) and `motorway_lanedrop` (`presets/scenarios.yaml`) are
+4 km of 10.2 m with the bottleneck at 2 km, each with a default demand.
+
+**The engine** (`tf_core/sim/open_road.py`) keeps the vehicles on [0, L] of a ring 4 L
+long whose rest stays empty, so that the ring's machinery (the order, the compiled
+strategy, passing and filter, the kinematics of 4.G) serves unchanged; each step the
+commands, the kinematics, the exits at x = L, the arrivals and entries, then the exact
+safety measurement (overlaps, vehicles off the road, unsafe pairs) and the conservation
+check (arrived = left + on the road + queued).
+
+**The boundaries** (`tf_core/sim/boundaries.py`). Upstream and at each on-ramp a demand
+profile (veh/h over time: constant, steps, linear ramps) draws seeded Poisson arrivals
+with the class mix and desired speeds of 4.G into a point queue. A queued vehicle enters
+only where the safety filter's invariant holds with it placed (every pair it forms safe,
+and it can stop inside, or before the end of, the road it will meet), keeping the aura's
+time gap to the vehicle ahead in its band, at the fastest such lateral place, and only at
+a free-flow speed (at least the slowest desired speed, 25 m/s): a vehicle that could only
+enter at a crawl waits. **The entry must not be the bottleneck**: an entry caps what it
+admits, so the road is fed over 2 km of plain road before the bottleneck, and each run
+measures the entry's own limit (the largest 5-minute rate of upstream entries); the plain
+road (no bottleneck) under a demand far above it shows the limit alone. In SUMO the
+upstream vehicles depart anywhere free on the first kilometre (`feed='random_free'` in
+`tf_core/baseline/roads.py`), since SUMO's insertion at a point caps three lanes well
+below what they carry.
+
+**The filter on a varying width** is in
+[safety.md, "A road whose width varies"](safety.md#a-road-whose-width-varies): the road
+condition over the stopping stretch, a wall at the nearest edge ahead or a stop before
+the point where a narrowing would leave the vehicle off the road (Lemma 5), and vehicles
+entering and leaving; the strategy's eq. (10) and passing's candidates look at the edges
+ahead. Crash-free by construction, and counted independently below.
+
+**The measurement** (`tf_core/sim/road_measure.py`, `tf_core/studies/road_report.py`):
+detectors every 250 m (flow, time- and space-mean speed, density per 60 s), Edie's
+figures on 100 m x 60 s cells (the heat map), the cumulative counts and the queue of each
+boundary, as CSV and plots.
+
+**SUMO's roads** (`tf_core/baseline/roads.py`): 3.4 m lanes, as many as the width holds
+(halves rounded down: the lane drop ends a lane at its taper's midpoint, the 3.4 m
+widening adds a fourth lane, the 1.7 m widening adds none, so SUMO has no such case), an
+acceleration lane at the on-ramp, our arrivals as SUMO's vehicles, our detectors on its
+trajectories; Krauss with tau 1.0 s (SUMO's default) and 0.65 s (the strongest
+lane-based model of [baseline.md](baseline.md)).
+
+## Running it
+
+```bash
+python -m tf_core.run --scenario motorway_onramp --out results/onramp   # one run, plots
+python -m tf_core.run --scenario motorway_lanedrop --upstream 0:6000,1800:14000 \\
+    --out results/lanedrop
+make bottleneck      # the study below: results/bottleneck/ and this page
+python -m tf_core.baseline.bottleneck --out results/bottleneck --table-only --doc docs/roads.md
+```
+
+`python -m tf_core.run --help` names the demand options; the study's own options are in
+`python -m tf_core.baseline.bottleneck --help` (`--no-sumo`, or
+`python -m tf_core.studies.bottleneck`, runs the lane-free cases alone).
+
+## The bottleneck study
+
+Each case is 4 km of 10.2 m (`authors2019+passing`, the filter on) with the bottleneck at
+2 km: the on-ramp (2000 veh/h on the ramp), the same widened by 1.7 m and by 3.4 m over
+[2000, 2400] m, the lane drop to 6.8 m, and the plain road. The upstream demand rises
+linearly over the first 40 minutes of a 60-minute run (lane-free 6000 -> 20000 veh/h,
+SUMO's lanes 2000 -> 9000) and then holds. Detectors at 1750 m (upstream) and 3000 m
+(downstream), 60 s intervals:
+
+- *breakdown*: the first interval from which the speed upstream stays below 70 % of its
+  free-flow speed (the median of the first 10 minutes) for 5 intervals;
+- *capacity*: the largest 5-minute downstream flow ending before breakdown; in a run
+  without breakdown the largest of the run (the road carried all that entered: a lower
+  bound, which the entry's limit then caps);
+- *queue discharge*: the mean downstream flow from 5 minutes after breakdown on, over the
+  intervals in which the upstream detector is congested (capacity drop: 1 - discharge /
+  capacity);
+- *entry limit*: the largest 5-minute rate of upstream entries of the case's runs.
+
+The heat map is one run of the on-ramp whose demand rises to a peak (lane-free 17000
+veh/h, SUMO's 7500) over the first 24 minutes, falls back over the next 24 and then holds:
+a breakdown and its recovery."""
+
+
+def _fmt(v: float, fmt: str = '{:.0f}') -> str:
+    return '-' if not np.isfinite(v) else fmt.format(v)
+
+
+def page_body(runs: list[dict], meta: dict, out: str = 'results/bottleneck') -> str:
+    """The page's results: the capacities beside the entry's limit, discharge, crashes,
+    the gain per metre of widening, and the paper's claim judged from them."""
+    summary = summarise(runs)
+    at = {(r['engine'], r['case']): r for r in summary}
+    seeds = sorted({r['seed'] for r in runs})
+    held = {(r['engine'], r['case']): 0 for r in summary}
+    for r in runs:
+        if not np.isfinite(r['breakdown_min']):
+            held[r['engine'], r['case']] += 1
+    lines = [f'Seeds {", ".join(map(str, seeds))}; mean (min-max over seeds) in veh/h. '
+             '"no breakdown" counts the runs whose capacity is the largest flow of the run '
+             '(a lower bound). Crashes are overlaps of two vehicles; exits, vehicles off the '
+             'road; unsafe, pairs neither longitudinally nor laterally safe (lane-free '
+             'only; SUMO counts its collisions).', '',
+             '| engine | case | capacity | no breakdown | entry limit | queue discharge | '
+             'capacity drop | largest entry queue | crashes / exits / unsafe |',
+             '|---|---|---|---|---|---|---|---|---|']
+    for r in summary:
+        key = (r['engine'], r['case'])
+        queue = max(x['max_entry_queue'] for x in runs if (x['engine'], x['case']) == key)
+        lines.append(
+            f'| {r["engine"]} | {r["case"]} | **{_fmt(r["capacity_veh_h"])}** '
+            f'({_fmt(r["capacity_min_veh_h"])}-{_fmt(r["capacity_max_veh_h"])}) | '
+            f'{held[key]}/{r["seeds"]} | {_fmt(r["entry_max_veh_h"])} | '
+            f'{_fmt(r["discharge_veh_h"])} | {_fmt(r["capacity_drop_pct"], "{:.1f} %")} | '
+            f'{queue} | {r["crashes"]} / {r["road_exits"]} / {r["unsafe_pairs"]} |')
+    free = [r for r in runs if r['engine'] == 'lane_free']
+    steps = sum(r['vehicle_steps'] for r in free)
+    bad = sum(r['crashes'] + r['road_exits'] + r['unsafe_pairs'] for r in free)
+    lines += ['', f'Lane-free: {steps:,} vehicle-steps in all, {bad} '
+              'crash, road-exit or unsafe-pair events.', '',
+              '### Widening, per metre', '',
+              '| engine | widening | capacity gain over the on-ramp (veh/h) | per metre | '
+              'on-ramp spread (max - min) |', '|---|---|---|---|---|']
+    for r in per_metre(summary):
+        base = at[r['engine'], 'onramp']
+        spread = base['capacity_max_veh_h'] - base['capacity_min_veh_h']
+        lines.append(f'| {r["engine"]} | {r["widen_m"]:g} m | {r["gain_veh_h"]:+.0f} | '
+                     f'{r["per_m_veh_h"]:+.0f} | {spread:.0f} |')
+    lines += ['', '### The claim judged', '', *judge(summary, held)]
+    wall = meta.get('wall_time_s')
+    if wall is not None:
+        lines += ['', f'The study: {len(runs)} runs of {meta.get("minutes", RUN_MIN):g} '
+                  f'minutes (and the heat map\'s) in {wall / 60.0:.0f} min wall, '
+                  f'{meta.get("jobs")} worker(s), SUMO {meta.get("sumo") or "not run"}; '
+                  'per run (s): ' + ', '.join(
+                      f'{e} {np.mean([r["wall_time_s"] for r in runs if r["engine"] == e]):.0f}'
+                      for e in sorted({r["engine"] for r in runs},
+                                      key=lambda e: e != 'lane_free')) + '.']
+    if seeds != [1, 2, 3]:
+        lines += ['', f'`make bottleneck` runs seeds 1, 2, 3; the figures here are of seeds '
+                  f'{", ".join(map(str, seeds))} only.']
+    lines += ['', f'Every run, its series and the tables: `{out}/` (`runs.csv`, '
+              '`series.csv`, `summary.csv`, `bottleneck.md`).']
+    return '\n'.join(lines) + '\n'
+
+
+def judge(summary: list[dict], held: dict) -> list[str]:
+    """The paper's widening claim, sentence by sentence from the numbers."""
+    at = {(r['engine'], r['case']): r for r in summary}
+    out = []
+    lf = 'lane_free'
+    if (lf, 'onramp') not in at:
+        return ['The lane-free on-ramp was not run.']
+    base = at[lf, 'onramp']
+    spread = base['capacity_max_veh_h'] - base['capacity_min_veh_h']
+    for case in ('onramp_widened_1.7', 'onramp_widened_3.4'):
+        if (lf, case) not in at:
+            continue
+        w = at[lf, case]
+        gain = w['capacity_veh_h'] - base['capacity_veh_h']
+        if base['seeds'] < 2:
+            size = 'one seed: no spread measured'
+        else:
+            size = ('within' if abs(gain) <= spread else 'beyond') + (
+                f' the on-ramp\'s spread over seeds, {spread:.0f}')
+        broke = w['breakdowns']
+        out.append(
+            f'- *Lane-free, widened by {w["widen_m"]:g} m*: capacity {w["capacity_veh_h"]:.0f} '
+            f'against the on-ramp\'s {base["capacity_veh_h"]:.0f} veh/h, {gain:+.0f} '
+            f'({gain / w["widen_m"]:+.0f} per metre; {size}); it broke down in '
+            f'{broke} of {w["seeds"]} runs (the on-ramp in {base["breakdowns"]} of '
+            f'{base["seeds"]}). ' + (
+                'The bottleneck is not dissolved.' if broke else
+                'No breakdown: the widened merge carried all that entered, up to the entry\'s '
+                f'limit ({w["entry_max_veh_h"]:.0f}).'))
+    for engine in sorted({e for e, _ in at if e != lf}):
+        if (engine, 'onramp') not in at or (engine, 'onramp_widened_3.4') not in at:
+            continue
+        b, w = at[engine, 'onramp'], at[engine, 'onramp_widened_3.4']
+        gain = w['capacity_veh_h'] - b['capacity_veh_h']
+        out.append(f'- *{engine}, a fourth lane over the merge (3.4 m)*: capacity '
+                   f'{w["capacity_veh_h"]:.0f} against {b["capacity_veh_h"]:.0f} veh/h, '
+                   f'{gain:+.0f} ({gain / 3.4:+.0f} per metre); broke down in '
+                   f'{w["breakdowns"]} of {w["seeds"]} runs (the on-ramp in '
+                   f'{b["breakdowns"]} of {b["seeds"]}). 1.7 m buys SUMO no lane and nothing.')
+    if (lf, 'plain') in at:
+        p = at[lf, 'plain']
+        out.append(f'- *The entry*: the plain lane-free road carried {p["capacity_veh_h"]:.0f} '
+                   f'veh/h with the entry at {p["entry_max_veh_h"]:.0f} (broke down in '
+                   f'{p["breakdowns"]} of {p["seeds"]}); a lane-free capacity near that '
+                   'figure is the entry\'s, not the bottleneck\'s.')
+    if (lf, 'lanedrop') in at:
+        d = at[lf, 'lanedrop']
+        out.append(f'- *The lane drop* (10.2 -> 6.8 m): lane-free {d["capacity_veh_h"]:.0f} '
+                   f'veh/h, discharge {_fmt(d["discharge_veh_h"])}; ' + '; '.join(
+                       f'{e} {at[e, "lanedrop"]["capacity_veh_h"]:.0f}, discharge '
+                       f'{_fmt(at[e, "lanedrop"]["discharge_veh_h"])}'
+                       for e in sorted({e for e, _ in at if e != lf})
+                       if (e, 'lanedrop') in at) + '.')
+    return out
+
+
+def write_doc(path: str, command: str, out: str, runs: list[dict]) -> None:
+    """The study's page (docs/roads.md): the road, how to run it, the figures and tables."""
+    with open(os.path.join(out, 'study.json')) as fh:
+        meta = json.load(fh)
+    figures = [(os.path.join(out, 'series.png'), 'roads_series.png')]
+    heat = os.path.join(out, 'heatmap_breakdown.png')
+    if os.path.isfile(heat):
+        figures.append((heat, 'roads_breakdown.png'))
+    pages.write_page(path, TITLE, command, INTRO, figures, page_body(runs, meta, out), [out])
+
+
+def _plot_series(runs: list[dict], series: list[dict], path: str, caption: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -393,16 +719,19 @@ def _plot_series(runs: list[dict], path: str, caption: str) -> None:
     fig, axes = plt.subplots(2, len(engines), figsize=(5.5 * len(engines), 7.0), dpi=110,
                              squeeze=False)
     colours = dict(zip([c.name for c in CASES], plt.get_cmap('tab10').colors))
+    seed = min(x['seed'] for x in runs)
     for col, engine in enumerate(engines):
         for r in runs:
-            if r['engine'] != engine or r['seed'] != min(x['seed'] for x in runs):
+            if r['engine'] != engine or r['seed'] != seed:
                 continue
-            t = np.array([row['t_start_s'] for row in r['series']]) / 60.0
-            axes[0, col].plot(t, [row['down_flow_veh_h'] for row in r['series']],
+            rows = [row for row in series if row['run'] == 'ramp' and row['seed'] == seed
+                    and row['engine'] == engine and row['case'] == r['case']]
+            t = np.array([row['t_start_s'] for row in rows]) / 60.0
+            axes[0, col].plot(t, [row['down_flow_veh_h'] for row in rows],
                               color=colours[r['case']], lw=1.0, label=r['case'])
-            axes[1, col].plot(t, [row['up_speed_m_s'] for row in r['series']],
+            axes[1, col].plot(t, [row['up_speed_m_s'] for row in rows],
                               color=colours[r['case']], lw=1.0)
-        demand = [row['upstream_demand_veh_h'] for row in r['series']]
+        demand = [row['upstream_demand_veh_h'] for row in rows]
         axes[0, col].plot(t, demand, color='k', ls=':', lw=1.0, label='upstream demand')
         axes[0, col].set_title(f'{engine}: flow at {DOWNSTREAM_X:g} m (60 s)')
         axes[1, col].set_title(f'speed at {UPSTREAM_X:g} m')
