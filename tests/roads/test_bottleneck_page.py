@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
+
 from tf_core.studies import bottleneck as bn
 from tf_core.studies import pages
 
@@ -66,6 +68,32 @@ def test_table_only_writes_the_page_from_kept_runs(tmp_path):
     assert 'seeds 1 only' in text
     for name in ('summary.csv', 'bottleneck.md', 'series.png'):
         assert (out / name).is_file()
+
+
+def _keep(out, runs: list[dict], command: str) -> None:
+    out.mkdir()
+    bn._write(str(out / 'runs.csv'), runs, bn.RUN_COLUMNS)
+    series = [row for r in runs for row in _series(r)]
+    bn._write(str(out / 'series.csv'), series, list(series[0]))
+    (out / 'study.json').write_text(json.dumps({'command': command, 'wall_time_s': 60.0,
+                                                'jobs': 1, 'minutes': 60.0, 'sumo': None}))
+    pages.record(str(out), command, 60.0)
+
+
+def test_with_joins_the_seeds_of_other_folders(tmp_path):
+    one, two, doc = tmp_path / 'one', tmp_path / 'two', tmp_path / 'roads.md'
+    _keep(one, [_run('lane_free', 'onramp', 0.0, 15000.0, 25.0, seed=1)], 'a --seeds 1')
+    _keep(two, [_run('lane_free', 'onramp', 0.0, 14000.0, 25.0, seed=2),
+                _run('lane_free', 'onramp', 0.0, 16000.0, 25.0, seed=3)], 'b --seeds 2 3')
+    argv = ['--out', str(one), '--with', str(two), '--table-only', '--doc', str(doc)]
+    assert bn.study(argv, 'tf_core.studies.bottleneck') == 0
+    text = doc.read_text()
+    assert '| lane_free | onramp | **15000** (14000-16000) | 0/3 |' in text
+    assert '`a --seeds 1`' in text and '`b --seeds 2 3`' in text      # both records
+    assert 'Seeds 1, 2, 3;' in text and 'only.' not in text
+    assert 'in 2 min wall (2 commands, one after another)' in text
+    with pytest.raises(SystemExit):
+        bn.study(['--with', str(two)], 'tf_core.studies.bottleneck')
 
 
 def test_table_only_without_results_says_so(tmp_path, capsys):

@@ -305,12 +305,18 @@ def parse_args(argv: list[str] | None, prog: str, sumo: bool) -> argparse.Namesp
     ap.add_argument('--table-only', action='store_true',
                     help='run nothing: redraw the tables, plots and --doc from the runs '
                     'kept in --out (runs.csv, series.csv, breakdown_runs.pkl)')
+    ap.add_argument('--with', dest='also', nargs='+', default=[], metavar='DIR',
+                    help='with --table-only: the runs kept in these folders too (other '
+                    "seeds of the study, run on their own), in the tables and the page; "
+                    "the heat map stays --out's")
     ap.add_argument('--doc', default=None, metavar='PATH',
                     help="also write the study's page there (the tables, the plots copied "
                     'beside it, stamped with the command, machine and date)')
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
+    if args.also and not args.table_only:
+        ap.error('--with needs --table-only')
     return args
 
 
@@ -320,20 +326,25 @@ def study(argv: list[str] | None, prog: str, lanes=None, models=SUMO_MODELS,
     the SUMO runner ``lanes``; without it the lane-free runs only)."""
     args = parse_args(argv, prog, lanes is not None)
     command = pages.command_line(prog, argv)
+    folders = [args.out, *args.also]
     if args.table_only:
+        runs, series, breakdowns = [], [], None
         try:
-            runs, series, breakdowns = read_outputs(args.out)
+            for k, folder in enumerate(folders):
+                r, ser, heat = read_outputs(folder)
+                runs, series = runs + r, series + ser
+                breakdowns = heat if k == 0 else breakdowns
+            with open(os.path.join(args.out, 'study.json')) as fh:
+                meta = json.load(fh)
         except FileNotFoundError as err:
             print(f'{prog}: error: no {err.filename}; run without --table-only',
                   file=sys.stderr)
             return 1
-        with open(os.path.join(args.out, 'study.json')) as fh:
-            meta = json.load(fh)
         draw(runs, series, breakdowns, args.out, road_report.stamp(meta['command']))
     else:
         runs = run_study(args, command, lanes, models, sumo_version)
     if args.doc:
-        write_doc(args.doc, command, args.out, runs)
+        write_doc(args.doc, command, folders, runs)
         print(f'wrote {args.doc}')
     return 0
 
@@ -586,17 +597,21 @@ def _fmt(v: float, fmt: str = '{:.0f}') -> str:
     return '-' if not np.isfinite(v) else fmt.format(v)
 
 
-def page_body(runs: list[dict], meta: dict, out: str = 'results/bottleneck') -> str:
+def page_body(runs: list[dict], metas: list[dict], folders: list[str]) -> str:
     """The page's results: the capacities beside the entry's limit, discharge, crashes,
     the gain per metre of widening, and the paper's claim judged from them."""
     summary = summarise(runs)
     at = {(r['engine'], r['case']): r for r in summary}
-    seeds = sorted({r['seed'] for r in runs})
+    engines = sorted({r['engine'] for r in runs}, key=lambda e: e != 'lane_free')
+    seeds = {e: sorted({r['seed'] for r in runs if r['engine'] == e}) for e in engines}
+    named = {', '.join(map(str, s)) for s in seeds.values()}
+    said = named.pop() if len(named) == 1 else '; '.join(
+        f'{", ".join(map(str, s))} ({e})' for e, s in seeds.items())
     held = {(r['engine'], r['case']): 0 for r in summary}
     for r in runs:
         if not np.isfinite(r['breakdown_min']):
             held[r['engine'], r['case']] += 1
-    lines = [f'Seeds {", ".join(map(str, seeds))}; mean (min-max over seeds) in veh/h. '
+    lines = [f'Seeds {said}; mean (min-max over seeds) in veh/h. '
              '"no breakdown" counts the runs whose capacity is the largest flow of the run '
              '(a lower bound). Crashes are overlaps of two vehicles; exits, vehicles off the '
              'road; unsafe, pairs neither longitudinally nor laterally safe (lane-free '
@@ -627,20 +642,24 @@ def page_body(runs: list[dict], meta: dict, out: str = 'results/bottleneck') -> 
         lines.append(f'| {r["engine"]} | {r["widen_m"]:g} m | {r["gain_veh_h"]:+.0f} | '
                      f'{r["per_m_veh_h"]:+.0f} | {spread:.0f} |')
     lines += ['', '### The claim judged', '', *judge(summary, held)]
-    wall = meta.get('wall_time_s')
-    if wall is not None:
+    walls = [m.get('wall_time_s') for m in metas]
+    if None not in walls:
+        meta = metas[0]
+        per_run = ', '.join(
+            f'{e} {np.mean([r["wall_time_s"] for r in runs if r["engine"] == e]):.0f}'
+            for e in sorted({r['engine'] for r in runs}, key=lambda e: e != 'lane_free'))
         lines += ['', f'The study: {len(runs)} runs of {meta.get("minutes", RUN_MIN):g} '
-                  f'minutes (and the heat map\'s) in {wall / 60.0:.0f} min wall, '
-                  f'{meta.get("jobs")} worker(s), SUMO {meta.get("sumo") or "not run"}; '
-                  'per run (s): ' + ', '.join(
-                      f'{e} {np.mean([r["wall_time_s"] for r in runs if r["engine"] == e]):.0f}'
-                      for e in sorted({r["engine"] for r in runs},
-                                      key=lambda e: e != 'lane_free')) + '.']
-    if seeds != [1, 2, 3]:
+                  f"minutes (and the heat map's) in {sum(walls) / 60.0:.0f} min wall"
+                  + (f' ({len(metas)} commands, one after another)' if len(metas) > 1
+                     else '')
+                  + f', {meta.get("jobs")} worker(s), SUMO {meta.get("sumo") or "not run"}; '
+                  f'per run (s): {per_run}.']
+    if any(s != [1, 2, 3] for s in seeds.values()):
         lines += ['', f'`make bottleneck` runs seeds 1, 2, 3; the figures here are of seeds '
-                  f'{", ".join(map(str, seeds))} only.']
-    lines += ['', f'Every run, its series and the tables: `{out}/` (`runs.csv`, '
-              '`series.csv`, `summary.csv`, `bottleneck.md`).']
+                  f'{said} only.']
+    lines += ['', 'Every run, its series and the tables: '
+              + ', '.join(f'`{f}/`' for f in folders)
+              + ' (`runs.csv`, `series.csv`, `summary.csv`, `bottleneck.md`).']
     return '\n'.join(lines) + '\n'
 
 
@@ -673,6 +692,13 @@ def judge(summary: list[dict], held: dict) -> list[str]:
                 'The bottleneck is not dissolved.' if broke else
                 'No breakdown: the widened merge carried all that entered, up to the entry\'s '
                 f'limit ({w["entry_max_veh_h"]:.0f}).'))
+    if any(at[lf, c]['capacity_veh_h'] < base['capacity_veh_h']
+           for c in ('onramp_widened_1.7', 'onramp_widened_3.4') if (lf, c) in at):
+        out.append('- *Where a widening lowers the capacity*: the widened width ends 50 m '
+                   "after the merge zone's taper (2350 m), so the widening's own narrowing, "
+                   "back to 10.2 m over [2400, 2500] m, is met in the merge's traffic; the "
+                   'study has no case that widens the plain road or ends the widening '
+                   'farther downstream, so it does not separate the two.')
     for engine in sorted({e for e, _ in at if e != lf}):
         if (engine, 'onramp') not in at or (engine, 'onramp_widened_3.4') not in at:
             continue
@@ -697,18 +723,31 @@ def judge(summary: list[dict], held: dict) -> list[str]:
                        f'{_fmt(at[e, "lanedrop"]["discharge_veh_h"])}'
                        for e in sorted({e for e, _ in at if e != lf})
                        if (e, 'lanedrop') in at) + '.')
+    early = [f'{e} {c} ({at[e, c]["capacity_veh_h"]:.0f} before breakdown, '
+             f'{at[e, c]["discharge_veh_h"]:.0f} after)' for e, c in at
+             if at[e, c]['discharge_veh_h'] > at[e, c]['capacity_veh_h']]
+    if early:
+        out.append('- *Residuals*: where the queue discharge exceeds the capacity (a negative '
+                   'drop), the breakdown came before the downstream flow had reached what '
+                   'the bottleneck carries, and the capacity before it is an underestimate; '
+                   'the discharge is the better figure there: ' + '; '.join(early) + '.')
     return out
 
 
-def write_doc(path: str, command: str, out: str, runs: list[dict]) -> None:
-    """The study's page (docs/roads.md): the road, how to run it, the figures and tables."""
-    with open(os.path.join(out, 'study.json')) as fh:
-        meta = json.load(fh)
+def write_doc(path: str, command: str, folders: list[str], runs: list[dict]) -> None:
+    """The study's page (docs/roads.md) from the runs of ``folders`` (the first the one
+    whose plots it shows): the road, how to run it, the figures and tables."""
+    metas = []
+    for folder in folders:
+        with open(os.path.join(folder, 'study.json')) as fh:
+            metas.append(json.load(fh))
+    out = folders[0]
     figures = [(os.path.join(out, 'series.png'), 'roads_series.png')]
     heat = os.path.join(out, 'heatmap_breakdown.png')
     if os.path.isfile(heat):
         figures.append((heat, 'roads_breakdown.png'))
-    pages.write_page(path, TITLE, command, INTRO, figures, page_body(runs, meta, out), [out])
+    pages.write_page(path, TITLE, command, INTRO, figures, page_body(runs, metas, folders),
+                     folders)
 
 
 def _plot_series(runs: list[dict], series: list[dict], path: str, caption: str) -> None:
