@@ -672,6 +672,17 @@ def judge(summary: list[dict], held: dict) -> list[str]:
         return ['The lane-free on-ramp was not run.']
     base = at[lf, 'onramp']
     spread = base['capacity_max_veh_h'] - base['capacity_min_veh_h']
+    gains = [(r['engine'], r['widen_m'], r['gain_veh_h']) for r in per_metre(summary)]
+    helped = [g for g in gains if g[2] > max(spread, 0.0)]
+    dissolved = [c for e, c in at if c.startswith('onramp_widened')
+                 and at[e, c]['breakdowns'] == 0]
+    out.append('In these runs a widening over the merge zone ' + (
+        'raised the capacity in ' + ', '.join(f'{e} {w:g} m ({g:+.0f})' for e, w, g in helped)
+        if helped else 'raised no capacity: ' + ', '.join(
+            f'{e} {w:g} m {g:+.0f} veh/h' for e, w, g in gains)) + '; ' + (
+        'no widened case was free of breakdown.' if not dissolved else
+        f'{len(dissolved)} widened case(s) kept free of breakdown.'))
+    out.append('')
     for case in ('onramp_widened_1.7', 'onramp_widened_3.4'):
         if (lf, case) not in at:
             continue
@@ -713,8 +724,18 @@ def judge(summary: list[dict], held: dict) -> list[str]:
         p = at[lf, 'plain']
         out.append(f'- *The entry*: the plain lane-free road carried {p["capacity_veh_h"]:.0f} '
                    f'veh/h with the entry at {p["entry_max_veh_h"]:.0f} (broke down in '
-                   f'{p["breakdowns"]} of {p["seeds"]}); a lane-free capacity near that '
-                   'figure is the entry\'s, not the bottleneck\'s.')
+                   f'{p["breakdowns"]} of {p["seeds"]}; the demand peaks at '
+                   f'{LANE_FREE_DEMAND[1]:.0f}); a lane-free capacity near that figure in a run '
+                   "without breakdown is the entry's, not the bottleneck's.")
+    for engine in sorted({e for e, _ in at if e != lf}):
+        if (engine, 'plain') in at:
+            p = at[engine, 'plain']
+            saturated = p['entry_max_veh_h'] < 0.95 * SUMO_DEMAND[1]
+            out.append(f'- *{engine}, the plain road*: {p["capacity_veh_h"]:.0f} veh/h, the '
+                       f'entry at {p["entry_max_veh_h"]:.0f} against a demand peaking at '
+                       f'{SUMO_DEMAND[1]:.0f}: ' + (
+                           "below the demand, so the entry's own limit." if saturated else
+                           'the demand itself; the entry\'s limit lies above it, unmeasured.'))
     if (lf, 'lanedrop') in at:
         d = at[lf, 'lanedrop']
         out.append(f'- *The lane drop* (10.2 -> 6.8 m): lane-free {d["capacity_veh_h"]:.0f} '
