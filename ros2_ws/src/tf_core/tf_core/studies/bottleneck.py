@@ -510,9 +510,9 @@ drop lowers it (10.2 -> 6.8 m over a 150 m taper at x = 2000 m), a widening rais
 back to 0 over a 50 m taper; its vehicles enter at the ramp's end (the zone's start, on
 the ramp's centre line, at most at the ramp's 25 m/s) and merge with the strategy's forces
 and nudging. The ring is the road whose profile is empty (constant edges), bit for bit as
-before. The presets `motorway_onramp`,
-`motorway_onramp_widened` (1.7 m) and `motorway_lanedrop` (`presets/scenarios.yaml`) are
-4 km of 10.2 m with the bottleneck at 2 km, each with a default demand.
+before. The presets `motorway_onramp`, `motorway_onramp_widened` (1.7 m) and
+`motorway_lanedrop` (`presets/scenarios.yaml`) are 4 km of 10.2 m with the bottleneck at
+2 km, each with a default demand.
 
 **The engine** (`tf_core/sim/open_road.py`) keeps the vehicles on [0, L] of a ring 4 L
 long whose rest stays empty, so that the ring's machinery (the order, the compiled
@@ -531,7 +531,8 @@ a free-flow speed (at least the slowest desired speed, 25 m/s): a vehicle that c
 enter at a crawl waits. **The entry must not be the bottleneck**: an entry caps what it
 admits, so the road is fed over 2 km of plain road before the bottleneck, and each run
 measures the entry's own limit (the largest 5-minute rate of upstream entries); the plain
-road (no bottleneck) under a demand far above it shows the limit alone. In SUMO the
+road (no bottleneck) shows the limit alone where the demand exceeds it (lane-free: a
+demand of up to 20000 veh/h, above the limit in the table below). In SUMO the
 upstream vehicles depart anywhere free on the first kilometre (`feed='random_free'` in
 `tf_core/baseline/roads.py`), since SUMO's insertion at a point caps three lanes well
 below what they carry.
@@ -590,7 +591,12 @@ SUMO's lanes 2000 -> 9000) and then holds. Detectors at 1750 m (upstream) and 30
 
 The heat map is one run of the on-ramp whose demand rises to a peak (lane-free 17000
 veh/h, SUMO's 7500) over the first 24 minutes, falls back over the next 24 and then holds:
-a breakdown and its recovery."""
+a breakdown and its recovery.
+
+The first figure shows each case's run of the first seed: the flow at 3000 m per 60 s
+against the upstream demand (above) and the speed at 1750 m (below); the second, the heat
+map (Edie's speed on 100 m x 60 s cells) of the breakdown-and-recovery runs, lane-free and
+in SUMO's lanes (Krauss, tau 1.0 s)."""
 
 
 def _fmt(v: float, fmt: str = '{:.0f}') -> str:
