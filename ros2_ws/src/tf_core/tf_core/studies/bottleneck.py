@@ -587,7 +587,9 @@ SUMO's lanes 2000 -> 9000) and then holds. Detectors at 1750 m (upstream) and 30
 - *queue discharge*: the mean downstream flow from 5 minutes after breakdown on, over the
   intervals in which the upstream detector is congested (capacity drop: 1 - discharge /
   capacity);
-- *entry limit*: the largest 5-minute rate of upstream entries of the case's runs.
+- *entry limit*: the largest 5-minute rate of upstream entries of the case's runs (the
+  plain road's is the entry's own; where a queue spilled back to the entry before the
+  demand reached that, it is lower: the queue, not the entry, held the inflow).
 
 The heat map is one run of the on-ramp whose demand rises to a peak (lane-free 17000
 veh/h, SUMO's 7500) over the first 24 minutes, falls back over the next 24 and then holds:
@@ -644,9 +646,10 @@ def page_body(runs: list[dict], metas: list[dict], folders: list[str]) -> str:
               'on-ramp spread (max - min) |', '|---|---|---|---|---|']
     for r in per_metre(summary):
         base = at[r['engine'], 'onramp']
-        spread = base['capacity_max_veh_h'] - base['capacity_min_veh_h']
+        spread = (f'{base["capacity_max_veh_h"] - base["capacity_min_veh_h"]:.0f}'
+                  if base['seeds'] > 1 else '- (one seed)')
         lines.append(f'| {r["engine"]} | {r["widen_m"]:g} m | {r["gain_veh_h"]:+.0f} | '
-                     f'{r["per_m_veh_h"]:+.0f} | {spread:.0f} |')
+                     f'{r["per_m_veh_h"]:+.0f} | {spread} |')
     lines += ['', '### The claim judged', '', *judge(summary, held)]
     walls = [m.get('wall_time_s') for m in metas]
     if None not in walls:
@@ -655,7 +658,7 @@ def page_body(runs: list[dict], metas: list[dict], folders: list[str]) -> str:
             f'{e} {np.mean([r["wall_time_s"] for r in runs if r["engine"] == e]):.0f}'
             for e in sorted({r['engine'] for r in runs}, key=lambda e: e != 'lane_free'))
         lines += ['', f'The study: {len(runs)} runs of {meta.get("minutes", RUN_MIN):g} '
-                  f"minutes (and the heat map's) in {sum(walls) / 60.0:.0f} min wall"
+                  f"minutes (and the heat map's runs) in {sum(walls) / 60.0:.0f} min wall"
                   + (f' ({len(metas)} commands, one after another)' if len(metas) > 1
                      else '')
                   + f', {meta.get("jobs")} worker(s), SUMO {meta.get("sumo") or "not run"}; '
@@ -679,7 +682,9 @@ def judge(summary: list[dict], held: dict) -> list[str]:
     base = at[lf, 'onramp']
     spread = base['capacity_max_veh_h'] - base['capacity_min_veh_h']
     gains = [(r['engine'], r['widen_m'], r['gain_veh_h']) for r in per_metre(summary)]
-    helped = [g for g in gains if g[2] > max(spread, 0.0)]
+    spreads = {e: at[e, 'onramp']['capacity_max_veh_h'] - at[e, 'onramp']['capacity_min_veh_h']
+               for e, c in at if c == 'onramp'}
+    helped = [g for g in gains if g[2] > spreads[g[0]]]
     dissolved = [c for e, c in at if c.startswith('onramp_widened')
                  and at[e, c]['breakdowns'] == 0]
     out.append('In these runs a widening over the merge zone ' + (
