@@ -100,3 +100,12 @@ def test_table_only_without_results_says_so(tmp_path, capsys):
     argv = ['--out', str(tmp_path), '--table-only']
     assert bn.study(argv, 'tf_core.studies.bottleneck') == 1
     assert 'run without --table-only' in capsys.readouterr().err
+
+
+def test_sumo_only_runs_no_lane_free_job():
+    jobs = bn.jobs_of([2, 3], ('m1', 'm2'), lane_free=False)
+    assert {j.engine for j in jobs} == {'m1', 'm2'}
+    assert [j.seed for j in jobs if j.triangle] == [2]            # the first model's
+    # per model 4 cases (SUMO has no 1.7 m widening) x 2 seeds, and one heat map's run
+    assert len(jobs) == 2 * 4 * 2 + 1
+    assert len(bn.jobs_of([2, 3], ('m1',))) == 5 * 2 + 1 + 4 * 2 + 1

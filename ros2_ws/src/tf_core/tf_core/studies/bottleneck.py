@@ -268,17 +268,19 @@ def _write(path: str, rows: list[dict], columns) -> None:
                         if k in columns})
 
 
-def jobs_of(seeds: list[int], models=(), minutes: float = RUN_MIN) -> list[Job]:
-    """Every case lane-free and in each of SUMO's ``models``, per seed, and the runs of
-    the heat map (the first seed)."""
-    engines = ['lane_free', *models]
+def jobs_of(seeds: list[int], models=(), minutes: float = RUN_MIN,
+            lane_free: bool = True) -> list[Job]:
+    """Every case lane-free (unless not ``lane_free``) and in each of SUMO's ``models``,
+    per seed, and the runs of the heat map (the first seed)."""
+    engines = ['lane_free'] * lane_free + [*models]
     out = []
     for engine in engines:
         for case in CASES:
             if engine != 'lane_free' and case.widen == 1.7:
                 continue          # no lane: the lane network of 1.7 m more is the on-ramp's
             out += [Job(case, engine, seed, minutes) for seed in seeds]
-    out.append(Job(CASES[0], 'lane_free', seeds[0], minutes, triangle=True))
+    if lane_free:
+        out.append(Job(CASES[0], 'lane_free', seeds[0], minutes, triangle=True))
     if models:
         out.append(Job(CASES[0], models[0], seeds[0], minutes, triangle=True))
     return out
@@ -299,6 +301,9 @@ def parse_args(argv: list[str] | None, prog: str, sumo: bool) -> argparse.Namesp
                     help='output folder of the tables, series and plots [%(default)s]')
     ap.add_argument('--no-sumo', action='store_true',
                     help='the lane-free runs only' if sumo else argparse.SUPPRESS)
+    ap.add_argument('--sumo-only', action='store_true',
+                    help="SUMO's runs only (lane-free ones kept in another folder join "
+                    'them with --table-only --with)' if sumo else argparse.SUPPRESS)
     ap.add_argument('--minutes', type=float, default=RUN_MIN,
                     help='length of each run; the demand ramps over its first 2/3 '
                     '[%(default)s]')
@@ -317,6 +322,8 @@ def parse_args(argv: list[str] | None, prog: str, sumo: bool) -> argparse.Namesp
         ap.error(f'--jobs={args.jobs} is invalid: accepted range is an integer >= 1')
     if args.also and not args.table_only:
         ap.error('--with needs --table-only')
+    if args.no_sumo and args.sumo_only:
+        ap.error('--no-sumo and --sumo-only leave nothing to run')
     return args
 
 
@@ -356,7 +363,10 @@ def run_study(args: argparse.Namespace, command: str, lanes, models,
     os.makedirs(args.out, exist_ok=True)
     start = time.perf_counter()
     load = os.getloadavg()[0]
-    jobs = jobs_of(args.seeds, models if sumo else (), args.minutes)
+    if not sumo and getattr(args, 'sumo_only', False):
+        raise SystemExit('--sumo-only needs SUMO (python -m tf_core.baseline.bottleneck)')
+    jobs = jobs_of(args.seeds, models if sumo else (), args.minutes,
+                   lane_free=not args.sumo_only)
     # the longest first, so that the pool ends together
     order = sorted(range(len(jobs)), key=lambda k: jobs[k].engine != 'lane_free')
     results: list[dict | None] = [None] * len(jobs)
