@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tf_core.model import kernel, strategy
@@ -133,12 +133,15 @@ def _adversarial(rng, state, s, mode):
 @settings(max_examples=6, deadline=None)
 @given(seed=st.integers(0, 2 ** 31 - 1), shape=st.sampled_from(['plain', 'wide', 'drop']),
        uy=st.sampled_from([1.5, 1.8]))
+# braking and slowing commands hold everyone before the drop for over 400 steps (80 s);
+# 9 have left by step 1200
+@example(seed=2720564, shape='drop', uy=1.8)
 def test_filter_keeps_the_road_under_adversarial_commands(seed, shape, uy):
     """Every vehicle's nominal command adversarial (swerving into the narrowing, braking,
     full throttle), through the numpy filter: no exit, no overlap, the invariant at every
     step, and vehicles still pass the narrowing (they stop before it, or get in)."""
     profile = {'plain': (), 'wide': WIDE, 'drop': DROP}[shape]
-    s = small_road(profile, shape != 'drop', steps=400, upstream=8000.0, on_ramp=2000.0,
+    s = small_road(profile, shape != 'drop', steps=1200, upstream=8000.0, on_ramp=2000.0,
                    strategy={'uy_max': uy})
     rng = np.random.default_rng(seed)
     state = {'mode': None}
