@@ -660,7 +660,7 @@ def page_body(runs: list[dict], metas: list[dict], folders: list[str]) -> str:
                   if base['seeds'] > 1 else '- (one seed)')
         lines.append(f'| {r["engine"]} | {r["widen_m"]:g} m | {r["gain_veh_h"]:+.0f} | '
                      f'{r["per_m_veh_h"]:+.0f} | {spread} |')
-    lines += ['', '### The claim judged', '', *judge(summary, held)]
+    lines += ['', '### The claim judged', '', *judge(summary, held, runs)]
     walls = [m.get('wall_time_s') for m in metas]
     if None not in walls:
         meta = metas[0]
@@ -682,7 +682,7 @@ def page_body(runs: list[dict], metas: list[dict], folders: list[str]) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def judge(summary: list[dict], held: dict) -> list[str]:
+def judge(summary: list[dict], held: dict, runs: list[dict] = ()) -> list[str]:
     """The paper's widening claim, sentence by sentence from the numbers."""
     at = {(r['engine'], r['case']): r for r in summary}
     out = []
@@ -751,12 +751,18 @@ def judge(summary: list[dict], held: dict) -> list[str]:
     for engine in sorted({e for e, _ in at if e != lf}):
         if (engine, 'plain') in at:
             p = at[engine, 'plain']
-            saturated = p['entry_max_veh_h'] < 0.95 * SUMO_DEMAND[1]
+            queue = max([r['max_entry_queue'] for r in runs
+                         if (r['engine'], r['case']) == (engine, 'plain')], default=0)
+            if p['entry_max_veh_h'] < 0.95 * SUMO_DEMAND[1]:
+                said = "below the demand, so the entry's own limit."
+            elif queue > 100:
+                said = (f'near the demand, with up to {queue} vehicles queued at the entry: '
+                        "at or near the entry's limit, not separated from the demand.")
+            else:
+                said = "the demand itself; the entry's limit lies above it, unmeasured."
             out.append(f'- *{engine}, the plain road*: {p["capacity_veh_h"]:.0f} veh/h, the '
                        f'entry at {p["entry_max_veh_h"]:.0f} against a demand peaking at '
-                       f'{SUMO_DEMAND[1]:.0f}: ' + (
-                           "below the demand, so the entry's own limit." if saturated else
-                           'the demand itself; the entry\'s limit lies above it, unmeasured.'))
+                       f'{SUMO_DEMAND[1]:.0f}: {said}')
     if (lf, 'lanedrop') in at:
         d = at[lf, 'lanedrop']
         out.append(f'- *The lane drop* (10.2 -> 6.8 m): lane-free {d["capacity_veh_h"]:.0f} '
