@@ -395,12 +395,8 @@ def run_kept(plans: list[tuple[str, list[str]]], rerun: bool, backend: scheduler
     todo = []
     for name, argv in plans:
         args = parse_args(argv)
-        stamp = os.path.join(args.out, 'settings.json')
-        if not rerun and os.path.isfile(stamp):
-            with open(stamp) as fh:
-                if json.load(fh) == argv:
-                    print(f'{name}: complete, kept ({stamp})', flush=True)
-                    continue
+        if not rerun and kept(args.out, argv, name):
+            continue
         todo.append((name, argv, args))
     if not todo:
         return
@@ -414,8 +410,25 @@ def run_kept(plans: list[tuple[str, list[str]]], rerun: bool, backend: scheduler
         print(f'\n{name}:')
         report(args, sweep.sorted_rows(),
                pages.command_line('tf_core.studies.experiment', argv))
-        with open(os.path.join(args.out, 'settings.json'), 'w') as fh:
-            json.dump(argv, fh)
+        mark_complete(args.out, argv)
+
+
+def kept(out: str, argv: list[str], name: str) -> bool:
+    """Whether ``out`` holds a complete sweep of the options ``argv`` (its
+    ``settings.json``, written by :func:`mark_complete`); says so under ``name``."""
+    stamp = os.path.join(out, 'settings.json')
+    if os.path.isfile(stamp):
+        with open(stamp) as fh:
+            if json.load(fh) == argv:
+                print(f'{name}: complete, kept ({stamp})', flush=True)
+                return True
+    return False
+
+
+def mark_complete(out: str, argv: list[str]) -> None:
+    """Note in ``out`` that the sweep of the options ``argv`` there is complete."""
+    with open(os.path.join(out, 'settings.json'), 'w') as fh:
+        json.dump(argv, fh)
 
 
 def main(argv: list[str] | None = None) -> int:

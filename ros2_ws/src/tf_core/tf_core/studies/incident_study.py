@@ -27,7 +27,6 @@ stopped vehicles, the paper family and the lane drop are cases they were not cho
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -115,18 +114,13 @@ def _run_baseline_kept(argv: list[str], out: str, rerun: bool, label: str) -> No
     """The SUMO sweep ``python -m tf_core.baseline argv`` (a command of its own: the
     baseline sits above the studies) unless ``out`` holds a complete one of the same
     options."""
-    stamp = os.path.join(out, 'settings.json')
-    if not rerun and os.path.isfile(stamp):
-        with open(stamp) as fh:
-            if json.load(fh) == argv:
-                print(f'{label}: complete, kept ({stamp})', flush=True)
-                return
+    if not rerun and experiment.kept(out, argv, label):
+        return
     print(f'{label}: running', flush=True)
     done = subprocess.run([sys.executable, '-m', 'tf_core.baseline', *argv])
     if done.returncode != 0:
         raise RuntimeError(f'{label}: the SUMO sweep failed (exit {done.returncode})')
-    with open(stamp, 'w') as fh:
-        json.dump(argv, fh)
+    experiment.mark_complete(out, argv)
 
 
 def _by_density(rows: list[dict]) -> dict[float, list[dict]]:
