@@ -51,8 +51,11 @@ def start_run(nodes, tmp_path):
                 'stop_at_end:=true')
     nodes.start('markers', 'tf_metrics', 'markers_node', 'rate_hz:=5.0')
     nodes.start('metrics', 'tf_metrics', 'metrics', f'result:={tmp_path}/result.csv')
+    # the markers node among the readers the world waits for: a node that is not up yet
+    # when the world is killed never sees it alive, so cannot learn that it is gone (it
+    # waits for a world, as a viewer does; launch_ring.sh and ring.launch.py stop it)
     nodes.start('world', 'tf_world', 'world', f'vehicles:={N}', 'steps:=100000',
-                'required_state_readers:=[metrics,recorder]', 'log_every:=100')
+                'required_state_readers:=[metrics,recorder,markers]', 'log_every:=100')
     for h in range(2):
         nodes.start(f'vehicles_{h}', 'tf_vehicle', 'vehicle_host',
                     f'-r __node:=vehicle_host_{h}', f'first_id:={10 * h}', 'count:=10')
