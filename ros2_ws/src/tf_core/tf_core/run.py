@@ -39,6 +39,19 @@ def demand_profile(text: str) -> list[list[float]]:
                              'T:Q,T:Q,... (s, veh/h)') from None
 
 
+def _progress(quiet: bool):
+    """The engines' progress callback: a line every K/10 steps (at least 100) on stderr
+    with the rate since now, unless ``quiet``."""
+    start = time.monotonic()
+
+    def progress(step: int, steps: int) -> None:
+        if not quiet and (step % max(100, steps // 10) == 0):
+            rate = step / max(time.monotonic() - start, 1e-9)
+            print(f'[run] step {step}/{steps} ({rate:.0f} steps/s)', file=sys.stderr)
+
+    return progress
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m tf_core.run', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -88,13 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as err:
         print(f'{ap.prog}: error: {err}', file=sys.stderr)
         return 2
-    start = time.monotonic()
-
-    def progress(step: int, steps: int) -> None:
-        if not args.quiet and (step % max(100, steps // 10) == 0):
-            rate = step / max(time.monotonic() - start, 1e-9)
-            print(f'[run] step {step}/{steps} ({rate:.0f} steps/s)', file=sys.stderr)
-
+    progress = _progress(args.quiet)
     try:
         r = run(scenario, args.vehicles, args.seed, progress=progress)
     except ParameterError as err:
@@ -132,13 +139,7 @@ def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
     except ParameterError as err:
         print(f'{ap.prog}: error: {err}', file=sys.stderr)
         return 2
-    start = time.monotonic()
-
-    def progress(step: int, steps: int) -> None:
-        if not args.quiet and (step % max(100, steps // 10) == 0):
-            rate = step / max(time.monotonic() - start, 1e-9)
-            print(f'[run] step {step}/{steps} ({rate:.0f} steps/s)', file=sys.stderr)
-
+    progress = _progress(args.quiet)
     r = open_road.run(scenario, args.seed, progress=progress)
     m = r.measure
     flow = float(m.count[-1].sum() * 3600.0 / m.duration_s.sum()) if m.count.size else 0.0
