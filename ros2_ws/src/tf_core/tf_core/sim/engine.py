@@ -136,8 +136,9 @@ class AgedStrategy:
         # passing every receiver takes its whole view, as a CAV node does
         self.local_views = not s.strategy.passing
         # the filter's pair test on the true state; its count does not depend on the
-        # strategy's terms, so none is evaluated (no repulsion, no nudging)
-        check = dataclasses.replace(s.strategy, safety='filter', n_rp=0, n_ng=0)
+        # strategy's terms, so none is evaluated (no repulsion, nudging or passing)
+        check = dataclasses.replace(s.strategy, safety='filter', n_rp=0, n_ng=0,
+                                    passing=False)
         self.check = accelerations_fn(check, s.road, t)
         self.k = 0
         self.fallbacks = 0
