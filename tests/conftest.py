@@ -1,9 +1,17 @@
-"""Hooks of every tier: a failing test keeps its temporary folder (node logs, ROS logs,
-bags; pytest.ini: tmp_path_retention_policy = failed) and its report names the folder."""
+"""Hooks of every tier: the shared memory of dead Fast DDS participants is removed before
+the run (proc_util.clean_fastdds_shm); a failing test keeps its temporary folder (node
+logs, ROS logs, bags; pytest.ini: tmp_path_retention_policy = failed) and its report names
+the folder."""
 
 from __future__ import annotations
 
 import pytest
+from proc_util import clean_fastdds_shm
+
+
+def pytest_sessionstart(session):
+    """The suite starts on shared memory that no dead participant left behind."""
+    clean_fastdds_shm()
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -6,8 +6,14 @@
 
 from __future__ import annotations
 
+import fcntl
+import re
 import signal
 from pathlib import Path
+
+# Fast DDS's shared-memory files: a segment (fastrtps_<16 hex>) or a port (fastrtps_port<N>),
+# each with a lock file (suffix _el or _sl) that its live owner holds (flock)
+_SHM_LOCK = re.compile(r'^fastrtps_(port\d{1,5}|[0-9a-z]{16})(_el|_sl)$')
 
 
 def processes_of(log_dir: Path) -> list[int]:
@@ -35,3 +41,34 @@ def default_sigint() -> None:
     the tests that send SIGINT to the launch script would then test nothing but a hang.
     """
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def clean_fastdds_shm(shm_dir: Path = Path('/dev/shm')) -> list[str]:
+    """Remove the shared-memory files of Fast DDS participants whose process is gone (what
+    ``fastdds shm clean`` does on a ROS 2 install): a SIGKILLed node leaves its segments and
+    ports behind, and the suite SIGKILLs nodes on purpose. A file whose lock a live process
+    holds is kept. Returns the names removed."""
+    removed = []
+    try:
+        names = sorted(p.name for p in shm_dir.iterdir())
+    except OSError:
+        return removed
+    for name in names:
+        m = _SHM_LOCK.match(name)
+        if m is None:
+            continue
+        lock = shm_dir / name
+        try:
+            with open(lock, 'ab') as f:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)  # free: its owner is gone
+        except OSError:
+            continue
+        base = name[:-3]
+        for each in (base, name) + ((f'sem.{base}_mutex',) if m.group(1)[:4] == 'port'
+                                     else ()):
+            try:
+                (shm_dir / each).unlink()
+                removed.append(each)
+            except FileNotFoundError:
+                pass
+    return removed

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -46,8 +47,18 @@ class Launch:
                 str(self.log_dir), '--quiet', *extra]
 
     def __call__(self, *extra: str, timeout: float = 120) -> subprocess.CompletedProcess:
-        proc = subprocess.run(self.args(*extra), stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True, timeout=timeout)
+        try:
+            proc = subprocess.run(self.args(*extra), stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            left = processes_of(self.log_dir)   # the script is gone: end its nodes too
+            for pid in left:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            raise AssertionError(f'launch_ring.sh did not end within {timeout:g} s; node '
+                                 f'processes still running then: {left}') from None
         assert processes_of(self.log_dir) == [], 'node processes left behind'
         return proc
 

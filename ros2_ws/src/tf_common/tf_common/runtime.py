@@ -38,6 +38,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from .exit_guard import guard_exit
 from .node_params import NodeParameterError, undeclared_overrides
 from .qos import middleware_profile
 from .status import EXIT_BAD_PARAMETER, EXIT_OK, exit_on_signal
@@ -83,8 +84,10 @@ def run_main(prog: str, make_node: Callable[[Future], Node],
     NodeParameterError there is one line on stderr and exit 2, before anything spins);
     warn about parameter overrides the node does not declare (misspelt names would
     otherwise be ignored); spin until ``done`` completes (SIGINT and SIGTERM go to
-    ``on_signal``, see the module docstring); then ``on_stop``, ``destroy_node`` and
-    ``rclpy.try_shutdown``. Returns the exit status ``done`` holds.
+    ``on_signal``, see the module docstring); then ``on_stop``, and ``destroy_node`` and
+    ``rclpy.try_shutdown`` under :func:`tf_common.exit_guard.guard_exit` (the process ends
+    in bounded time even if the middleware's teardown hangs). Returns the exit status
+    ``done`` holds.
 
     Args:
         prog: the executable's name for error lines.
@@ -135,12 +138,21 @@ def run_main(prog: str, make_node: Callable[[Future], Node],
     finally:
         if on_stop is not None:
             on_stop(node)
+        status = exit_status(done, signalled)
+        guard_exit(prog, status)
         node.destroy_node()
         rclpy.try_shutdown()
+    if not done.done() and signalled:
+        print(f'{prog}: no end of its own {SIGNAL_GRACE_S:g} s after '
+              f'{signal.Signals(signalled[0][0]).name}: exiting', file=sys.stderr)
+    return status
+
+
+def exit_status(done: Future, signalled: list[tuple[int, float]]) -> int:
+    """The exit status of a node's run: the one ``done`` holds; else 128 + the last signal
+    (it got one and did not end by itself in time); else 0 (the context shut down)."""
     if done.done():
         return done.result()
     if signalled:
-        print(f'{prog}: no end of its own {SIGNAL_GRACE_S:g} s after '
-              f'{signal.Signals(signalled[0][0]).name}: exiting', file=sys.stderr)
         return exit_on_signal(signalled[-1][0])
     return EXIT_OK
