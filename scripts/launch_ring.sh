@@ -305,6 +305,18 @@ index_of() {  # IDX := the index of node pid $1
   done
 }
 
+reap_exited() {  # collect one node that has exited already, if any; sets REAPED
+  local pid rc
+  for pid in $ALIVE; do
+    if ! running "$pid"; then
+      wait "$pid"; rc=$?
+      index_of "$pid"; REAPED=$IDX; NODE_RC[$REAPED]=$rc
+      return 0
+    fi
+  done
+  return 1
+}
+
 reap() {  # wait for one node (up to $1 s, 0 = no limit); sets REAPED to its index or ''
   local limit=$1 pid rc
   REAPED=""
@@ -313,17 +325,14 @@ reap() {  # wait for one node (up to $1 s, 0 = no limit); sets REAPED to its ind
   if [ "$limit" -gt 0 ]; then
     local t_end=$((SECONDS + limit))
     while [ $SECONDS -lt $t_end ]; do
-      for pid in $ALIVE; do
-        if ! running "$pid"; then
-          wait "$pid"; rc=$?
-          index_of "$pid"; REAPED=$IDX; NODE_RC[$REAPED]=$rc
-          return 0
-        fi
-      done
+      reap_exited && return 0
       sleep 0.1
     done
     return 1
   fi
+  # a node that exited while this script did something else is collected first: wait -n
+  # then waits only for the ones still running
+  reap_exited && return 0
   # shellcheck disable=SC2086
   wait -n -p pid $ALIVE; rc=$?
   [ -n "${pid:-}" ] || return 1

@@ -80,6 +80,7 @@ class MarkersNode(Node):
 
     def _on_state(self, msg: WorldState) -> None:
         self.latest = msg
+        self.watch.heard(int(msg.step))   # the end's line says after which step
 
     def _detector(self, msg: WorldState) -> float:
         if self.detector_x >= 0:

@@ -317,15 +317,16 @@ class Recorder(Node):
                 t_ns = self.newest_stamp_ns
             self.bag.write_raw(topic, t_ns, raw)
             self._t_last = time.monotonic()
-            if self.watch is not None:
-                self.watch.heard()
+            if is_world:
+                self.last_step = header_step(raw)
+            if self.watch is not None:   # of a step: the end's line then says which
+                self.watch.heard(self.last_step if is_world else None)
             if self._t_first is None:
                 self._t_first = self._t_last
             if is_command:
                 self.command_steps[header_step(raw)] += 1
             elif is_world:
                 self.world_count += 1
-                self.last_step = header_step(raw)
                 if 0 <= self.stop_at_step <= self.last_step and self.finish_at is None:
                     self.finish_at = time.monotonic() + self.stop_grace
         return cb
