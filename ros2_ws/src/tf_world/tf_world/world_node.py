@@ -571,6 +571,14 @@ class WorldNode(Node):
 
     def _finish(self) -> None:
         self.phase = 'finished'
+        # Every WorldState reader has the last state before the hosts hear of the end. A
+        # host that hears FINISHED destroys its command writers, and a reader drops what it
+        # has not yet taken in of a writer that is gone: a recorder behind by 20 steps lost
+        # the commands of those steps (tests/e2e/test_record_replay.py). A reader that has
+        # the last state has taken in what was sent to it before it was sent.
+        if not self.pub_state.wait_for_all_acked(Duration(seconds=END_ACK_S)):
+            self.get_logger().warning('not every WorldState reader acknowledged the last '
+                                      f'step within {END_ACK_S:g} s')
         self._publish_event(RunEvent.EVENT_FINISHED)
         if self.recorder is not None:
             self._write_npz()
@@ -587,9 +595,8 @@ class WorldNode(Node):
         if self.prof is not None:
             self.get_logger().info('profile ' + self.prof.as_json(node='world', n=self.n,
                                                                  steps=self.steps))
-        for pub, what in ((self.pub_event, 'RunEvent'), (self.pub_state, 'WorldState')):
-            if not pub.wait_for_all_acked(Duration(seconds=END_ACK_S)):
-                self.get_logger().warning(f'not every {what} reader acknowledged the end')
+        if not self.pub_event.wait_for_all_acked(Duration(seconds=END_ACK_S)):
+            self.get_logger().warning('not every RunEvent reader acknowledged the end')
         resolve(self.done, EXIT_OK)
 
     def _stop(self, signum: int) -> None:
