@@ -64,7 +64,7 @@ def clean_fastdds_shm(shm_dir: Path = Path('/dev/shm')) -> list[str]:
         except OSError:
             continue
         base = name[:-3]
-        for each in (base, name) + ((f'sem.{base}_mutex',) if m.group(1)[:4] == 'port'
+        for each in (base, name) + ((f'sem.{base}_mutex',) if m.group(1).startswith('port')
                                      else ()):
             try:
                 (shm_dir / each).unlink()
