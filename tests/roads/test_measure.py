@@ -4,6 +4,7 @@ cases, and one run of ``python -m tf_core.run`` on an open road with its outputs
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -57,6 +58,27 @@ def test_a_shorter_last_interval_keeps_its_length():
         x = x + 2.0
     assert m.count[0].tolist() == [1, 0]
     assert m.cell_flow_veh_h[:, 1].sum() > 0
+
+
+def test_a_measurement_survives_json_with_its_dtypes_and_shapes():
+    """What a sweep's journal keeps (to_plain, through JSON) gives back every array with
+    its dtype and shape, an empty one (no boundary: (0, I)) too, and the same figures."""
+    m = RoadMeasure(_scenario(), 75, 0)
+    x = np.array([240.0, 700.0])
+    for k in range(1, 76):
+        m.on_move(k, x, x + np.array([2.0, 0.5]))
+        x = x + np.array([2.0, 0.5])
+    back = RoadMeasure.from_plain(json.loads(json.dumps(m.to_plain())))
+    assert vars(back).keys() == vars(m).keys()
+    for name, v in vars(m).items():
+        if isinstance(v, np.ndarray):
+            got = getattr(back, name)
+            assert (got.dtype, got.shape) == (v.dtype, v.shape), name
+            assert np.array_equal(got, v), name
+        else:
+            assert getattr(back, name) == v, name
+    assert m.entries.shape == (0, 2) and back.entries.shape == (0, 2)
+    assert np.array_equal(back.cell_speed, m.cell_speed, equal_nan=True)
 
 
 def test_run_cli_on_an_open_road_writes_its_measurement(tmp_path, capsys):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 
 from ..params import Scenario
-from ..studies.bottleneck import SUMO_MODELS, study
+from ..studies.bottleneck import SUMO_MODELS, Job, run_job, study
 from . import SumoMissing, require_sumo
 from .models import model_by_name
 from .roads import SumoRoadRun, run_sumo_road
@@ -22,6 +22,12 @@ def sumo_runner(scenario: Scenario, engine: str, seed: int) -> SumoRoadRun:
     return run_sumo_road(scenario, model_by_name(engine), seed, feed='random_free')
 
 
+def run_sumo_job(job: Job) -> dict:
+    """The study's task of a SUMO job (:func:`tf_core.studies.bottleneck.run_job` with
+    :func:`sumo_runner`)."""
+    return run_job(job, sumo_runner)
+
+
 def main(argv: list[str] | None = None) -> int:
     prog = 'tf_core.baseline.bottleneck'
     try:
@@ -29,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     except SumoMissing as err:
         print(f'python -m {prog}: {err}', file=sys.stderr)
         return 2
-    return study(argv, prog, lanes=sumo_runner, models=SUMO_MODELS, sumo_version=version)
+    return study(argv, prog, lanes_job=run_sumo_job, models=SUMO_MODELS,
+                 sumo_version=version)
 
 
 if __name__ == '__main__':

@@ -98,6 +98,21 @@ class RoadMeasure:
         self.arrivals = np.zeros((n_boundaries, n_int), dtype=np.int64)
         self.entries = np.zeros((n_boundaries, n_int), dtype=np.int64)
 
+    def to_plain(self) -> dict:
+        """The measurement as JSON values (a sweep's journal keeps it so): each array as
+        ``[dtype, shape, values]``, each number as it is; :meth:`from_plain` inverts it."""
+        return {name: [v.dtype.str, list(v.shape), v.ravel().tolist()]
+                if isinstance(v, np.ndarray) else v for name, v in vars(self).items()}
+
+    @classmethod
+    def from_plain(cls, plain: dict) -> 'RoadMeasure':
+        """The measurement :meth:`to_plain` gave, with its arrays' dtypes and shapes."""
+        m = cls.__new__(cls)
+        for name, v in plain.items():
+            setattr(m, name, np.array(v[2], dtype=v[0]).reshape(v[1])
+                    if isinstance(v, list) else v)
+        return m
+
     def on_move(self, k: int, x_old: np.ndarray, x_new: np.ndarray) -> None:
         """The step into k (1-based) of the same vehicles, before any leaves or enters."""
         _accumulate(x_old, x_new, self.detector_x, (k - 1) // self.interval_steps,

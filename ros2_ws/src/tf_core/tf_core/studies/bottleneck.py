@@ -31,6 +31,11 @@ map's runs, so that ``--table-only`` redraws it), ``study.json`` and ``made.json
 (:func:`tf_core.studies.pages.record`). ``--doc PATH`` writes the study's page
 (docs/roads.md: the open road, how to run it, the figures and tables);
 ``--table-only`` redraws the tables, plots and page from the runs kept in ``--out``.
+
+The runs are tasks of :mod:`tf_core.studies.scheduler` (local processes with ``--jobs``,
+a Dask cluster with ``--dask-workers`` or ``--scheduler``); each result is kept in the
+journal ``--out/runs/`` as it arrives, and a study started again takes the runs found
+there (``--no-resume`` runs them all).
 """
 
 from __future__ import annotations
@@ -42,7 +47,6 @@ import os
 import pickle
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +55,8 @@ from ..params import Scenario, load_scenario
 from ..road.profile import widening
 from ..sim import open_road
 from ..sim.boundaries import cumulative_demand
-from . import pages, road_report
+from ..sim.road_measure import RoadMeasure
+from . import pages, road_report, scheduler
 
 FAMILY = 'authors2019+passing'
 SUMO_MODELS = ('sumo_krauss_tau1.0', 'sumo_krauss_tau0.65')
@@ -173,13 +178,19 @@ def _triangle_profile(job: Job) -> list[list[float]]:
     return [[0.0, low], [up, high], [down, low]]
 
 
+def job_scenario(job: Job) -> Scenario:
+    """The scenario a job runs."""
+    return scenario(job.case, _demand(job), job.minutes,
+                    _triangle_profile(job) if job.triangle else None)
+
+
 def run_job(job: Job, lanes=None) -> dict:
-    """Run one job; its analysis, counts and series (and its measurement for the heat map
-    when ``job.triangle``). ``lanes(scenario, engine, seed)``: the run of a SUMO model
-    (:func:`tf_core.baseline.bottleneck.sumo_runner`), for jobs whose engine is not
+    """Run one job (a task of the study's :class:`scheduler.Runner`); its analysis, counts
+    and series, and when ``job.triangle`` its measurement for the heat map
+    (:meth:`RoadMeasure.to_plain`). ``lanes(scenario, engine, seed)``: the run of a SUMO
+    model (:func:`tf_core.baseline.bottleneck.sumo_runner`), for jobs whose engine is not
     ``lane_free``."""
-    s = scenario(job.case, _demand(job), job.minutes,
-                 _triangle_profile(job) if job.triangle else None)
+    s = job_scenario(job)
     start = time.perf_counter()
     if job.engine == 'lane_free':
         r = open_road.run(s, job.seed)
@@ -196,8 +207,7 @@ def run_job(job: Job, lanes=None) -> dict:
                                                                  .time_step)}
     out['series'] = _series(r.measure, s)
     if job.triangle:
-        out['measure'] = r.measure
-        out['scenario'] = s
+        out['measure'] = r.measure.to_plain()
     return out
 
 
@@ -297,6 +307,7 @@ def parse_args(argv: list[str] | None, prog: str, sumo: bool) -> argparse.Namesp
                     "map's breakdown-and-recovery runs use the first [1 2 3]")
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                     help='parallel worker processes, one run each [%(default)s]')
+    scheduler.add_options(ap)
     ap.add_argument('--out', default='results/bottleneck',
                     help='output folder of the tables, series and plots [%(default)s]')
     ap.add_argument('--no-sumo', action='store_true',
@@ -324,14 +335,17 @@ def parse_args(argv: list[str] | None, prog: str, sumo: bool) -> argparse.Namesp
         ap.error('--with needs --table-only')
     if args.no_sumo and args.sumo_only:
         ap.error('--no-sumo and --sumo-only leave nothing to run')
+    args.backend = scheduler.backend_of(args, ap)
     return args
 
 
-def study(argv: list[str] | None, prog: str, lanes=None, models=SUMO_MODELS,
+def study(argv: list[str] | None, prog: str, lanes_job=None, models=SUMO_MODELS,
           sumo_version: str | None = None) -> int:
     """The study's command line (``python -m tf_core.baseline.bottleneck``, which passes
-    the SUMO runner ``lanes``; without it the lane-free runs only)."""
-    args = parse_args(argv, prog, lanes is not None)
+    ``lanes_job``, the task of a SUMO model's job,
+    :func:`tf_core.baseline.bottleneck.run_sumo_job`; without it the lane-free runs
+    only)."""
+    args = parse_args(argv, prog, lanes_job is not None)
     command = pages.command_line(prog, argv)
     folders = [args.out, *args.also]
     if args.table_only:
@@ -349,17 +363,27 @@ def study(argv: list[str] | None, prog: str, lanes=None, models=SUMO_MODELS,
             return 1
         draw(runs, series, breakdowns, args.out, road_report.stamp(meta['command']))
     else:
-        runs = run_study(args, command, lanes, models, sumo_version)
+        runs = run_study(args, command, lanes_job, models, sumo_version)
     if args.doc:
         write_doc(args.doc, command, folders, runs)
         print(f'wrote {args.doc}')
     return 0
 
 
-def run_study(args: argparse.Namespace, command: str, lanes, models,
+def _line(job: Job, r: dict) -> str:
+    return (f'{r["engine"]} {r["case"]} seed {r["seed"]}'
+            f'{" (breakdown and recovery)" if job.triangle else ""}: capacity '
+            f'{r["capacity_veh_h"]:.0f} veh/h, breakdown {r["breakdown_min"]:.0f} min, '
+            f'discharge {r["discharge_veh_h"]:.0f}, entry {r["entry_max_veh_h"]:.0f}, '
+            f'crashes {r["crashes"]} ({r["wall_time_s"]:.0f} s)')
+
+
+def run_study(args: argparse.Namespace, command: str, lanes_job, models,
               sumo_version: str | None) -> list[dict]:
-    """Every run of the study; their outputs in ``args.out``; the runs' rows."""
-    sumo = lanes is not None and not args.no_sumo
+    """Every run of the study, on ``args.backend`` (a task per job: :func:`run_job`, or
+    ``lanes_job`` for SUMO's; the journal ``args.out/runs/``, from which a study resumes);
+    their outputs in ``args.out``; the runs' rows."""
+    sumo = lanes_job is not None and not args.no_sumo
     os.makedirs(args.out, exist_ok=True)
     start = time.perf_counter()
     load = os.getloadavg()[0]
@@ -367,23 +391,31 @@ def run_study(args: argparse.Namespace, command: str, lanes, models,
         raise SystemExit('--sumo-only needs SUMO (python -m tf_core.baseline.bottleneck)')
     jobs = jobs_of(args.seeds, models if sumo else (), args.minutes,
                    lane_free=not args.sumo_only)
-    # the longest first, so that the pool ends together
-    order = sorted(range(len(jobs)), key=lambda k: jobs[k].engine != 'lane_free')
+    print(f'[bottleneck] {len(jobs)} runs on {args.backend.describe()}', flush=True)
+    index = {job: k for k, job in enumerate(jobs)}
     results: list[dict | None] = [None] * len(jobs)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {k: pool.submit(run_job, jobs[k], lanes) for k in order}
-        for k in order:
-            results[k] = futures[k].result()
-            r = results[k]
-            print(f'[bottleneck] {r["engine"]} {r["case"]} seed {r["seed"]}'
-                  f'{" (breakdown and recovery)" if jobs[k].triangle else ""}: capacity '
-                  f'{r["capacity_veh_h"]:.0f} veh/h, breakdown {r["breakdown_min"]:.0f} min, '
-                  f'discharge {r["discharge_veh_h"]:.0f}, entry {r["entry_max_veh_h"]:.0f}, '
-                  f'crashes {r["crashes"]} ({r["wall_time_s"]:.0f} s)', flush=True)
+
+    def finished(job: Job, result: dict) -> str:
+        results[index[job]] = result
+        return _line(job, result)
+
+    journal = scheduler.Journal(os.path.join(args.out, 'runs'))
+    # libsumo runs one simulation per process
+    with scheduler.Runner(args.backend, 'bottleneck', exclusive=sumo) as runner:
+        # the longest first, so that the workers end together
+        for job in sorted(jobs, key=lambda j: j.engine != 'lane_free'):
+            runner.submit(run_job if job.engine == 'lane_free' else lanes_job, job,
+                          finished, journal)
+        runner.run()
+    for r, job in zip(results, jobs):
+        if job.triangle:
+            r['measure'] = RoadMeasure.from_plain(r['measure'])
+            r['scenario'] = job_scenario(job)
     wall = time.perf_counter() - start
     meta = {'command': command, 'wall_time_s': wall,
             'load_average_start': load, 'load_average_end': os.getloadavg()[0],
-            'cores': os.cpu_count(), 'jobs': args.jobs, 'seeds': args.seeds,
+            'cores': os.cpu_count(), 'jobs': args.jobs,
+            'backend': args.backend.describe(), 'seeds': args.seeds,
             'minutes': args.minutes, 'sumo': sumo_version if sumo else None}
     write_outputs(results, jobs, args.out, meta)
     pages.record(args.out, command, wall)
@@ -671,7 +703,8 @@ def page_body(runs: list[dict], metas: list[dict], folders: list[str]) -> str:
                   f"minutes (and the heat map's runs) in {sum(walls) / 60.0:.0f} min wall"
                   + (f' ({len(metas)} commands, one after another)' if len(metas) > 1
                      else '')
-                  + f', {meta.get("jobs")} worker(s), SUMO {meta.get("sumo") or "not run"}; '
+                  + f', {meta.get("backend") or str(meta.get("jobs")) + " worker(s)"}, '
+                  f'SUMO {meta.get("sumo") or "not run"}; '
                   f'per run (s): {per_run}.']
     if any(s != [1, 2, 3] for s in seeds.values()):
         lines += ['', f'`make bottleneck` runs seeds 1, 2, 3; the figures here are of seeds '

@@ -66,7 +66,7 @@ class Backend:
             return f'Dask scheduler {self.scheduler}'
         if self.dask_workers:
             return f'Dask LocalCluster of {self.dask_workers} workers'
-        return f'{self.jobs} local processes'
+        return f'{self.jobs} local process{"es" if self.jobs != 1 else ""}'
 
 
 def add_options(ap: argparse.ArgumentParser) -> None:
