@@ -50,23 +50,33 @@ def test_killed_vehicle_host_falls_back_is_dropped_and_the_run_completes(launch)
     first = int(re.search(r'step (\d+): no command from vehicle ids \[([0-9, ]+)\]', world)[1])
     # The host may die half-way through answering step `first`: the vehicles it answered
     # for fall back from the next step on, and are dropped one step later.
-    drops = re.findall(r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row',
-                       world)
-    dropped = sorted(int(v) for _, ids in drops for v in ids.split(','))
-    assert dropped == list(range(10, 20)), world
-    assert all(int(step) in (first + 1, first + 2) for step, _ in drops), drops
-    row = next(csv.DictReader(open(result)))
-    # the 10 dead vehicles fall back in every step from `first` (some may have answered
-    # step `first` before dying) to K - 1; the metrics node saw every step. On a loaded
-    # machine the live host can miss a step's deadline too: its vehicles' fallbacks are
-    # each logged (ids 0-9 in a fallback line) and counted on top.
+    drops = [(int(step), int(v)) for step, ids in re.findall(
+        r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row', world)
+        for v in ids.split(',')]
+    rejoins = [(int(step), int(v)) for step, ids in re.findall(
+        r'step (\d+): vehicle ids \[([0-9, ]+)\] answered again: back in the barrier',
+        world) for v in ids.split(',')]
+    assert sorted(v for _, v in drops if v >= 10) == list(range(10, 20)), world
+    assert all(step in (first + 1, first + 2) for step, v in drops if v >= 10), drops
+    assert all(v < 10 for _, v in rejoins), rejoins            # the dead never answer
+    # On a loaded machine the live host can miss deadlines too: its vehicles' fallbacks
+    # are each logged (ids 0-9 in a fallback line) and counted on top. Where it missed
+    # two in a row, its vehicles were dropped, and their next (late) answers re-admitted
+    # them (rule 4): each such vehicle back, its fallbacks in between not logged.
     live = sum(sum(1 for v in ids.split(',') if int(v) < 10) for ids in re.findall(
         r'step \d+: no command from vehicle ids \[([0-9, ]+)\] after', world))
+    for d, v in ((d, v) for d, v in drops if v < 10):
+        back = [r for r, w in rejoins if w == v and r > d]
+        assert back, f'live vehicle {v}, dropped at step {d}, never back in the barrier'
+        live += back[0] - d - 1
+    row = next(csv.DictReader(open(result)))
+    # the 10 dead vehicles fall back in every step from `first` (some may have answered
+    # step `first` before dying) to K - 1; the metrics node saw every step
     fb = int(row['fallback_commands'])
     assert 10 * (K - first - 1) < fb - live <= 10 * (K - first), (fb, live, first)
     assert int(row['frame_resends']) >= MAX_RESENDS
     assert row['gap_steps'] == '0' and row['complete'] == 'True'
-    assert f'done: {K} steps' in world and f'dropped 10' in world
+    assert f'done: {K} steps' in world and f'dropped {len(drops)}' in world
     assert processes_of(launch.log_dir) == []
     print(f'fallback {t_fallback:.2f} s after the kill (declared {per_step:.2f} s + slack)')
 

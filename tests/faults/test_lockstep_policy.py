@@ -1,6 +1,7 @@
 """Rule 4 of the lock-step policy (tf_world/lockstep.py), on a fake clock: a vehicle that
 fell back drop_after steps in a row is no longer waited for, keeps the fallback, is
-released and re-admitted when it answers (a restarted process may take its id over)."""
+released and re-admitted when it answers (a restarted process may take its id over), also
+when its answer comes late (a live process that fell behind)."""
 
 from __future__ import annotations
 
@@ -63,6 +64,45 @@ def test_dropped_after_m_misses_then_not_waited_for_then_rejoins():
     assert not lock.dropped.any()
     lock.begin(5)
     assert lock.expected == 3 and lock.missing_ids() == [0, 1, 2]
+
+
+def test_a_dropped_vehicle_that_answers_late_is_waited_for_again():
+    """A live vehicle that missed drop_after deadlines (its host stalled) is dropped; then
+    the world no longer waits for it, so each of its answers comes a step late. A late
+    answer re-admits it: the current step waits for it again, with drop_after misses to
+    go, and its answer in time is applied. With every vehicle dropped this is the only way
+    back: each step is complete as soon as it begins."""
+    clock = Clock()
+    lock = LockStep([0, 1], Policy(step_timeout_s=1.0, max_resends=0, drop_after=2),
+                    clock=clock)
+    lock.begin(0)
+    for v in range(2):
+        lock.offer(0, v, 0.0, 0.0, sender=f's{v}')
+    lock.commands()
+    for k in (1, 2):                               # the host of both stalls: both dropped
+        miss_step(lock, clock, k, [])
+    assert lock.dropped.all() and lock.dropped_now == [0, 1]
+    lock.begin(3)
+    assert lock.complete and lock.expected == 0    # nobody to wait for
+    lock.commands(np.full(2, -1.0), np.zeros(2))
+    lock.begin(4)
+    late = lock.offer(3, 1, 0.5, 0.0, sender='s1')  # its answer to step 3, during step 4
+    assert late.value == 'late' and lock.counters.late == 1
+    assert lock.rejoined_now == [1] and lock.counters.rejoined == 1
+    assert not lock.complete and lock.missing_ids() == [1]
+    assert lock.offer(4, 1, 0.25, 0.0, sender='s1').value == 'accepted'
+    assert lock.complete
+    ax, _, fell = lock.commands(np.full(2, -1.0), np.zeros(2))
+    assert ax.tolist() == [-1.0, 0.25] and fell.tolist() == [True, False]
+    # back with drop_after misses to go: one miss falls back, it is not dropped at once
+    acts, (ax, _, fell) = miss_step(lock, clock, 5, [])
+    assert acts == [Action.FALLBACK] and fell.tolist() == [True, True]
+    assert lock.dropped_now == [] and lock.dropped.tolist() == [True, False]
+    # a late answer of a vehicle still in the barrier re-admits nothing
+    lock.begin(6)
+    lock.offer(5, 1, 0.5, 0.0, sender='s1')
+    assert lock.rejoined_now == [] and lock.counters.rejoined == 1
+    assert lock.missing_ids() == [1]
 
 
 def test_drop_after_zero_waits_every_step():

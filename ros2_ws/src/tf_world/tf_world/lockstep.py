@@ -17,8 +17,12 @@ Policy (the world never integrates step k -> k+1 before one of these holds):
    it gets the fallback command every step (counted in ``fallback_commands``, status
    FALLBACK) and its id is released (counted in ``dropped``, logged). A command of it for
    the current step re-admits it (``rejoined``, logged), from its old sender or from a new
-   one (a restarted vehicle process). ``drop_after`` = 0 never drops (every step then
-   waits ``(max_resends + 1) x step_timeout_s`` for it).
+   one (a restarted vehicle process); so does a late one, for a step already integrated:
+   its process is alive but fell behind, and a world that no longer waits for it runs
+   ahead of every answer it sends (with every vehicle dropped, as fast as it can), so from
+   the current step on the world waits for it again, with ``drop_after`` misses to go.
+   ``drop_after`` = 0 never drops (every step then waits ``(max_resends + 1) x
+   step_timeout_s`` for it).
 
 Startup (step 0) is a handshake, not a timeout policy: the frame of step 0 is repeated every
 ``startup_repeat_s`` (not counted as resends) until all vehicles answered; after
@@ -254,6 +258,10 @@ class LockStep:
             if answered is not None and answered[i]:
                 self.counters.resend_answers += 1
                 return Verdict.RESEND_ANSWER
+            if self.dropped[i]:                    # rule 4: alive, behind the world
+                self._readmit(i)
+                self.expected += 1                 # awaited from the current step on
+                self.misses[i] = 0
             return self._count(Verdict.LATE)
         if step > self.step:
             return self._count(Verdict.WRONG_STEP)
@@ -270,9 +278,7 @@ class LockStep:
         self.got[i] = True
         self.received += 1
         if self.dropped[i]:                        # rule 4: back in the barrier
-            self.dropped[i] = False
-            self.counters.rejoined += 1
-            self.rejoined_now.append(int(vehicle_id))
+            self._readmit(i)
         else:
             self.awaited += 1
         self.ax[i] = ax
@@ -280,6 +286,12 @@ class LockStep:
         self.changed[i] = changed
         self.unsafe[i] = unsafe_pairs
         return Verdict.ACCEPTED
+
+    def _readmit(self, i: int) -> None:
+        """Rule 4: vehicle i (state order) is back in the barrier."""
+        self.dropped[i] = False
+        self.counters.rejoined += 1
+        self.rejoined_now.append(int(self.ids[i]))
 
     def _count(self, verdict: Verdict) -> Verdict:
         name = _COUNTER_OF[verdict]
