@@ -1,11 +1,16 @@
 """The bottleneck study's runs (studies/bottleneck.py) as tasks of the sweeps' scheduler:
 each job's result is kept in the study's journal (``OUT/runs/``) as it arrives, and the
 same command again computes nothing and writes the same tables and the same heat map's
-measurement. Short runs (6 minutes of demand ramp, one seed), lane-free only."""
+measurement. Short runs (6 minutes of demand ramp, one seed), lane-free only, run as a
+user runs them: ``python -m tf_core.studies.bottleneck`` in a process of its own (whose
+pool forks a process without the test runner's threads: a kernel compiled in a child
+forked from a threaded parent can crash)."""
 
 from __future__ import annotations
 
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 
@@ -14,11 +19,17 @@ from tf_core.studies import bottleneck as bn
 TABLES = ('runs.csv', 'series.csv', 'summary.csv', 'bottleneck.md')
 
 
-def test_the_study_resumes_from_its_journal_with_the_same_outputs(tmp_path, capsys):
+def _study(argv: list[str]) -> str:
+    p = subprocess.run([sys.executable, '-m', 'tf_core.studies.bottleneck', *argv],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return p.stdout
+
+
+def test_the_study_resumes_from_its_journal_with_the_same_outputs(tmp_path):
     out = tmp_path / 'study'
     argv = ['--seeds', '4', '--minutes', '6', '--jobs', '2', '--out', str(out)]
-    assert bn.study(argv, 'tf_core.studies.bottleneck') == 0
-    first = capsys.readouterr().out
+    first = _study(argv)
     jobs = bn.jobs_of([4], minutes=6.0)
     assert len(jobs) == len(bn.CASES) + 1                      # and the heat map's run
     assert len(list((out / 'runs').glob('*.json'))) == len(jobs)
@@ -28,8 +39,7 @@ def test_the_study_resumes_from_its_journal_with_the_same_outputs(tmp_path, caps
     with open(out / bn.BREAKDOWN_RUNS, 'rb') as fh:
         heat = pickle.load(fh)
 
-    assert bn.study(argv, 'tf_core.studies.bottleneck') == 0
-    again = capsys.readouterr().out
+    again = _study(argv)
     assert f'0 runs computed, {len(jobs)} taken from the journal' in again
     for name in TABLES:
         assert (out / name).read_text() == kept[name], name
