@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import re
 import signal
 import subprocess
 import time
@@ -54,6 +55,21 @@ def exe(pkg: str, name: str) -> str:
     if not path.is_file():
         pytest.skip(f'{path} not built (scripts/setup.sh)')
     return str(path)
+
+
+def barrier_params(step_timeout_s: float, max_resends: int, drop_after: int) -> list[str]:
+    """launch_ring.sh options of the world's lock-step policy (tf_world/lockstep.py), with a
+    progress line every 20 steps."""
+    return ['--world-param', f'step_timeout_s:={step_timeout_s}',
+            '--world-param', f'max_resends:={max_resends}',
+            '--world-param', f'drop_after:={drop_after}', '--world-param', 'log_every:=20']
+
+
+def log_ids(pattern: str, log: str) -> list[tuple[int, int]]:
+    """(step, vehicle id) of each id in the log lines that match ``pattern`` (two groups:
+    the step, and the ids as 'a, b, ...')."""
+    return [(int(step), int(v)) for step, ids in re.findall(pattern, log)
+            for v in ids.split(',')]
 
 
 def wait_for(predicate, timeout_s: float, period_s: float = 0.1) -> bool:

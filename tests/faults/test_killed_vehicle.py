@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from .conftest import processes_of, wait_for
+from .conftest import barrier_params, log_ids, processes_of, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -27,10 +27,7 @@ def test_killed_vehicle_host_falls_back_is_dropped_and_the_run_completes(launch)
     result = launch.log_dir.parent / 'result.csv'
     p = launch.start('--vehicles', str(N), '--processes', '2', '--steps', str(K),
                      '--result', str(result),
-                     '--world-param', f'step_timeout_s:={STEP_TIMEOUT_S}',
-                     '--world-param', f'max_resends:={MAX_RESENDS}',
-                     '--world-param', f'drop_after:={DROP_AFTER}',
-                     '--world-param', 'log_every:=20')
+                     *barrier_params(STEP_TIMEOUT_S, MAX_RESENDS, DROP_AFTER))
     assert wait_for(lambda: re.search(r'step (1[0-9]{2}|[2-9][0-9]{2})/', launch.log('world')),
                     90), launch.log('world')
     victim = launch.node_pid('vehicle_host_1')
@@ -50,12 +47,10 @@ def test_killed_vehicle_host_falls_back_is_dropped_and_the_run_completes(launch)
     first = int(re.search(r'step (\d+): no command from vehicle ids \[([0-9, ]+)\]', world)[1])
     # The host may die half-way through answering step `first`: the vehicles it answered
     # for fall back from the next step on, and are dropped one step later.
-    drops = [(int(step), int(v)) for step, ids in re.findall(
-        r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row', world)
-        for v in ids.split(',')]
-    rejoins = [(int(step), int(v)) for step, ids in re.findall(
-        r'step (\d+): vehicle ids \[([0-9, ]+)\] answered again: back in the barrier',
-        world) for v in ids.split(',')]
+    drops = log_ids(r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row',
+                    world)
+    rejoins = log_ids(r'step (\d+): vehicle ids \[([0-9, ]+)\] answered again: back in '
+                      r'the barrier', world)
     assert sorted(v for _, v in drops if v >= 10) == list(range(10, 20)), world
     assert all(step in (first + 1, first + 2) for step, v in drops if v >= 10), drops
     assert all(v < 10 for _, v in rejoins), rejoins            # the dead never answer

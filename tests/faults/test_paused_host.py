@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from .conftest import processes_of, wait_for
+from .conftest import barrier_params, log_ids, processes_of, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -25,20 +25,11 @@ STEP_TIMEOUT_S, MAX_RESENDS, DROP_AFTER = 0.3, 1, 2
 PAUSE_S = 3.0       # > DROP_AFTER x (MAX_RESENDS + 1) x STEP_TIMEOUT_S = 1.2 s
 
 
-def _ids(pattern: str, log: str) -> list[tuple[int, int]]:
-    """(step, vehicle id) of each id in the world's log lines that match ``pattern``."""
-    return [(int(step), int(v)) for step, ids in re.findall(pattern, log)
-            for v in ids.split(',')]
-
-
 def test_a_paused_host_is_dropped_then_waited_for_again(launch):
     result = launch.log_dir.parent / 'result.csv'
     p = launch.start('--vehicles', str(N), '--processes', '1', '--steps', str(K),
                      '--result', str(result),
-                     '--world-param', f'step_timeout_s:={STEP_TIMEOUT_S}',
-                     '--world-param', f'max_resends:={MAX_RESENDS}',
-                     '--world-param', f'drop_after:={DROP_AFTER}',
-                     '--world-param', 'log_every:=20')
+                     *barrier_params(STEP_TIMEOUT_S, MAX_RESENDS, DROP_AFTER))
     assert wait_for(lambda: re.search(rf'step ({PAUSE_AT}|[1-9][0-9]{{2}})/',
                                       launch.log('world')), 90), launch.log('world')
     host = launch.node_pid('vehicle_host_0')
@@ -54,8 +45,8 @@ def test_a_paused_host_is_dropped_then_waited_for_again(launch):
     assert p.returncode == 0, out
     world = launch.log('world')
     assert f'done: {K} steps' in world, world
-    drops = _ids(r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row', world)
-    rejoins = _ids(r'step (\d+): vehicle ids \[([0-9, ]+)\] answered again: back in the '
+    drops = log_ids(r'step (\d+): vehicle ids \[([0-9, ]+)\] fell back 2 steps in a row', world)
+    rejoins = log_ids(r'step (\d+): vehicle ids \[([0-9, ]+)\] answered again: back in the '
                    r'barrier', world)
     assert {v for _, v in drops} == set(range(N)), world
     # each drop is followed by a return, and the last event of every vehicle is a return
