@@ -374,7 +374,7 @@ def _keep_strongest(mag, vid, j, dist, dy, count, k, b_mag, b_id, b_j, b_dist, b
 
 
 # The edges of a ring (constant): an empty profile (tf_core.road.profile.Profile).
-_NO_EDGES = np.empty(0)
+NO_EDGES = np.empty(0)
 
 
 @numba.njit(**JIT)
@@ -383,7 +383,25 @@ def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, 
     """Commands, m/s^2, of the ego vehicles on the ring (constant edges): see
     :func:`road_kernel`."""
     return road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
-                       o, road_length, road_width, _NO_EDGES, _NO_EDGES, _NO_EDGES, t)
+                       o, road_length, road_width, NO_EDGES, NO_EDGES, NO_EDGES, t)
+
+
+@numba.njit(**JIT)
+def kernel_work(n, e_n, f, o, road_width):
+    """The arrays one call of :func:`road_kernel_into` writes, for up to n vehicles and
+    e_n ego vehicles (coefficients and W as its own): a caller that evaluates many small
+    views in a row (the radio's receivers) allocates them once.
+
+    (floats (5, e_n): the commands and the filter's intervals; changed (e_n,);
+    unsafe (e_n,); strongest (3, k) and (2, k): the candidates kept of S^rp / S^ng;
+    fwd: passing's candidates; per vehicle (4, n): the filter's stopping distances
+    (n = 0 without the filter)).
+    """
+    kb = max(o[N_RP], o[N_NG], 1)
+    n_fwd = int(road_width / f[PASSING_FIRST + pas.GRID]) + 3 if o[PASSING] != 0 else 1
+    return (np.empty((5, e_n)), np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64),
+            np.empty((3, kb)), np.empty((2, kb), np.int64), np.empty(n_fwd),
+            np.empty((4, n if o[FILTER] != 0 else 0)))
 
 
 @numba.njit(**JIT)
@@ -410,6 +428,16 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, ever
     Returns:
         (fx, fy, changed, unsafe_pairs), each (E,): as :class:`tf_core.state.Commands`.
     """
+    return road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
+                            every, f, o, road_length, road_width, px, pr, pl, t,
+                            kernel_work(x.size, ego.size, f, o, road_width))
+
+
+@numba.njit(**JIT)
+def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
+                     o, road_length, road_width, px, pr, pl, t, work):
+    """:func:`road_kernel` into ``work`` (:func:`kernel_work` for at least n vehicles and
+    exactly E egos); the arrays it returns are views of ``work``."""
     n = x.size
     vx_min, vx_max, l_max = vx.min(), vx.max(), length.max()
     n_rp, n_ng = o[N_RP], o[N_NG]
@@ -424,21 +452,23 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, ever
     ux_max = f[UX_MAX]
     long_room_acc = 0.5 * (f[UX_MAX] - f[UX_MIN]) * h * h
     lat_reach_v = (vx_max - vx_min) * h
-    kb = max(n_rp, n_ng, 1)
-    b_mag, b_dist, b_dy = np.empty(kb), np.empty(kb), np.empty(kb)
-    b_id, b_j = np.empty(kb, np.int64), np.empty(kb, np.int64)
-    fx_out, fy_out = np.empty(ego.size), np.empty(ego.size)
-    changed, unsafe = np.zeros(ego.size, np.bool_), np.zeros(ego.size, np.int64)
+    floats, changed, unsafe, b_float, b_int, fwd, per_vehicle = work
+    b_mag, b_dist, b_dy = b_float[0], b_float[1], b_float[2]
+    b_id, b_j = b_int[0], b_int[1]
+    fx_out, fy_out = floats[0], floats[1]
+    changed[:] = False
+    unsafe[:] = 0
     passing = o[PASSING] != 0
     pf = f[PASSING_FIRST:]
-    fwd = np.empty(int(road_width / pf[pas.GRID]) + 3 if passing else 1)   # candidates
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
     # the safety filter's interval of each ego: [lo_fx, hi_fx] x [flt_lo, flt_hi]
-    hi_fx, flt_hi = np.full(ego.size, ux_max), np.full(ego.size, u)
-    flt_lo = np.full(ego.size, -u)
+    hi_fx, flt_hi, flt_lo = floats[2], floats[3], floats[4]
+    hi_fx[:] = ux_max
+    flt_hi[:] = u
+    flt_lo[:] = -u
     if filt:
-        stop_x, stop_left, stop_right = np.empty(n), np.empty(n), np.empty(n)
-        free_budget = np.empty(n)
+        stop_x, stop_left, stop_right = per_vehicle[0], per_vehicle[1], per_vehicle[2]
+        free_budget = per_vehicle[3]
         a_free = max(f[LONG_FREE], ux_max)
         for j in range(n):
             stop_x[j] = _stopping_distance(vx[j], b, t)

@@ -36,12 +36,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, _add_wall, \
-    _filter_reach, _stopping_distance, _wall_limit, coefficients, filter_clip, \
-    strategy_kernel
+from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, NO_EDGES, \
+    _add_wall, _filter_reach, _stopping_distance, _wall_limit, coefficients, filter_clip, \
+    kernel_work, road_kernel_into
 from ..model.potential import aura_reach
 from ..params import Radio, Road, Strategy
-from ..road.neighbours import REACH_MARGIN, RingOrder, _resort_ring, ring_offset, \
+from ..road.neighbours import REACH_MARGIN, RingOrder, resort_ring_into, ring_offset, \
     signed_ring_offset
 from ..safety.filter import CHECK_TOL, EDGE_MARGIN
 from .channel import held_valid
@@ -206,10 +206,13 @@ def _order_ties(order, rank, sx, idx):
 
 
 @numba.njit(**JIT)
-def _scratch(n, vid):
-    """Arrays for one view of up to n vehicles (:func:`_view_command` fills them)."""
+def _scratch(n, vid, f, o, road_width):
+    """Arrays for one view of up to n vehicles (:func:`_view_command` fills them): the
+    view, its ring order, and the strategy's work for one ego (coefficients and W as
+    :func:`receivers_kernel`'s)."""
     return np.empty((9, n)), np.empty(n, np.int64), np.empty(n, vid.dtype), \
-        np.empty(1, np.int64)
+        np.empty(1, np.int64), np.empty((2, n), np.int64), np.empty(n), \
+        kernel_work(n, 1, f, o, road_width)
 
 
 @numba.njit(**JIT)
@@ -220,7 +223,7 @@ def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox
     vehicles ``idx[:m]`` (i among them); ``first``: (m,) a permutation of the view, a
     start for its ring order (the result is the same for any); ``scratch``: from
     :func:`_scratch`. Arguments as :func:`receivers_kernel`'s."""
-    floats, hs, vvid, one = scratch
+    floats, hs, vvid, one, ring_ints, ring_x, work = scratch
     x_dr, y_dr, bx, by = floats[0, :m], floats[1, :m], floats[2, :m], floats[3, :m]
     bvx, bvy, vl, vw, vvd = floats[4, :m], floats[5, :m], floats[6, :m], floats[7, :m], \
         floats[8, :m]
@@ -245,15 +248,16 @@ def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox
                 v - road_length if v < 2.0 * road_length else v % road_length)
             y_dr[c] = by[c] + bvy[c] * age * t
             hs[c] = age + 1
-    order, rank, sx = _resort_ring(x_dr, first)
+    order, rank, sx = resort_ring_into(x_dr, first, ring_ints[0, :m], ring_ints[1, :m],
+                                       ring_x[:m])
     _order_ties(order, rank, sx, idx[:m])
     one[0] = p
     if nominal_x.size:
         fx, fy = nominal_x[r:r + 1], nominal_y[r:r + 1]
     else:
-        fx, fy, _, _ = strategy_kernel(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, order,
-                                       rank, sx, one, False, f, o, road_length,
-                                       road_width, t)
+        fx, fy, _, _ = road_kernel_into(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, order,
+                                        rank, sx, one, False, f, o, road_length,
+                                        road_width, NO_EDGES, NO_EDGES, NO_EDGES, t, work)
     if not filt:
         return fx[0], fy[0], False, 0
     return aged_filter(ox[r], oy[r], ovx[r], ovy[r], length[i], width[i], fx[0], fy[0], bx,
@@ -317,7 +321,7 @@ def receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, ovx, ov
     fx_out, fy_out = np.empty(e_n), np.empty(e_n)
     changed, fallbacks = np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64)
     idx, in_view, first = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
-    scratch = _scratch(n, vid)
+    scratch = _scratch(n, vid, f, o, road_width)
     for r in range(e_n):
         i = ego[r]
         m = _full_view(r, i, msent, frames, ox, ovx, k, latency, anchor, range_m,
@@ -391,7 +395,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
     fx_out, fy_out = np.empty(e_n), np.empty(e_n)
     changed, fallbacks = np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64)
     idx, in_view, first = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
-    scratch = _scratch(n, vid)
+    scratch = _scratch(n, vid, f, o, road_width)
     old, walk = np.empty(n, np.int64), np.empty(n, np.int64)
     h_recent = k - recent + 1
     cells = cell_v.size

@@ -97,7 +97,16 @@ def _sort_ring(x):
 def _resort_ring(x, start):
     """:func:`_sort_ring` by insertion from the permutation ``start``: the stable order is
     the one order of the keys (x, position), whatever the start."""
-    order = start.copy()
+    n = x.size
+    return resort_ring_into(x, start, np.empty(n, np.int64), np.empty(n, np.int64),
+                            np.empty(n))
+
+
+@numba.njit(cache=True, nogil=True)
+def resort_ring_into(x, start, order, rank, sorted_x):
+    """:func:`_resort_ring` into the arrays ``order``, ``rank``, ``sorted_x`` (each of
+    x's size), which it returns."""
+    order[:] = start
     for r in range(1, order.size):
         q = order[r]
         xq = x[q]
@@ -106,10 +115,10 @@ def _resort_ring(x, start):
             order[s + 1] = order[s]
             s -= 1
         order[s + 1] = q
-    rank = np.empty(x.size, np.int64)
     for r in range(x.size):
         rank[order[r]] = r
-    return order, rank, x[order]
+        sorted_x[r] = x[order[r]]
+    return order, rank, sorted_x
 
 
 def window(ring: RingOrder, x: np.ndarray, road_length: float, ego: np.ndarray,
