@@ -28,10 +28,11 @@ def _speeds(state, i, s=ON, road=ROAD):
     p = passing.coefficients(s)
     fwd = np.empty(100)
     ring = RingOrder.of(state.x)
-    count = passing.reachable_speeds(i, state.x, state.y, state.vx, state.length,
-                                     state.width, state.desired_speed, ring.order,
-                                     ring.rank, road.length, road.width, NO_EDGES, NO_EDGES,
-                                     NO_EDGES, float(state.length.max()),
+    arrays = passing.ring_arrays(state.x, state.y, state.vx, state.length, state.width,
+                                 ring.order)
+    count = passing.reachable_speeds(int(ring.rank[i]), arrays,
+                                     float(state.desired_speed[i]), road.length, road.width,
+                                     NO_EDGES, NO_EDGES, NO_EDGES, float(state.length.max()),
                                      s.interaction_range, 0.0, p, fwd)
     lo = 0.5 * state.width[i] + s.passing_clearance
     return lo + s.passing_grid * np.arange(count), fwd[:count].copy(), fwd[count]

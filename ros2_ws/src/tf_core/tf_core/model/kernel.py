@@ -461,6 +461,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
     passing = o[PASSING] != 0
     pf = f[PASSING_FIRST:]
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
+    ring = (pas.ring_arrays(x, y, vx, length, width, order) if passing
+            else np.empty((5, 0)))
     # the safety filter's interval of each ego: [lo_fx, hi_fx] x [flt_lo, flt_hi]
     hi_fx, flt_hi, flt_lo = floats[2], floats[3], floats[4]
     hi_fx[:] = ux_max
@@ -663,9 +665,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
         fy = -math.erf(vy_e) + f[C_Y] * (frp_y + f[GAMMA_Y] * fng_y)            # eq. (2)
         v_cap = vx_e
         if passing:
-            y_to = pas.lateral_target(i, x, y, vx, vy, length, width, vd, order, rank,
-                                      road_length, road_width, px, pr, pl, l_max, vx_max,
-                                      rng, slow[i], b, pf, fwd)
+            y_to = pas.lateral_target(p, ring, vy_e, vd_e, road_length, road_width, px, pr,
+                                      pl, l_max, vx_max, rng, slow[i], b, pf, fwd)
             if y_to != y_e:
                 # eq. (4) with a lateral target speed, and the creep of eq. (14)
                 fy = (-math.erf(vy_e - pas.lateral_speed(y_e, y_to, pf))

@@ -87,11 +87,80 @@ def _edge_speed(y_c, w_e, rear, front, clear, reach, px, pr, pl, two_b, horizon)
     half = 0.5 * w_e + clear
     out = min(edge_exit(px, pl, rear, y_c + half, 1.0),
               edge_exit(px, pr, rear, y_c - half, -1.0))
-    gap = out - front
+    return _exit_speed(out - front, reach, two_b, horizon)
+
+
+@numba.njit(**JIT)
+def _exit_speed(gap, reach, two_b, horizon):
+    """:func:`_edge_speed` of a candidate whose body leaves the road ``gap`` m ahead."""
     if gap > reach:
         return np.inf
     gap = max(gap, 0.0)
     return min(math.sqrt(two_b * gap), gap / horizon)
+
+
+# m: a candidate's exit across the far edge that lies this much beyond the reach stays
+# beyond it for every candidate nearer the other edge (:func:`_edge_speeds`); far above the
+# rounding of an exit (~1e-12 m), which could otherwise decide.
+EXIT_MARGIN = 1e-6
+
+
+@numba.njit(**JIT)
+def _edge_speeds(y_e, w_e, rear, front, lo, count, px, pr, pl, clear, step, reach, two_b,
+                 horizon, fwd):
+    """fwd[g] lowered to :func:`_edge_speed` for each candidate g < count and, at
+    fwd[count], the ego's own position y_e, where the body may leave the road ahead.
+
+    Only candidates whose body crosses an edge's nearest position ahead (within the
+    reach) can leave the road there, and only they are looked at. For those near the right edge, the exit across the left one is taken at the
+    highest of them alone when it lies beyond the reach (it is then beyond it for all: a
+    lower body crosses the left edge no sooner), and likewise near the left edge: each of
+    their speeds is then the one edge's, exactly what :func:`_edge_speed` gives.
+    """
+    r_ahead = edge_extreme(px, pr, rear, front + reach, -1.0)
+    l_ahead = edge_extreme(px, pl, rear, front + reach, 1.0)
+    half = 0.5 * w_e + clear
+    if y_e - half < r_ahead or y_e + half > l_ahead:
+        fwd[count] = min(fwd[count], _edge_speed(y_e, w_e, rear, front, clear, reach, px,
+                                                 pr, pl, two_b, horizon))
+    # the candidates crossing the right edge's nearest position ahead: g < g_right
+    g_right = 0
+    while g_right < count and lo + g_right * step - half < r_ahead:
+        g_right += 1
+    # those crossing the left edge's: g >= g_left
+    g_left = count
+    while g_left > 0 and lo + (g_left - 1) * step + half > l_ahead:
+        g_left -= 1
+    far_l = g_right > 0 and (edge_exit(px, pl, rear, lo + (g_right - 1) * step + half, 1.0)
+                             - front > reach + EXIT_MARGIN)
+    far_r = g_left < count and (edge_exit(px, pr, rear, lo + g_left * step - half, -1.0)
+                                - front > reach + EXIT_MARGIN)
+    for g in range(count):
+        if g >= g_right and g < g_left:
+            continue
+        y_c = lo + g * step
+        if g < g_right and far_l and not g >= g_left:
+            v = _exit_speed(edge_exit(px, pr, rear, y_c - half, -1.0) - front, reach, two_b,
+                            horizon)
+        elif g >= g_left and far_r and not g < g_right:
+            v = _exit_speed(edge_exit(px, pl, rear, y_c + half, 1.0) - front, reach, two_b,
+                            horizon)
+        else:
+            v = _edge_speed(y_c, w_e, rear, front, clear, reach, px, pr, pl, two_b, horizon)
+        fwd[g] = min(fwd[g], v)
+
+
+@numba.njit(**JIT)
+def _reachable(v, gap, two_b, horizon):
+    """min(sqrt(v^2 + 2 b_c g), v + g / H), m/s: the speed a vehicle at v m/s, ``gap`` m
+    ahead, allows; exactly that expression, without the root where the linear term is
+    clearly the smaller (a correctly rounded root is monotone, and 1e-14 is far beyond
+    the rounding of its square)."""
+    lin = v + gap / horizon
+    a = v * v + two_b * gap
+    if lin > 0.0 and a >= lin * lin * (1.0 + 1e-14):
+        return lin
+    return min(math.sqrt(a), lin)
 
 
 @numba.njit(**JIT)
@@ -131,14 +200,28 @@ def slowest_ahead(x, vx, order, road_length, reach):
 
 
 @numba.njit(**JIT)
-def reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length, road_width,
-                     px, pr, pl, l_max, reach, v_low, p, fwd):
-    """The speed, m/s, ego i could hold at each candidate lateral position.
+def ring_arrays(x, y, vx, length, width, order):
+    """(5, n): x, y, v_x, length and width of the vehicles in ring order (``order``): the
+    arrays the passing scans walk along, contiguous."""
+    n = x.size
+    ring = np.empty((5, n))
+    for r in range(n):
+        j = order[r]
+        ring[0, r], ring[1, r], ring[2, r] = x[j], y[j], vx[j]
+        ring[3, r], ring[4, r] = length[j], width[j]
+    return ring
+
+
+@numba.njit(**JIT)
+def reachable_speeds(p0, ring, vd_e, road_length, road_width, px, pr, pl, l_max, reach,
+                     v_low, p, fwd):
+    """The speed, m/s, the ego could hold at each candidate lateral position.
 
     Args:
-        i: the ego's position in the state arrays.
-        x, y, vx, length, width, vd: (n,) the state's arrays (m, m/s).
-        order, rank: (n,) the state's ring order.
+        p0: the ego's place in the ring order.
+        ring: (5, n) the vehicles' x, y, v_x, length, width in ring order
+            (:func:`ring_arrays`; m, m/s).
+        vd_e: the ego's desired speed, m/s.
         road_length, road_width: L, W in m. px, pr, pl: the road's edges
             (:class:`tf_core.road.profile.Profile`, empty for constant ones): the
             candidates span the road along the ego's footprint, and where a candidate
@@ -156,111 +239,126 @@ def reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length, r
         every vehicle j ahead (or alongside) whose body, with ``passing_clearance``, would
         overlap the ego's there: to min(sqrt(v_j^2 + 2 b_c g), v_j + g / H), g >= 0 the
         bumper gap (0 alongside). The scan stops where no farther vehicle can lower any
-        candidate (its bound, with v_low for v_j, above the best so far).
+        candidate (its bound, with v_low for v_j, above the best so far); the best is
+        looked for again only once no candidate holds it any more.
     """
-    n = x.size
-    x_e, y_e, l_e, w_e = x[i], y[i], length[i], width[i]
+    n = ring.shape[1]
+    xs, ys, vxs, ls, ws = ring[0], ring[1], ring[2], ring[3], ring[4]
+    x_e, y_e, l_e, w_e = xs[p0], ys[p0], ls[p0], ws[p0]
     clear, step, horizon = p[CLEARANCE], p[GRID], p[HORIZON]
     two_b = 2.0 * p[DECEL]
     right, left = _footprint(x_e, l_e, road_width, px, pr, pl)
     lo, count = _grid(w_e, right, left, clear, step)
     for g in range(count + 1):
-        fwd[g] = vd[i]
-    top = vd[i]
+        fwd[g] = vd_e
     if px.size > 0:
-        rear, front = x_e - 0.5 * l_e, x_e + 0.5 * l_e
-        # candidates whose body stays between the edges' nearest positions ahead are
-        # never lowered by the road: only the others are looked at
-        r_ahead = edge_extreme(px, pr, rear, front + reach, -1.0)
-        l_ahead = edge_extreme(px, pl, rear, front + reach, 1.0)
-        half = 0.5 * w_e + clear
-        for g in range(count + 1):
-            y_c = lo + g * step if g < count else y_e
-            if y_c - half < r_ahead or y_c + half > l_ahead:
-                fwd[g] = min(fwd[g], _edge_speed(y_c, w_e, rear, front, clear, reach, px, pr,
-                                                 pl, two_b, horizon))
-        top = fwd[0]
-        for g in range(1, count + 1):
-            top = max(top, fwd[g])
+        _edge_speeds(y_e, w_e, x_e - 0.5 * l_e, x_e + 0.5 * l_e, lo, count, px, pr, pl,
+                     clear, step, reach, two_b, horizon, fwd)
+    top, at_top = _best(fwd, count)
     half = 0.5 * road_length
-    p0 = rank[i]
     for k in range(1, n):
         pos = p0 + k
         if pos >= n:
             pos -= n
-        j = order[pos]
-        d = ring_offset(x[j] - x_e, road_length)
+        d = ring_offset(xs[pos] - x_e, road_length)
         if d > reach or d > half:
             break
         nearest = d - 0.5 * (l_e + l_max)
-        if nearest > 0.0 and min(math.sqrt(v_low * v_low + two_b * nearest),
-                                 v_low + nearest / horizon) >= top:
+        if nearest > 0.0 and _reachable(v_low, nearest, two_b, horizon) >= top:
             break
-        gap = max(d - 0.5 * (l_e + length[j]), 0.0)
-        s = min(math.sqrt(vx[j] * vx[j] + two_b * gap), vx[j] + gap / horizon)
+        s = _reachable(vxs[pos], max(d - 0.5 * (l_e + ls[pos]), 0.0), two_b, horizon)
         if s >= top:
             continue
-        band = 0.5 * (w_e + width[j]) + clear
-        first = max(int(math.ceil((y[j] - band - lo) / step)), 0)
-        last = min(int(math.floor((y[j] + band - lo) / step)), count - 1)
-        lowered = False                 # a candidate at the best so far was lowered
-        for g in range(first, last + 1):
-            if abs(lo + g * step - y[j]) < band and s < fwd[g]:
-                lowered = lowered or fwd[g] == top
-                fwd[g] = s
-        if abs(y_e - y[j]) < band and s < fwd[count]:
-            lowered = lowered or fwd[count] == top
+        y_j = ys[pos]
+        band = 0.5 * (w_e + ws[pos]) + clear
+        first = max(int(math.ceil((y_j - band - lo) / step)), 0)
+        last = min(int(math.floor((y_j + band - lo) / step)), count - 1)
+        if first <= last:
+            # the candidates strictly between the two ends lie a grid step inside the
+            # band (far beyond rounding): only the ends need the test
+            at_top -= _lower_end(fwd, first, lo + first * step, y_j, band, s, top)
+            inner = fwd[first + 1:max(last, first + 1)]
+            for g in range(inner.size):
+                fv = inner[g]
+                lower = s < fv
+                at_top -= 1 if lower and fv == top else 0
+                inner[g] = s if lower else fv
+            if last > first:
+                at_top -= _lower_end(fwd, last, lo + last * step, y_j, band, s, top)
+        if abs(y_e - y_j) < band and s < fwd[count]:
+            if fwd[count] == top:
+                at_top -= 1
             fwd[count] = s
-        if lowered:
-            top = fwd[0]
-            for g in range(1, count + 1):
-                top = max(top, fwd[g])
+        if at_top == 0:
+            top, at_top = _best(fwd, count)
     return count
 
 
 @numba.njit(**JIT)
-def _own_speed(i, x, y, vx, length, width, vd, order, rank, road_length, road_width, px, pr,
-               pl, l_max, reach, v_low, p):
-    """The speed, m/s, ego i could hold where it is: what :func:`reachable_speeds` gives at
+def _lower_end(fwd, g, y_c, y_j, band, s, top):
+    """fwd[g] (a candidate at y_c, m) lowered to s where |y_c - y_j| < band: 1 if it held
+    top, else 0."""
+    if abs(y_c - y_j) < band and s < fwd[g]:
+        held = fwd[g] == top
+        fwd[g] = s
+        return 1 if held else 0
+    return 0
+
+
+@numba.njit(**JIT)
+def _best(fwd, count):
+    """(the largest of fwd[0..count], how many hold it)."""
+    top = fwd[0]
+    at_top = 1
+    for g in range(1, count + 1):
+        if fwd[g] > top:
+            top, at_top = fwd[g], 1
+        elif fwd[g] == top:
+            at_top += 1
+    return top, at_top
+
+
+@numba.njit(**JIT)
+def _own_speed(p0, ring, vd_e, road_length, road_width, px, pr, pl, l_max, reach, v_low, p):
+    """The speed, m/s, the ego could hold where it is: what :func:`reachable_speeds` gives at
     the ego's own position (its fwd[count]), from the vehicles ahead in its band alone."""
-    n = x.size
-    x_e, y_e, l_e, w_e = x[i], y[i], length[i], width[i]
+    n = ring.shape[1]
+    xs, ys, vxs, ls, ws = ring[0], ring[1], ring[2], ring[3], ring[4]
+    x_e, y_e, l_e, w_e = xs[p0], ys[p0], ls[p0], ws[p0]
     clear, horizon = p[CLEARANCE], p[HORIZON]
     two_b = 2.0 * p[DECEL]
-    own = vd[i]
+    own = vd_e
     if px.size > 0:
         rear, front = x_e - 0.5 * l_e, x_e + 0.5 * l_e
         own = min(own, _edge_speed(y_e, w_e, rear, front, clear, reach, px, pr, pl, two_b,
                                    horizon))
     half = 0.5 * road_length
-    p0 = rank[i]
     for k in range(1, n):
         pos = p0 + k
         if pos >= n:
             pos -= n
-        j = order[pos]
-        d = ring_offset(x[j] - x_e, road_length)
+        d = ring_offset(xs[pos] - x_e, road_length)
         if d > reach or d > half:
             break
         nearest = d - 0.5 * (l_e + l_max)
-        if nearest > 0.0 and min(math.sqrt(v_low * v_low + two_b * nearest),
-                                 v_low + nearest / horizon) >= own:
+        if nearest > 0.0 and _reachable(v_low, nearest, two_b, horizon) >= own:
             break
-        if abs(y_e - y[j]) < 0.5 * (w_e + width[j]) + clear:
-            gap = max(d - 0.5 * (l_e + length[j]), 0.0)
-            own = min(own, min(math.sqrt(vx[j] * vx[j] + two_b * gap), vx[j] + gap / horizon))
+        if abs(y_e - ys[pos]) < 0.5 * (w_e + ws[pos]) + clear:
+            own = min(own, _reachable(vxs[pos], max(d - 0.5 * (l_e + ls[pos]), 0.0), two_b,
+                                      horizon))
     return own
 
 
 @numba.njit(**JIT)
-def _way_is_free(i, x, y, vx, length, width, order, rank, road_length, l_max, v_top, y_to,
-                 brake, p):
-    """Whether the next ``passing_path`` m of ego i's way towards ``y_to`` are free: no
+def _way_is_free(p0, ring, vx_e, road_length, l_max, v_top, y_to, brake, p):
+    """Whether the next ``passing_path`` m of the ego's way towards ``y_to`` are free: no
     vehicle alongside there, and none behind there that could not stop behind the ego
     braking at ``brake`` (m/s^2; ``v_top``: the fastest vehicle's speed, m/s, bounds the
-    look back); vehicles already in the ego's own band do not count."""
-    n = x.size
-    x_e, y_e, l_e, w_e, v_e = x[i], y[i], length[i], width[i], vx[i]
+    look back); vehicles already in the ego's own band do not count. ``p0``, ``ring`` as
+    in :func:`reachable_speeds`."""
+    n = ring.shape[1]
+    xs, ys, vxs, ls, ws = ring[0], ring[1], ring[2], ring[3], ring[4]
+    x_e, y_e, l_e, w_e, v_e = xs[p0], ys[p0], ls[p0], ws[p0], vx_e
     clear = p[CLEARANCE]
     sign = 1.0 if y_to > y_e else -1.0
     low = min(y_e, y_e + sign * p[PATH])
@@ -268,64 +366,61 @@ def _way_is_free(i, x, y, vx, length, width, order, rank, road_length, l_max, v_
     two_b = 2.0 * brake
     back = 0.5 * (l_e + l_max) + max(0.0, v_top * v_top - v_e * v_e) / two_b
     half = 0.5 * road_length
-    p0 = rank[i]
     for k in range(1, n):
         pos = p0 - k
         if pos < 0:
             pos += n
-        j = order[pos]
-        d = ring_offset(x_e - x[j], road_length)
+        d = ring_offset(x_e - xs[pos], road_length)
         if d > back or d > half:
             break
-        band = 0.5 * (w_e + width[j]) + clear
-        if abs(y[j] - y_e) < band or y[j] <= low - band or y[j] >= high + band:
+        band = 0.5 * (w_e + ws[pos]) + clear
+        if abs(ys[pos] - y_e) < band or ys[pos] <= low - band or ys[pos] >= high + band:
             continue
-        gap = d - 0.5 * (l_e + length[j])
-        if gap < 0.0 or vx[j] * vx[j] > two_b * gap + v_e * v_e:
+        gap = d - 0.5 * (l_e + ls[pos])
+        if gap < 0.0 or vxs[pos] * vxs[pos] > two_b * gap + v_e * v_e:
             return False
     for k in range(1, n):
         pos = p0 + k
         if pos >= n:
             pos -= n
-        j = order[pos]
-        d = ring_offset(x[j] - x_e, road_length)
+        d = ring_offset(xs[pos] - x_e, road_length)
         if d > 0.5 * (l_e + l_max) or d > half:
             break
-        band = 0.5 * (w_e + width[j]) + clear
-        if abs(y[j] - y_e) < band or y[j] <= low - band or y[j] >= high + band:
+        band = 0.5 * (w_e + ws[pos]) + clear
+        if abs(ys[pos] - y_e) < band or ys[pos] <= low - band or ys[pos] >= high + band:
             continue
-        if d < 0.5 * (l_e + length[j]):
+        if d < 0.5 * (l_e + ls[pos]):
             return False
     return True
 
 
 @numba.njit(**JIT)
-def lateral_target(i, x, y, vx, vy, length, width, vd, order, rank, road_length, road_width,
-                   px, pr, pl, l_max, v_top, reach, v_low, brake, p, fwd):
-    """The lateral position, m, ego i heads for; y[i] itself when it keeps its place.
+def lateral_target(p0, ring, vy_e, vd_e, road_length, road_width, px, pr, pl, l_max, v_top,
+                   reach, v_low, brake, p, fwd):
+    """The lateral position, m, the ego heads for; its own y when it keeps its place.
 
     The candidate with the best reachable speed (:func:`reachable_speeds`) less
     ``passing_lateral_cost`` per metre away (of equal ones the nearest), if it beats the
     ego's own position by
     ``passing_margin`` (by anything while the ego already moves towards it faster than
-    ``passing_commit``), and only while :func:`_way_is_free`. Arrays and ``reach``, ``p``
-    as in :func:`reachable_speeds` (and the road's edges ``px``, ``pr``, ``pl``, and
-    ``v_low``); ``v_top``: the fastest vehicle's speed, m/s; ``brake``: -u_x^b-, m/s^2;
-    ``fwd``: scratch.
+    ``passing_commit``), and only while :func:`_way_is_free`. ``p0``, ``ring``, ``vd_e``
+    and ``reach``, ``p`` as in :func:`reachable_speeds` (and the road's edges ``px``,
+    ``pr``, ``pl``, and ``v_low``); ``vy_e``: the ego's lateral speed, m/s; ``v_top``: the
+    fastest vehicle's speed, m/s; ``brake``: -u_x^b-, m/s^2; ``fwd``: scratch.
     """
-    y_e = y[i]
+    y_e = ring[1, p0]
     # no candidate beats v_d: where the ego could hold v_d less the margin it needs, it
     # keeps its place whatever the candidates are (the same answer, without them)
-    need = 0.0 if abs(vy[i]) > p[COMMIT] else p[MARGIN]
-    if _own_speed(i, x, y, vx, length, width, vd, order, rank, road_length, road_width, px,
-                  pr, pl, l_max, reach, v_low, p) + need >= vd[i]:
+    need = 0.0 if abs(vy_e) > p[COMMIT] else p[MARGIN]
+    if _own_speed(p0, ring, vd_e, road_length, road_width, px, pr, pl, l_max, reach, v_low,
+                  p) + need >= vd_e:
         return y_e
-    count = reachable_speeds(i, x, y, vx, length, width, vd, order, rank, road_length,
-                             road_width, px, pr, pl, l_max, reach, v_low, p, fwd)
+    count = reachable_speeds(p0, ring, vd_e, road_length, road_width, px, pr, pl, l_max,
+                             reach, v_low, p, fwd)
     if count == 0:
         return y_e
-    right, left = _footprint(x[i], length[i], road_width, px, pr, pl)
-    lo, _ = _grid(width[i], right, left, p[CLEARANCE], p[GRID])
+    right, left = _footprint(ring[0, p0], ring[3, p0], road_width, px, pr, pl)
+    lo, _ = _grid(ring[4, p0], right, left, p[CLEARANCE], p[GRID])
     best, pick, away = -np.inf, -1, np.inf
     for g in range(count):
         dy = abs(lo + g * p[GRID] - y_e)
@@ -333,11 +428,10 @@ def lateral_target(i, x, y, vx, vy, length, width, vd, order, rank, road_length,
         if value > best or (value == best and dy < away):       # ties: the nearest
             best, pick, away = value, g, dy
     y_to = lo + pick * p[GRID]
-    under_way = (y_to - y_e) * vy[i] > 0.0 and abs(vy[i]) > p[COMMIT]
+    under_way = (y_to - y_e) * vy_e > 0.0 and abs(vy_e) > p[COMMIT]
     if best <= fwd[count] + (0.0 if under_way else p[MARGIN]):
         return y_e
-    if not _way_is_free(i, x, y, vx, length, width, order, rank, road_length, l_max, v_top,
-                        y_to, brake, p):
+    if not _way_is_free(p0, ring, ring[2, p0], road_length, l_max, v_top, y_to, brake, p):
         return y_e
     return y_to
 
@@ -358,12 +452,12 @@ def targets(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: Str
     l_max, v_top = float(state.length.max()), float(state.vx.max())
     slow = slowest_ahead(state.x, state.vx, ring.order, road.ring_length,
                          strategy.interaction_range)
-    return np.array([lateral_target(int(i), state.x, state.y, state.vx, state.vy,
-                                    state.length, state.width, state.desired_speed,
-                                    ring.order, ring.rank, road.ring_length, profile.widest,
-                                    profile.x, profile.right, profile.left, l_max, v_top,
-                                    strategy.interaction_range, slow[i], -strategy.ux_min,
-                                    p, fwd)
+    arrays = ring_arrays(state.x, state.y, state.vx, state.length, state.width, ring.order)
+    return np.array([lateral_target(int(ring.rank[i]), arrays, float(state.vy[i]),
+                                    float(state.desired_speed[i]), road.ring_length,
+                                    profile.widest, profile.x, profile.right, profile.left,
+                                    l_max, v_top, strategy.interaction_range, slow[i],
+                                    -strategy.ux_min, p, fwd)
                      for i in ego], dtype=np.float64)
 
 
