@@ -8,10 +8,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from tf_core.model import forces, kernel, passing, strategy
-from tf_core.params import Road, Strategy, load_scenario
+from tf_core.params import OnRamp, Road, Strategy, load_scenario
 from tf_core.road.neighbours import RingOrder
+from tf_core.road.profile import Profile, widening
 
 from .helpers import T, make_state
 
@@ -156,3 +159,66 @@ def test_passing_off_is_the_strategy_unchanged():
 def test_bad_passing_values_are_refused(name, value):
     with pytest.raises(ValueError, match=f'strategy.{name}='):
         Strategy(**{name: value})
+
+
+@settings(max_examples=300, deadline=None)
+@given(v=st.floats(0.0, 60.0), gap=st.floats(0.0, 1000.0), two_b=st.floats(0.1, 20.0),
+       horizon=st.floats(0.5, 60.0), near=st.booleans(), shift=st.integers(-3, 3))
+@example(v=10.0, gap=0.0, two_b=4.0, horizon=20.0, near=True, shift=0)
+@example(v=0.0, gap=0.0, two_b=4.0, horizon=20.0, near=False, shift=0)
+@example(v=4.6e-248, gap=0.0, two_b=4.0, horizon=20.0, near=False, shift=0)  # v^2 underflows
+def test_reachable_speed_without_the_root_is_the_expression(v, gap, two_b, horizon, near,
+                                                            shift):
+    """passing._reachable skips the root where the linear term is clearly the smaller: the
+    same float as min(sqrt(v^2 + 2 b_c g), v + g / H), also within ulps of the crossing
+    g = H (2 b_c H - 2 v), where the two terms are equal."""
+    if near:
+        cross = horizon * (two_b * horizon - 2.0 * v)
+        if cross <= 0.0:
+            return
+        gap = float(cross)
+        for _ in range(abs(shift)):
+            gap = math.nextafter(gap, math.inf if shift > 0 else 0.0)
+    expect = min(math.sqrt(v * v + two_b * gap), v + gap / horizon)
+    assert passing._reachable(v, gap, two_b, horizon) == expect
+
+
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_edge_speeds_equal_each_candidates_own(data):
+    """passing._edge_speeds (one edge's exit where the other lies beyond the reach) gives
+    every candidate, and the ego's own position, what _edge_speed gives it alone, where
+    its body crosses an edge's nearest position ahead: on random on-ramps, widenings and
+    lane drops, for any ego, clearance and grid."""
+    ramp = OnRamp(x0=data.draw(st.floats(100.0, 400.0)), x1=data.draw(st.floats(450.0, 700.0)),
+                  width=data.draw(st.floats(1.0, 4.0)), taper=data.draw(st.floats(0.5, 80.0)))
+    by = data.draw(st.sampled_from([-3.4, -1.7, 1.7, 3.4]))
+    shape = widening(10.2, data.draw(st.floats(300.0, 900.0)), 950.0, by,
+                     data.draw(st.floats(0.5, 150.0)))
+    road = Road(kind='open', length=1500.0, profile=shape if data.draw(st.booleans()) else (),
+                on_ramps=(ramp,) if data.draw(st.booleans()) else ())
+    profile = Profile.of(road)
+    if profile.constant:
+        return
+    x_e = data.draw(st.floats(0.0, 1200.0))
+    l_e, w_e = data.draw(st.floats(3.0, 15.0)), data.draw(st.floats(1.5, 2.6))
+    clear, step = data.draw(st.floats(0.0, 0.5)), data.draw(st.sampled_from([0.1, 0.2, 0.5]))
+    reach, horizon = data.draw(st.floats(20.0, 450.0)), 20.0
+    rear, front = x_e - 0.5 * l_e, x_e + 0.5 * l_e
+    px, pr, pl = profile.x, profile.right, profile.left
+    right, left = passing._footprint(x_e, l_e, profile.widest, px, pr, pl)
+    lo, count = passing._grid(w_e, right, left, clear, step)
+    y_e = data.draw(st.floats(right, left))
+    fwd = np.full(count + 1, 1e9)
+    passing._edge_speeds(y_e, w_e, rear, front, lo, count, px, pr, pl, clear, step, reach,
+                         4.0, horizon, fwd)
+    r_ahead = profile.over(np.array([rear]), np.array([front + reach]))[0][0]
+    l_ahead = profile.over(np.array([rear]), np.array([front + reach]))[1][0]
+    half = 0.5 * w_e + clear
+    expect = np.full(count + 1, 1e9)
+    for g in range(count + 1):
+        y_c = lo + g * step if g < count else y_e
+        if y_c - half < r_ahead or y_c + half > l_ahead:
+            expect[g] = min(1e9, passing._edge_speed(y_c, w_e, rear, front, clear, reach, px,
+                                                     pr, pl, 4.0, horizon))
+    np.testing.assert_array_equal(fwd, expect)

@@ -155,10 +155,11 @@ def _reachable(v, gap, two_b, horizon):
     """min(sqrt(v^2 + 2 b_c g), v + g / H), m/s: the speed a vehicle at v m/s, ``gap`` m
     ahead, allows; exactly that expression, without the root where the linear term is
     clearly the smaller (a correctly rounded root is monotone, and 1e-14 is far beyond
-    the rounding of its square)."""
+    the rounding of its square, which neither underflows nor overflows in the range
+    taken)."""
     lin = v + gap / horizon
     a = v * v + two_b * gap
-    if lin > 0.0 and a >= lin * lin * (1.0 + 1e-14):
+    if 1e-100 < lin < 1e100 and a >= lin * lin * (1.0 + 1e-14):
         return lin
     return min(math.sqrt(a), lin)
 
