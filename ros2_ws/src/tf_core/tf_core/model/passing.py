@@ -112,10 +112,11 @@ def _edge_speeds(y_e, w_e, rear, front, lo, count, px, pr, pl, clear, step, reac
     fwd[count], the ego's own position y_e, where the body may leave the road ahead.
 
     Only candidates whose body crosses an edge's nearest position ahead (within the
-    reach) can leave the road there, and only they are looked at. For those near the right edge, the exit across the left one is taken at the
-    highest of them alone when it lies beyond the reach (it is then beyond it for all: a
-    lower body crosses the left edge no sooner), and likewise near the left edge: each of
-    their speeds is then the one edge's, exactly what :func:`_edge_speed` gives.
+    reach) can leave the road there, and only they are looked at. For those near the
+    right edge, the exit across the left one is taken at the highest of them alone when
+    it lies beyond the reach (it is then beyond it for all: a lower body crosses the left
+    edge no sooner), and likewise near the left edge: each of their speeds is then the
+    one edge's, exactly what :func:`_edge_speed` gives.
     """
     r_ahead = edge_extreme(px, pr, rear, front + reach, -1.0)
     l_ahead = edge_extreme(px, pl, rear, front + reach, 1.0)
