@@ -348,7 +348,12 @@ def recent_speeds(frames, steps, recent, k, x, cells, t, road_length):
             continue
         age = k - steps[slot]
         for j in range(x.size):
-            x_dr = (frames[slot, j, 0] + frames[slot, j, 2] * age * t) % road_length
+            x_dr = frames[slot, j, 0] + frames[slot, j, 2] * age * t
+            # mod L as % computes it: without fmod where it is x_dr itself or x_dr - L
+            # (exact: x_dr in [L, 2 L))
+            if not 0.0 < x_dr < road_length:
+                x_dr = (x_dr - road_length if road_length <= x_dr < 2.0 * road_length
+                        else x_dr % road_length)
             drift = max(drift, abs(signed_ring_offset(x_dr - x[j], road_length)))
             c = min(int(x[j] / width), cells - 1)
             cell_v[c] = max(cell_v[c], frames[slot, j, 2])
@@ -410,13 +415,18 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
     for r in range(e_n):
         i = ego[r]
         # the older beacons it may use, one by one: the view's largest age and speed
+        # (the entries older than the recent ones first, without a branch: few are)
         m_old = 0
-        h_max, v_max = h_recent, max(v_cells, ovx[r])
         for j in range(n):
-            sent = msent[r, j]
-            if 0 <= sent < recent and j != i and held_valid(
-                    r, j, i, msent, frames, ox[r], ovx[r], k, latency, anchor, range_m,
-                    road_length, a, b, t):
+            old[m_old] = j
+            m_old += 1 if 0 <= msent[r, j] < recent else 0
+        h_max, v_max = h_recent, max(v_cells, ovx[r])
+        found, m_old = m_old, 0
+        for c in range(found):
+            j = old[c]
+            if j != i and held_valid(r, j, i, msent, frames, ox[r], ovx[r], k, latency,
+                                     anchor, range_m, road_length, a, b, t):
+                sent = msent[r, j]
                 old[m_old] = j
                 m_old += 1
                 h_max = max(h_max, k - sent + 1)
