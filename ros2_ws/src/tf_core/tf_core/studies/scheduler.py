@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
+import gc
 import hashlib
 import json
 import os
@@ -124,6 +125,10 @@ def execute(fn: Callable, task: Any, fingerprint: str) -> Any:
         raise RuntimeError(f'this worker runs other code or libraries (fingerprint {mine}, '
                            f'the sweep\'s {fingerprint}): start it from the same checkout '
                            'and environment (source scripts/env.sh)')
+    # what the worker holds already (the libraries, the compiled kernels) stays out of the
+    # garbage collector's scans from now on: a run allocates many short-lived objects, and
+    # the scans of those long-lived ones took ~10 % of a run's time on an imperfect radio
+    gc.freeze()
     return fn(task)
 
 
