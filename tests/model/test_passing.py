@@ -32,7 +32,7 @@ def _speeds(state, i, s=ON, road=ROAD):
     fwd = np.empty(100)
     ring = RingOrder.of(state.x)
     arrays = passing.ring_arrays(state.x, state.y, state.vx, state.length, state.width,
-                                 ring.order)
+                                 ring.order, np.empty(5 * state.n))
     count = passing.reachable_speeds(int(ring.rank[i]), arrays,
                                      float(state.desired_speed[i]), road.length, road.width,
                                      NO_EDGES, NO_EDGES, NO_EDGES, float(state.length.max()),

@@ -114,7 +114,7 @@ def _box_aura(dx, dy, l_x, d_x, l_y, d_y, margin_x, margin_y, ramp_margin_y):
     return h_x * _ramp_hat(dy, ramp_y, d_y + margin_y, ramp_y)
 
 
-@numba.njit(**JIT)
+@numba.njit(inline='always', **JIT)
 def _aura(dx, dy, vx_up, vx_down, vy_up, vy_down, l_up, l_down, w_up, w_down, f):
     """Pi of eq. (9) of downstream j on upstream i; see :func:`tf_core.model.potential.aura`."""
     l_x = vx_up * f[TGX]                                                # L_x (4.D)
@@ -299,7 +299,7 @@ def road_walls(x, y, vx, vy, length, width, road_width, px, pr, pl, b, u, a, t):
     return room_left, room_right, hi_x
 
 
-@numba.njit(**JIT)
+@numba.njit(inline='always', **JIT)
 def edges_ahead(x, vx, length, road_width, px, pr, pl, b, t):
     """(right, left) edges, m, that eq. (10) bounds a vehicle by: the nearest positions of
     each edge over its footprint and its stopping distance ahead (the edge it meets before
@@ -350,7 +350,7 @@ def _side_limit(dy, long_gap_ok, w_e, w_j, vy_e, vy_j, u, t, lower, upper):
     return max(lower, -limit), upper
 
 
-@numba.njit(**JIT)
+@numba.njit(inline='always', **JIT)
 def _keep_strongest(mag, vid, j, dist, dy, count, k, b_mag, b_id, b_j, b_dist, b_dy):
     """Insert a candidate into the (at most) k strongest so far, strongest first.
 
@@ -395,13 +395,15 @@ def kernel_work(n, e_n, f, o, road_width):
     (floats (5, e_n): the commands and the filter's intervals; changed (e_n,);
     unsafe (e_n,); strongest (3, k) and (2, k): the candidates kept of S^rp / S^ng;
     fwd: passing's candidates; per vehicle (4, n): the filter's stopping distances
-    (n = 0 without the filter)).
+    (n = 0 without the filter); (5 n,): passing's vehicles in ring order (n = 0 without
+    passing)).
     """
     kb = max(o[N_RP], o[N_NG], 1)
     n_fwd = int(road_width / f[PASSING_FIRST + pas.GRID]) + 3 if o[PASSING] != 0 else 1
     return (np.empty((5, e_n)), np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64),
             np.empty((3, kb)), np.empty((2, kb), np.int64), np.empty(n_fwd),
-            np.empty((4, n if o[FILTER] != 0 else 0)))
+            np.empty((4, n if o[FILTER] != 0 else 0)),
+            np.empty(5 * n if o[PASSING] != 0 else 0))
 
 
 @numba.njit(**JIT)
@@ -433,7 +435,7 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, ever
                             kernel_work(x.size, ego.size, f, o, road_width))
 
 
-@numba.njit(**JIT)
+@numba.njit(inline='always', **JIT)
 def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
                      o, road_length, road_width, px, pr, pl, t, work):
     """:func:`road_kernel` into ``work`` (:func:`kernel_work` for at least n vehicles and
@@ -452,7 +454,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
     ux_max = f[UX_MAX]
     long_room_acc = 0.5 * (f[UX_MAX] - f[UX_MIN]) * h * h
     lat_reach_v = (vx_max - vx_min) * h
-    floats, changed, unsafe, b_float, b_int, fwd, per_vehicle = work
+    floats, changed, unsafe, b_float, b_int, fwd, per_vehicle, passing_ring = work
     b_mag, b_dist, b_dy = b_float[0], b_float[1], b_float[2]
     b_id, b_j = b_int[0], b_int[1]
     fx_out, fy_out = floats[0], floats[1]
@@ -461,8 +463,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
     passing = o[PASSING] != 0
     pf = f[PASSING_FIRST:]
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
-    ring = (pas.ring_arrays(x, y, vx, length, width, order) if passing
-            else np.empty((5, 0)))
+    ring = pas.ring_arrays(x, y, vx, length, width, order, passing_ring) if passing \
+        else passing_ring.reshape((5, 0))
     # the safety filter's interval of each ego: [lo_fx, hi_fx] x [flt_lo, flt_hi]
     hi_fx, flt_hi, flt_lo = floats[2], floats[3], floats[4]
     hi_fx[:] = ux_max

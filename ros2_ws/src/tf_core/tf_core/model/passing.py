@@ -202,11 +202,11 @@ def slowest_ahead(x, vx, order, road_length, reach):
 
 
 @numba.njit(**JIT)
-def ring_arrays(x, y, vx, length, width, order):
-    """(5, n): x, y, v_x, length and width of the vehicles in ring order (``order``): the
-    arrays the passing scans walk along, contiguous."""
+def ring_arrays(x, y, vx, length, width, order, buffer):
+    """(5, n): x, y, v_x, length and width of the vehicles in ring order (``order``), the
+    arrays the passing scans walk along, contiguous, written into ``buffer`` (>= 5 n,)."""
     n = x.size
-    ring = np.empty((5, n))
+    ring = buffer[:5 * n].reshape((5, n))
     for r in range(n):
         j = order[r]
         ring[0, r], ring[1, r], ring[2, r] = x[j], y[j], vx[j]
@@ -454,7 +454,8 @@ def targets(state: VehicleState, ring: RingOrder, ego: np.ndarray, strategy: Str
     l_max, v_top = float(state.length.max()), float(state.vx.max())
     slow = slowest_ahead(state.x, state.vx, ring.order, road.ring_length,
                          strategy.interaction_range)
-    arrays = ring_arrays(state.x, state.y, state.vx, state.length, state.width, ring.order)
+    arrays = ring_arrays(state.x, state.y, state.vx, state.length, state.width, ring.order,
+                         np.empty(5 * state.n))
     return np.array([lateral_target(int(ring.rank[i]), arrays, float(state.vy[i]),
                                     float(state.desired_speed[i]), road.ring_length,
                                     profile.widest, profile.x, profile.right, profile.left,

@@ -65,7 +65,7 @@ def scan_reach(vxe, le, h_max, v_max, l_max, dev, b, a, t):
     return fwd, bwd
 
 
-@numba.njit(**JIT)
+@numba.njit(inline='always', **JIT)
 def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, order, rank,
                 sx, p, obstacle, l_long, road_length, road_width, b, a, u, t, free):
     """The safe command of one ego from aged beacons (see the module docstring).
@@ -189,7 +189,7 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
     return out_x, out_y, changed, fallbacks
 
 
-@numba.njit(**JIT)
+@numba.njit(inline='always', **JIT)
 def _order_ties(order, rank, sx, idx):
     """Vehicles at the very same x in the frame's order (``idx``: their positions in it),
     as a view built in that order sorts them, whatever order the view was built in."""
@@ -215,7 +215,7 @@ def _scratch(n, vid, f, o, road_width):
         kernel_work(n, 1, f, o, road_width)
 
 
-@numba.njit(**JIT)
+@numba.njit(inline='always', **JIT)
 def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox, oy, ovx,
                   ovy, k, obstacle, l_long, filt, f, o, road_length, road_width, t, nominal_x,
                   nominal_y, scratch):

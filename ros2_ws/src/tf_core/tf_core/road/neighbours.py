@@ -102,7 +102,7 @@ def _resort_ring(x, start):
                             np.empty(n))
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline='always')
 def resort_ring_into(x, start, order, rank, sorted_x):
     """:func:`_resort_ring` into the arrays ``order``, ``rank``, ``sorted_x`` (each of
     x's size), which it returns."""
