@@ -373,6 +373,19 @@ def _keep_strongest(mag, vid, j, dist, dy, count, k, b_mag, b_id, b_j, b_dist, b
     return count
 
 
+@numba.njit(inline='always', **JIT)
+def _extremes(vx, length):
+    """(min v_x, max v_x, max length) of n >= 1 vehicles in one pass: numpy's min and max
+    of the same arrays (no NaN here)."""
+    vx_min = vx_max = vx[0]
+    l_max = length[0]
+    for j in range(1, vx.size):
+        vx_min = min(vx_min, vx[j])
+        vx_max = max(vx_max, vx[j])
+        l_max = max(l_max, length[j])
+    return vx_min, vx_max, l_max
+
+
 # The edges of a ring (constant): an empty profile (tf_core.road.profile.Profile).
 NO_EDGES = np.empty(0)
 
@@ -441,7 +454,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
     """:func:`road_kernel` into ``work`` (:func:`kernel_work` for at least n vehicles and
     exactly E egos); the arrays it returns are views of ``work``."""
     n = x.size
-    vx_min, vx_max, l_max = vx.min(), vx.max(), length.max()
+    vx_min, vx_max, l_max = _extremes(vx, length)
     n_rp, n_ng = o[N_RP], o[N_NG]
     layer = o[LAYER] != 0
     filt = o[FILTER] != 0
@@ -458,8 +471,9 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
     b_mag, b_dist, b_dy = b_float[0], b_float[1], b_float[2]
     b_id, b_j = b_int[0], b_int[1]
     fx_out, fy_out = floats[0], floats[1]
-    changed[:] = False
-    unsafe[:] = 0
+    for a in range(ego.size):
+        changed[a] = False
+        unsafe[a] = 0
     passing = o[PASSING] != 0
     pf = f[PASSING_FIRST:]
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
@@ -467,9 +481,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
         else passing_ring.reshape((5, 0))
     # the safety filter's interval of each ego: [lo_fx, hi_fx] x [flt_lo, flt_hi]
     hi_fx, flt_hi, flt_lo = floats[2], floats[3], floats[4]
-    hi_fx[:] = ux_max
-    flt_hi[:] = u
-    flt_lo[:] = -u
+    for a in range(ego.size):
+        hi_fx[a], flt_hi[a], flt_lo[a] = ux_max, u, -u
     if filt:
         stop_x, stop_left, stop_right = per_vehicle[0], per_vehicle[1], per_vehicle[2]
         free_budget = per_vehicle[3]

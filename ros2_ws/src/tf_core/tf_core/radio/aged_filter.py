@@ -419,7 +419,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
         m_old = 0
         for j in range(n):
             old[m_old] = j
-            m_old += 1 if 0 <= msent[r, j] < recent else 0
+            m_old += 1 if np.uint64(msent[r, j]) < np.uint64(recent) else 0  # -1: none
         h_max, v_max = h_recent, max(v_cells, ovx[r])
         found, m_old = m_old, 0
         for c in range(found):
