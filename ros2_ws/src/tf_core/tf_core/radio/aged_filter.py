@@ -42,7 +42,7 @@ from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, NO_ED
 from ..model.potential import aura_reach
 from ..params import Radio, Road, Strategy
 from ..road.neighbours import REACH_MARGIN, RingOrder, resort_ring_into, ring_offset, \
-    signed_ring_offset
+    ring_position, signed_ring_offset
 from ..safety.filter import CHECK_TOL, EDGE_MARGIN
 from .channel import held_valid
 
@@ -242,10 +242,7 @@ def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox
             slot = msent[r, j] & (frames.shape[0] - 1)
             bx[c], by[c] = frames[slot, j, 0], frames[slot, j, 1]
             bvx[c], bvy[c] = frames[slot, j, 2], frames[slot, j, 3]
-            # x mod L as numpy's % computes it (v >= 0; below 2 L, exact by subtraction)
-            v = bx[c] + bvx[c] * age * t
-            x_dr[c] = v if v < road_length else (
-                v - road_length if v < 2.0 * road_length else v % road_length)
+            x_dr[c] = ring_position(bx[c] + bvx[c] * age * t, road_length)
             y_dr[c] = by[c] + bvy[c] * age * t
             hs[c] = age + 1
     order, rank, sx = resort_ring_into(x_dr, first, ring_ints[0, :m], ring_ints[1, :m],
@@ -348,12 +345,8 @@ def recent_speeds(frames, steps, recent, k, x, cells, t, road_length):
             continue
         age = k - steps[slot]
         for j in range(x.size):
-            x_dr = frames[slot, j, 0] + frames[slot, j, 2] * age * t
-            # mod L as % computes it: without fmod where it is x_dr itself or x_dr - L
-            # (exact: x_dr in [L, 2 L))
-            if not 0.0 < x_dr < road_length:
-                x_dr = (x_dr - road_length if road_length <= x_dr < 2.0 * road_length
-                        else x_dr % road_length)
+            x_dr = ring_position(frames[slot, j, 0] + frames[slot, j, 2] * age * t,
+                                 road_length)
             drift = max(drift, abs(signed_ring_offset(x_dr - x[j], road_length)))
             c = min(int(x[j] / width), cells - 1)
             cell_v[c] = max(cell_v[c], frames[slot, j, 2])

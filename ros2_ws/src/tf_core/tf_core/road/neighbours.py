@@ -64,6 +64,16 @@ class RingOrder:
 
 
 @numba.njit(cache=True, nogil=True)
+def ring_position(v, road_length):
+    """v mod L in [0, L), m, for v >= 0: exactly numpy's v % L, without fmod where v is
+    below 2 L (v itself, or v - L, exact by subtraction); a position moved on along the
+    ring."""
+    if v < road_length:
+        return v
+    return v - road_length if v < 2.0 * road_length else v % road_length
+
+
+@numba.njit(cache=True, nogil=True)
 def ring_offset(a, road_length):
     """a mod L in [0, L), m, for a in (-L, L): a difference of two positions on the ring.
 
