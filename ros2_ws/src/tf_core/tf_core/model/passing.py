@@ -137,13 +137,14 @@ def _edge_speeds(y_e, w_e, rear, front, lo, count, px, pr, pl, clear, step, reac
     far_r = g_left < count and (edge_exit(px, pr, rear, lo + g_left * step - half, -1.0)
                                 - front > reach + EXIT_MARGIN)
     for g in range(count):
-        if g >= g_right and g < g_left:
+        near_right, near_left = g < g_right, g >= g_left
+        if not (near_right or near_left):
             continue
         y_c = lo + g * step
-        if g < g_right and far_l and not g >= g_left:
+        if near_right and far_l and not near_left:
             v = _exit_speed(edge_exit(px, pr, rear, y_c - half, -1.0) - front, reach, two_b,
                             horizon)
-        elif g >= g_left and far_r and not g < g_right:
+        elif near_left and far_r and not near_right:
             v = _exit_speed(edge_exit(px, pl, rear, y_c + half, 1.0) - front, reach, two_b,
                             horizon)
         else:
@@ -287,10 +288,7 @@ def reachable_speeds(p0, ring, vd_e, road_length, road_width, px, pr, pl, l_max,
                 inner[g] = s if lower else fv
             if last > first:
                 at_top -= _lower_end(fwd, last, lo + last * step, y_j, band, s, top)
-        if abs(y_e - y_j) < band and s < fwd[count]:
-            if fwd[count] == top:
-                at_top -= 1
-            fwd[count] = s
+        at_top -= _lower_end(fwd, count, y_e, y_j, band, s, top)
         if at_top == 0:
             top, at_top = _best(fwd, count)
     return count
