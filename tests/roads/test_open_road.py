@@ -209,3 +209,28 @@ def test_the_arrivals_are_seeded_and_independent():
 def test_ring_scenarios_are_refused():
     with pytest.raises(ParameterError, match='road.kind'):
         open_road.run(load_scenario('nominal_nudging'), 1, steps=5)
+
+
+def test_stepper_reports_who_left_and_entered():
+    """OpenRoad.step, the world node's loop: each step's Change names exactly the ids that
+    left and entered, the state stays in order of id, and the stepper's run is run()'s."""
+    s = small_road(steps=400)
+    road = open_road.OpenRoad(s, 4)
+    evaluate = kernel.accelerations_fn(s.strategy, s.road, T)
+    seen_left = seen_entered = 0
+    while road.k < road.steps:
+        before = set(road.state.vehicle_id.tolist())
+        change = road.step(evaluate(road.state, ring=road.ring) if road.state.n else None)
+        after = road.state.vehicle_id
+        assert np.all(np.diff(after) > 0)
+        assert set(after.tolist()) == (before - set(change.left.tolist())) | set(
+            change.entered.tolist())
+        assert before.isdisjoint(change.entered.tolist())
+        assert set(change.left.tolist()) <= before
+        seen_left += change.left.size
+        seen_entered += change.entered.size
+    r, batch = road.result(), open_road.run(s, 4)
+    assert seen_entered == sum(r.entered) > 0 and seen_left == r.left > 0
+    assert (r.left, r.present, r.vehicle_steps, r.flow_veh_h) == (
+        batch.left, batch.present, batch.vehicle_steps, batch.flow_veh_h)
+    assert r.ledger.exit == batch.ledger.exit

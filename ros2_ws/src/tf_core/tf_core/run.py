@@ -141,8 +141,6 @@ def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
         return 2
     progress = _progress(args.quiet)
     r = open_road.run(scenario, args.seed, progress=progress)
-    m = r.measure
-    flow = float(m.count[-1].sum() * 3600.0 / m.duration_s.sum()) if m.count.size else 0.0
     print(f'[run] {scenario.name} ({family}) seed={r.seed} K={r.steps}: arrived '
           f'{sum(r.arrived)}, entered {sum(r.entered)}, left {r.left}, on the road '
           f'{r.present}, queued {sum(r.queued)}; crashes {r.crashes}, road exits '
@@ -154,7 +152,7 @@ def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
         command = 'python -m tf_core.run ' + ' '.join(sys.argv[1:] if argv is None else argv)
         for path in write(r, scenario, args.out, command):
             print(f'[run] wrote {path}', file=sys.stderr)
-    print(f'flow_veh_h={flow}')
+    print(f'flow_veh_h={r.flow_veh_h}')
     return 0
 
 

@@ -108,6 +108,118 @@ class OpenRunResult:
     ledger: Ledger
     boundary_names: tuple[str, ...]
 
+    @property
+    def flow_veh_h(self) -> float:
+        """The flow at the most downstream detector over the run, veh/h (0 without
+        detectors): the last line of ``python -m tf_core.run`` on an open road."""
+        m = self.measure
+        return float(m.count[-1].sum() * 3600.0 / m.duration_s.sum()) if m.count.size else 0.0
+
+
+@dataclass(frozen=True)
+class Change:
+    """Who left and who entered in one step (vehicle ids, ascending, (m,) int64 each)."""
+
+    left: np.ndarray
+    entered: np.ndarray
+
+
+class OpenRoad:
+    """An open road stepped one step at a time: the loop of :func:`run`, for a caller that
+    gets the commands from elsewhere (the world node of the distributed runtime, whose
+    CAVs each compute their own from the frame of the step).
+
+    Args:
+        scenario: an open road (``Road.kind`` open).
+        seed: the seed of the arrivals (an integer >= 0).
+        steps: number of steps (None: the scenario's K).
+
+    Attributes: ``k`` (the steps done), ``state`` (the vehicles on the road after step k,
+    in order of id), ``ring`` (its ring order), ``bounds``, ``measure``, ``monitor``,
+    ``ledger``, ``left`` and the filter's counts.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int, steps: int | None = None) -> None:
+        s = scenario
+        if s.road.kind != 'open':
+            raise ParameterError(f'road.kind={s.road.kind!r} is invalid: accepted is open '
+                                 '(the ring runs in tf_core.sim.engine)')
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ParameterError(f'seed={seed!r} is invalid: accepted range is an integer '
+                                 '>= 0')
+        self.steps = s.measurement.steps if steps is None else int(steps)
+        if self.steps <= 0:
+            raise ParameterError(f'steps={self.steps} is invalid: accepted range is an '
+                                 'integer > 0')
+        self.scenario, self.seed = s, int(seed)
+        self.time_step = s.measurement.time_step
+        self.profile = Profile.of(s.road)
+        self.bounds = boundaries(s, int(seed), self.steps)
+        self.measure = RoadMeasure(s, self.steps, len(self.bounds))
+        self.monitor = SafetyMonitor(s.road.ring_length, s.road.width, self.profile)
+        self.ledger = Ledger([], [], [], [])
+        self.state = empty_state()
+        self.ring = RingOrder.of(self.state.x)
+        self.k = 0
+        self.left = self.changed = self.unsafe = self.vehicle_steps = 0
+
+    def step(self, cmd: Commands | None) -> Change:
+        """Step k -> k + 1 with the commands ``cmd`` of the vehicles in ``state`` (None
+        when the road is empty): the kinematics, the exits at x = L, the arrivals and
+        entries, the measurement (steps 2-5 of the module docstring)."""
+        s, road, t = self.scenario, self.scenario.road, self.time_step
+        state, measure, ledger = self.state, self.measure, self.ledger
+        k = self.k + 1
+        gone = _NONE
+        if state.n:
+            self.changed += int(np.count_nonzero(cmd.changed))
+            self.unsafe += int(cmd.unsafe_pairs.sum())
+            self.vehicle_steps += state.n
+            moved = advance(state, cmd.fx, cmd.fy, t, road.ring_length)
+            measure.on_move(k, state.x, moved.x)
+            out = moved.x >= road.length
+            if out.any():
+                gone = moved.vehicle_id[out]
+                for vid in gone:
+                    ledger.exit[vid] = k
+                self.left += int(gone.size)
+                moved = moved.take(np.flatnonzero(~out))
+        else:
+            moved = state
+        first_id = ledger.entered
+        for index, b in enumerate(self.bounds):
+            col = (k - 1) // measure.interval_steps
+            measure.arrivals[index, col] += b.arrive(k)
+            first = b.entered
+            moved, count = admit(moved, b, s, self.profile, ledger.entered)
+            measure.entries[index, col] += count
+            if count:
+                ledger.origin += [index] * count
+                ledger.arrival += b.step[first:first + count].tolist()
+                ledger.entry += [k] * count
+                ledger.exit += [-1] * count
+            measure.queue[k, index] = b.queued
+        self.ring = RingOrder.of(moved.x, self.ring)
+        self.monitor.observe(moved, self.ring)
+        self.state, self.k = moved, k
+        return Change(left=gone, entered=np.arange(first_id, ledger.entered, dtype=np.int64))
+
+    def result(self, wall_time_s: float = 0.0) -> OpenRunResult:
+        """The run so far (its counts, safety and measurement)."""
+        bounds, state = self.bounds, self.state
+        return OpenRunResult(
+            scenario=self.scenario.name, seed=self.seed, steps=self.steps,
+            time_step=self.time_step, arrived=tuple(b.arrived for b in bounds),
+            entered=tuple(b.entered for b in bounds), queued=tuple(b.queued for b in bounds),
+            left=self.left, present=state.n, crashes=self.monitor.crashes,
+            road_exits=self.monitor.road_exits, unsafe_pairs=self.unsafe,
+            filter_changed_share=self.changed / max(self.vehicle_steps, 1),
+            vehicle_steps=self.vehicle_steps, wall_time_s=wall_time_s, measure=self.measure,
+            ledger=self.ledger, boundary_names=tuple(b.name for b in bounds))
+
+
+_NONE = np.empty(0, dtype=np.int64)
+
 
 def run(scenario: Scenario, seed: int, steps: int | None = None,
         evaluate: Callable[..., Commands] | None = None,
@@ -124,67 +236,14 @@ def run(scenario: Scenario, seed: int, steps: int | None = None,
         observers: called after every step (:class:`RoadObserver`).
         progress: called as progress(step, steps) every 100 steps.
     """
-    s = scenario
-    if s.road.kind != 'open':
-        raise ParameterError(f'road.kind={s.road.kind!r} is invalid: accepted is open '
-                             '(the ring runs in tf_core.sim.engine)')
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f'seed={seed!r} is invalid: accepted range is an integer >= 0')
-    k_steps = s.measurement.steps if steps is None else int(steps)
-    if k_steps <= 0:
-        raise ParameterError(f'steps={k_steps} is invalid: accepted range is an integer > 0')
     start = time.perf_counter()
-    t, road = s.measurement.time_step, s.road
-    profile = Profile.of(road)
+    road = OpenRoad(scenario, seed, steps)
     if evaluate is None:
-        evaluate = accelerations_fn(s.strategy, road, t)
-    bounds = boundaries(s, int(seed), k_steps)
-    measure = RoadMeasure(s, k_steps, len(bounds))
-    monitor = SafetyMonitor(road.ring_length, road.width, profile)
-    ledger = Ledger([], [], [], [])
-    state = empty_state()
-    ring = RingOrder.of(state.x)
-    left = changed = unsafe = vehicle_steps = 0
-    for k in range(1, k_steps + 1):
-        if state.n:
-            cmd = evaluate(state, ring=ring)
-            changed += int(np.count_nonzero(cmd.changed))
-            unsafe += int(cmd.unsafe_pairs.sum())
-            vehicle_steps += state.n
-            moved = advance(state, cmd.fx, cmd.fy, t, road.ring_length)
-            measure.on_move(k, state.x, moved.x)
-            out = moved.x >= road.length
-            if out.any():
-                for vid in moved.vehicle_id[out]:
-                    ledger.exit[vid] = k
-                left += int(np.count_nonzero(out))
-                moved = moved.take(np.flatnonzero(~out))
-        else:
-            moved = state
-        for index, b in enumerate(bounds):
-            col = (k - 1) // measure.interval_steps
-            measure.arrivals[index, col] += b.arrive(k)
-            first = b.entered
-            moved, count = admit(moved, b, s, profile, ledger.entered)
-            measure.entries[index, col] += count
-            if count:
-                ledger.origin += [index] * count
-                ledger.arrival += b.step[first:first + count].tolist()
-                ledger.entry += [k] * count
-                ledger.exit += [-1] * count
-            measure.queue[k, index] = b.queued
-        ring = RingOrder.of(moved.x, ring)
-        monitor.observe(moved, ring)
-        state = moved
+        evaluate = accelerations_fn(scenario.strategy, scenario.road, road.time_step)
+    while road.k < road.steps:
+        road.step(evaluate(road.state, ring=road.ring) if road.state.n else None)
         for obs in observers:
-            obs.on_road_step(k, state, ring, bounds, ledger)
-        if progress is not None and k % 100 == 0:
-            progress(k, k_steps)
-    return OpenRunResult(
-        scenario=s.name, seed=int(seed), steps=k_steps, time_step=t,
-        arrived=tuple(b.arrived for b in bounds), entered=tuple(b.entered for b in bounds),
-        queued=tuple(b.queued for b in bounds), left=left, present=state.n,
-        crashes=monitor.crashes, road_exits=monitor.road_exits, unsafe_pairs=unsafe,
-        filter_changed_share=changed / max(vehicle_steps, 1), vehicle_steps=vehicle_steps,
-        wall_time_s=time.perf_counter() - start, measure=measure, ledger=ledger,
-        boundary_names=tuple(b.name for b in bounds))
+            obs.on_road_step(road.k, road.state, road.ring, road.bounds, road.ledger)
+        if progress is not None and road.k % 100 == 0:
+            progress(road.k, road.steps)
+    return road.result(time.perf_counter() - start)
