@@ -222,3 +222,45 @@ def test_policy_validation(kw, match):
 def test_duplicate_ids_refused():
     with pytest.raises(ValueError, match='duplicate'):
         LockStep([1, 1])
+
+
+def test_changing_vehicles_keep_their_barrier_state_and_departed_ones_are_late():
+    """An open road: between steps some vehicles leave and some enter. One that stays keeps
+    its misses and sender; one that entered is awaited; one that left is never waited for,
+    its late command is counted late (not an unknown vehicle) and its id is released."""
+    lock, clock = make(ids=(3, 4, 5), step_timeout_s=1.0, max_resends=0, drop_after=2)
+    lock.begin(1)
+    for v in (3, 5):
+        lock.offer(1, v, 0.1 * v, 0.0, f's{v}')
+    clock.t += 1.0
+    assert lock.poll() is Action.FALLBACK
+    lock.commands(np.full(3, -1.0), np.zeros(3))
+    assert lock.misses.tolist() == [0, 1, 0]
+    lock.change_vehicles([4, 5, 6])              # 3 left, 6 entered
+    assert lock.ids.tolist() == [4, 5, 6] and lock.misses.tolist() == [1, 0, 0]
+    lock.begin(2)
+    assert lock.expected == 3
+    assert lock.offer(1, 3, 0.0, 0.0, 's3') is Verdict.LATE
+    assert lock.counters.late == 1 and lock.counters.rejected_unknown_vehicle == 0
+    with pytest.raises(DuplicateVehicleError):
+        lock.offer(2, 5, 0.0, 0.0, 'another')    # 5 stayed: its sender too
+    assert lock.offer(2, 6, 0.6, 0.0, 's6') is Verdict.ACCEPTED
+    assert lock.offer(2, 5, 0.5, 0.0, 's5') is Verdict.ACCEPTED
+    assert lock.missing_ids() == [4]
+    clock.t += 1.0
+    assert lock.poll() is Action.FALLBACK
+    ax, _, fell = lock.commands(np.full(3, -2.0), np.zeros(3))
+    assert ax.tolist() == [-2.0, 0.5, 0.6] and fell.tolist() == [True, False, False]
+    assert lock.dropped_now == [4]                 # its second miss in a row
+    lock.change_vehicles([5, 6])                  # 4 left while dropped
+    lock.begin(3)
+    assert lock.expected == 2 and not lock.dropped.any()
+    assert lock.offer(3, 3, 0.0, 0.0, 'a new node') is Verdict.UNKNOWN_VEHICLE
+
+
+def test_an_empty_road_is_complete():
+    lock, _ = make(ids=())
+    lock.begin(0)
+    assert lock.complete and lock.poll() is Action.WAIT
+    ax, ay, fell = lock.commands()
+    assert ax.size == ay.size == fell.size == 0

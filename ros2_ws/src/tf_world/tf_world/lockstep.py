@@ -167,43 +167,67 @@ _COUNTER_OF = {Verdict.LATE: 'late', Verdict.WRONG_STEP: 'rejected_wrong_step',
 
 
 class LockStep:
-    """Collects the commands of one step at a time for a fixed set of vehicles.
+    """Collects the commands of one step at a time for the vehicles on the road.
 
     Args:
-        vehicle_ids: the ids the world simulates, in state order.
+        vehicle_ids: the ids the world simulates, in state order (on an open road, those
+            on the road at step 0; :meth:`change_vehicles` changes them between steps).
         policy: the timeout policy.
         clock: monotonic time source in seconds (injectable for tests).
     """
 
     def __init__(self, vehicle_ids: Iterable[int], policy: Policy = Policy(),
                  clock: Callable[[], float] = time.monotonic) -> None:
-        self.ids = np.asarray(list(vehicle_ids), dtype=np.int64)
-        self.index = {int(v): i for i, v in enumerate(self.ids)}
-        if len(self.index) != self.ids.size:
-            raise ValueError('vehicle_ids holds duplicate ids')
         self.policy = policy
         self.clock = clock
         self.counters = Counters()
         self.owner: dict[int, str] = {}
-        n = self.ids.size
+        self.departed: set[int] = set()               # vehicles that left the road
+        self.ids = np.zeros(0, dtype=np.int64)
+        self.index: dict[int, int] = {}
+        self.misses = np.zeros(0, dtype=np.int64)     # consecutive steps on the fallback
+        self.dropped = np.zeros(0, dtype=bool)        # not waited for (rule 4)
+        self.change_vehicles(vehicle_ids)
+        self.received = 0
+        self.awaited = 0                              # accepted commands of awaited ones
+        self.expected = self.n                        # vehicles waited for this step
+        self.dropped_now: list[int] = []              # dropped at the end of this step
+        self.rejoined_now: list[int] = []             # re-admitted during this step
+        self.step = 0
+        self.resends = 0
+        # step -> the ids that had answered it, for the steps whose frame was re-sent
+        self.resent_answered: dict[int, set[int]] = {}
+        self.started = self.clock()
+        self.sent_at = self.started
+
+    def change_vehicles(self, vehicle_ids: Iterable[int]) -> None:
+        """The vehicles on the road from the next step on, in state order: on an open road
+        some left and some entered since the last step. Called between steps (after
+        :meth:`commands`, before :meth:`begin`). One that stays keeps its place in the
+        barrier (its misses, whether it is dropped, its sender); one that entered is
+        awaited from the next step on; one that left is never waited for again, its
+        sender is released, and a command of it that comes after is late, not unknown.
+        """
+        ids = np.asarray(list(vehicle_ids), dtype=np.int64)
+        index = {int(v): i for i, v in enumerate(ids)}
+        if len(index) != ids.size:
+            raise ValueError('vehicle_ids holds duplicate ids')
+        before = np.array([self.index.get(v, -1) for v in index], dtype=np.int64)
+        stays = before >= 0
+        misses = np.zeros(ids.size, dtype=np.int64)
+        dropped = np.zeros(ids.size, dtype=bool)
+        misses[stays], dropped[stays] = self.misses[before[stays]], self.dropped[before[stays]]
+        for v in self.index.keys() - index.keys():
+            self.owner.pop(v, None)
+            self.departed.add(v)
+        self.departed -= index.keys()
+        self.ids, self.index, self.misses, self.dropped = ids, index, misses, dropped
+        n = ids.size
         self.ax = np.zeros(n)
         self.ay = np.zeros(n)
         self.changed = np.zeros(n, dtype=bool)     # what each CAV's filter did
         self.unsafe = np.zeros(n, dtype=np.int64)
         self.got = np.zeros(n, dtype=bool)
-        self.received = 0
-        self.misses = np.zeros(n, dtype=np.int64)     # consecutive steps on the fallback
-        self.dropped = np.zeros(n, dtype=bool)        # not waited for (rule 4)
-        self.awaited = 0                              # accepted commands of awaited ones
-        self.expected = n                             # vehicles waited for this step
-        self.dropped_now: list[int] = []              # dropped at the end of this step
-        self.rejoined_now: list[int] = []             # re-admitted during this step
-        self.step = 0
-        self.resends = 0
-        # step -> who had answered it, for the steps whose frame was re-sent
-        self.resent_answered: dict[int, np.ndarray] = {}
-        self.started = self.clock()
-        self.sent_at = self.started
 
     @property
     def n(self) -> int:
@@ -222,7 +246,7 @@ class LockStep:
     def begin(self, step: int) -> None:
         """Start collecting step ``step`` (its frame is being sent now)."""
         if self.resends and self.step > 0:
-            self.resent_answered[self.step] = self.got.copy()
+            self.resent_answered[self.step] = set(self.ids[self.got].tolist())
         self.step = int(step)
         self.got[:] = False
         self.received = 0
@@ -246,6 +270,8 @@ class LockStep:
         """
         i = self.index.get(int(vehicle_id))
         if i is None:
+            if int(vehicle_id) in self.departed and step < self.step:
+                return self._count(Verdict.LATE)     # sent before it left the road
             return self._count(Verdict.UNKNOWN_VEHICLE)
         first = self.owner.setdefault(int(vehicle_id), sender)
         if first != sender:
@@ -255,7 +281,7 @@ class LockStep:
             return Verdict.LATE
         if step < self.step:
             answered = self.resent_answered.get(int(step))
-            if answered is not None and answered[i]:
+            if answered is not None and int(vehicle_id) in answered:
                 self.counters.resend_answers += 1
                 return Verdict.RESEND_ANSWER
             if self.dropped[i]:                    # rule 4: alive, behind the world
