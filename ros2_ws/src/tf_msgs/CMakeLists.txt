@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WorldState.msg"
   "msg/Metrics.msg"
   "msg/RunEvent.msg"
+  "msg/EntryExit.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

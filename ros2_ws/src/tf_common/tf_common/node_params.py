@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from tf_core.params import HOLD_RISK, LOSS_MODELS, SAFETY_MODES, ParameterError, Radio, Scenario, \
-    Strategy, family_names, load_scenario, scenario_names
+    Strategy, family_names, load_scenario, road_names, scenario_names
 
 from . import qos
 
@@ -119,7 +119,8 @@ def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: in
                  radio: Radio | None = None) -> tuple[Scenario, int, int]:
     """The scenario of the node parameters, with K = steps (0: the preset's), the flow
     window (0: the preset's, capped at K as engine.run does) and the V2V radio (None: the
-    default, a perfect radio).
+    default, a perfect radio). ``name`` is a ring scenario of the family or an open road
+    (tf_core.params.road_names) with the family's strategy.
 
     Returns (scenario, K, W). Raises NodeParameterError naming the node parameter. Cached:
     the n CAV nodes of a host share one load.
@@ -129,9 +130,9 @@ def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: in
     except ParameterError as err:
         raise NodeParameterError(f'family={family!r} is invalid: '
                                  + accepted_after(err)) from None
-    if name not in names:
+    if name not in names + road_names():
         raise NodeParameterError(f'scenario={name!r} is invalid: accepted are '
-                                 + ', '.join(names))
+                                 + ', '.join(names + road_names()))
     base = load_scenario(name, family, strategy={'safety': safety})
     k = steps or base.measurement.steps
     w = window or min(base.measurement.window, k)

@@ -29,6 +29,8 @@ Chosen by measurement on a 2-core machine (docs/ros2_runtime.md, "QoS"):
   is dropped only after its 20 s lease), and the others learn the end
   (tf_common/run_end.py). Liveliness is asserted by the middleware's threads, so a node
   whose Python is busy stays alive.
+- Entries and exits of an open road: RELIABLE, KEEP_ALL, volatile (one message per step
+  with an entry or an exit).
 - Markers: the markers node reads WorldState BEST_EFFORT, depth 1 (only the newest step
   matters; matches any writer) and writes its MarkerArray RELIABLE, depth 1.
 - The recorder reads every topic KEEP_ALL (:func:`recorder_reader`): reliable, except the
@@ -121,6 +123,11 @@ RUN_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                         durability=DurabilityPolicy.VOLATILE,
                         liveliness=LivelinessPolicy.AUTOMATIC,
                         liveliness_lease_duration=_LEASE)
+# An open road's entries and exits: every one matters to who reads them (a recorder, a
+# user's tool); a step has at most a few.
+ENTRY_EXIT = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
 MARKERS_STATE_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                   reliability=ReliabilityPolicy.BEST_EFFORT,
                                   durability=DurabilityPolicy.VOLATILE)

@@ -9,6 +9,8 @@ COMMANDS = '/trafficfluid/vehicles/commands'
 WORLD_STATE = '/trafficfluid/world/state'
 # world -> vehicles and observers, reliable: the run's control signals (its end).
 RUN_EVENTS = '/trafficfluid/world/events'
+# world -> anyone, reliable, open roads only: the vehicles that entered and left in a step.
+ENTRY_EXIT = '/trafficfluid/world/entry_exit'
 # metrics node -> anyone: flow, density, speed over the window.
 METRICS = '/trafficfluid/metrics'
 # markers node -> RViz2/Foxglove: the road and the vehicles as a MarkerArray.
@@ -22,6 +24,7 @@ TOPIC_TYPES: dict[str, str] = {
     COMMANDS: 'tf_msgs/msg/AccelCommand',
     WORLD_STATE: 'tf_msgs/msg/WorldState',
     RUN_EVENTS: 'tf_msgs/msg/RunEvent',
+    ENTRY_EXIT: 'tf_msgs/msg/EntryExit',
     METRICS: 'tf_msgs/msg/Metrics',
     MARKERS: 'visualization_msgs/msg/MarkerArray',
     CLOCK: 'rosgraph_msgs/msg/Clock',

@@ -39,7 +39,7 @@ BEACONS, COMMANDS, WORLD_STATE, METRICS = (topics.BEACONS, topics.COMMANDS,
                                            topics.WORLD_STATE, topics.METRICS)
 MARKERS, CLOCK, RUN_EVENTS = topics.MARKERS, topics.CLOCK, topics.RUN_EVENTS
 TOPIC_TYPES, RUN_TOPICS = topics.TOPIC_TYPES, topics.RUN_TOPICS
-TF_MSGS = ('AccelCommand', 'BeaconFrame', 'Metrics', 'RunEvent', 'WorldState')
+TF_MSGS = ('AccelCommand', 'BeaconFrame', 'EntryExit', 'Metrics', 'RunEvent', 'WorldState')
 STORAGES = ('mcap', 'sqlite3')
 ROS_DISTRO = 'jazzy'
 COMPRESSIONS = ('none', 'zstd')

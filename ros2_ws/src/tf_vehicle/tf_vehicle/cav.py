@@ -403,3 +403,78 @@ class SharedEvaluator(_Decoding):
             self.ids.tolist(), cmd.fx.tolist(), cmd.fy.tolist(), cmd.changed.tolist(),
             cmd.unsafe_pairs.tolist())}
         self.evaluations += 1
+
+
+class PoolEvaluator(SharedEvaluator):
+    """The accelerations of the vehicles a pool of CAV nodes drives on an open road, where
+    vehicles enter and leave: the host takes the vehicles of its share (``vehicle_id %
+    hosts == index``) as they appear in the frames, each into a free slot (a CAV node of
+    the pool), and frees the slot when the vehicle has left. One vectorised evaluation per
+    frame, as :class:`SharedEvaluator` (perfect radio: an open road has no other).
+
+    Args:
+        scenario: the scenario (an open road).
+        share: (hosts, index): this host's share of the vehicles.
+        slots: the pool's size at the start.
+        decode, warn: as :class:`SharedEvaluator`'s.
+
+    After a frame, ``short`` is the number of the host's vehicles that found no free slot
+    (the host grows its pool by at least that many and calls :meth:`grow`).
+    """
+
+    def __init__(self, scenario: Scenario, share: tuple[int, int], slots: int,
+                 decode: Callable[[bytes], Any] | None = None,
+                 warn: Warn | None = None) -> None:
+        super().__init__(scenario, [], decode, warn)
+        self.hosts, self.index = share
+        self.driving: list[int | None] = [None] * slots     # slot -> vehicle id
+        self.slot_of: dict[int, int] = {}                  # vehicle id -> slot
+        self.waiting: list[int] = []                        # vehicles without a slot
+        self.taken = 0                                      # vehicles taken so far
+
+    @property
+    def short(self) -> int:
+        return len(self.waiting)
+
+    def vehicle(self, msg: Any, slot: int) -> int | None:
+        """The vehicle slot ``slot`` drives in frame ``msg`` (None: the slot is free)."""
+        key = (msg.step, msg.x.tobytes())
+        if key != self._key:
+            self._bind(frame_state(msg).vehicle_id)
+            if self.ids.size:
+                self._evaluate(msg)
+            else:
+                self._answers = {}
+            self._key = key
+        return self.driving[slot] if slot < len(self.driving) else None
+
+    def grow(self, slots: int) -> list[int]:
+        """``slots`` more slots; the waiting vehicles take the first of them. Returns the
+        new slots' indices."""
+        first = len(self.driving)
+        self.driving += [None] * slots
+        for v in self.waiting[:slots]:
+            self._take(v)
+        self.waiting = self.waiting[slots:]
+        return list(range(first, first + slots))
+
+    def _bind(self, frame_ids: np.ndarray) -> None:
+        mine = frame_ids[frame_ids % self.hosts == self.index]
+        present = set(mine.tolist())
+        for v in [v for v in self.slot_of if v not in present]:
+            self.driving[self.slot_of.pop(v)] = None
+        self.waiting = []
+        for v in mine.tolist():
+            if v not in self.slot_of and not self._take(v):
+                self.waiting.append(v)
+        self.ids = mine
+
+    def _take(self, vehicle_id: int) -> bool:
+        try:
+            slot = self.driving.index(None)
+        except ValueError:
+            return False
+        self.driving[slot] = vehicle_id
+        self.slot_of[vehicle_id] = slot
+        self.taken += 1
+        return True

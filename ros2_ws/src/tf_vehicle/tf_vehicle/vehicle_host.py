@@ -17,10 +17,18 @@ each CAV keeps its own. With ``use_sim_time:=true`` one /clock subscription of
 the host drives every CAV node's clock.
 
     ros2 run tf_vehicle vehicle_host --ros-args -p first_id:=0 -p count:=75
+    ros2 run tf_vehicle vehicle_host --ros-args -p scenario:=motorway_onramp \
+        -p family:=authors2019+passing -p pool:=200
 
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     first_id (int), count (int): the vehicles first_id .. first_id + count - 1 [0, 0].
     vehicle_ids (int[]): an explicit list instead of first_id/count [[]].
+    pool (int): an open road instead (docs/roads.md): this many CAV nodes
+        ``<host>_slot_<j>`` made at the start, each taking a vehicle of the host's share
+        when it enters and free again when it has left; when all are taken the pool grows
+        by a quarter (the new nodes' first answers wait for the world's resend) [0: none].
+    pool_hosts (int), pool_index (int): the host's share of an open road's vehicles: the
+        ids with id % pool_hosts == pool_index [1, 0].
     scenario, family, safety, v2v_reliability, v2v_range, v2v_loss, v2v_latency,
         v2v_loss_model, v2v_burst, v2v_hold: as the world's.
     frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0].
@@ -53,7 +61,7 @@ from tf_common.node_params import UINT32_MAX, NodeParameterError, declare, decla
 from tf_common.profile import Profile
 from tf_common.runtime import EXECUTORS, run_main
 
-from .cav import SharedEvaluator, SoloEvaluator
+from .cav import PoolEvaluator, SharedEvaluator, SoloEvaluator
 from .vehicle_node import CavNode, cav_name, decode_frame, vehicle_watch
 
 
@@ -95,6 +103,14 @@ class VehicleHost(Node):
         count = p('count', 0, 'an integer >= 1 (or 0 with vehicle_ids)',
                   check=lambda v: v >= 0)
         listed = p('vehicle_ids', [], 'a list of distinct integer ids', kind=list)
+        pool = p('pool', 0, 'an integer >= 0 (0: the vehicles first_id/count or vehicle_ids)',
+                 'Open roads: CAV nodes made at the start, each taking a vehicle as it '
+                 'enters (the pool grows when they are all taken).', check=lambda v: v >= 0)
+        pool_hosts = p('pool_hosts', 1, 'an integer >= 1', 'Open roads: the pool hosts '
+                       'sharing the vehicles (this one takes ids with id % pool_hosts == '
+                       'pool_index).', check=lambda v: v >= 1)
+        pool_index = p('pool_index', 0, f'an integer in [0, pool_hosts - 1 = {pool_hosts - 1}]',
+                       check=lambda v: 0 <= v < pool_hosts)
         run = declare_run(self)
         self.watch = vehicle_watch(self, self.done)
         shared = p('shared_evaluation', True, 'true or false')
@@ -102,13 +118,21 @@ class VehicleHost(Node):
         self.prof = Profile() if p('profile', False, 'true or false') else None
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                check=lambda v: v in EXECUTORS)
-        self.ids = host_ids(first, count, listed, 'count' in given_overrides(self))
         sc, _, _ = scenario_of(run)
         warn = self.get_logger().warning
-        self.evaluator = (SharedEvaluator(sc, self.ids, decode_frame, warn) if shared
-                          else None)
-        t0 = time.monotonic()
+        self.run, self.lean, self.pool = run, lean, pool
         self.cavs: list[CavNode] = []
+        t0 = time.monotonic()
+        if pool:
+            pool_params(given_overrides(self), sc, shared)
+            self.ids = []
+            self.evaluator = PoolEvaluator(sc, (pool_hosts, pool_index), pool, decode_frame,
+                                           warn)
+            self.cavs = [self._slot(j) for j in range(pool)]
+        else:
+            self.ids = host_ids(first, count, listed, 'count' in given_overrides(self))
+            self.evaluator = (SharedEvaluator(sc, self.ids, decode_frame, warn) if shared
+                              else None)
         for v in self.ids:
             self.cavs.append(CavNode(
                 cav_name(v),
@@ -121,17 +145,61 @@ class VehicleHost(Node):
         self.time_source = TimeSource(node=self)
         for cav in self.cavs:
             self.time_source.attach_clock(cav.get_clock())
+        which = (f'a pool for vehicle ids % {pool_hosts} == {pool_index}' if pool
+                 else f'ids {self.ids[0]}..{self.ids[-1]}')
         self.get_logger().info(
-            f'{len(self.ids)} CAV nodes (ids {self.ids[0]}..{self.ids[-1]}, {sc.name}, '
+            f'{len(self.cavs)} CAV nodes ({which}, {sc.name}, '
             f'{"shared" if shared else "per-vehicle"} evaluation, V2V {run.v2v_reliability}, '
             f'radio {radio_text(sc.radio, sc.strategy)}) in '
             f'{time.monotonic() - t0:.1f} s')
+
+    def _slot(self, j: int) -> CavNode:
+        """CAV node j of the pool (``<host>_slot_<j>``)."""
+        return CavNode(f'{self.get_name()}_slot_{j:03d}', evaluator=self.evaluator, slot=j,
+                       grow=self._grow, done=self.done, profile=self.prof, watch=self.watch,
+                       context=self.context, use_global_arguments=False,
+                       enable_rosout=not self.lean, start_parameter_services=not self.lean,
+                       parameter_overrides=self.run.overrides())
+
+    def _grow(self, raw: bytes) -> None:
+        """More of the host's vehicles on the road than slots: a quarter more slots (at
+        least the vehicles waiting). A new slot's writer is not yet matched by the world,
+        so its first answer may be lost; the world's resend (step_timeout_s) then gets it."""
+        ev = self.evaluator
+        t0 = time.monotonic()
+        new = [self._slot(j) for j in ev.grow(max(ev.short, len(ev.driving) // 4, 1))]
+        for cav in new:
+            self.time_source.attach_clock(cav.get_clock())
+            self.executor.add_node(cav)
+        self.cavs += new
+        self.get_logger().warning(
+            f'the pool grew to {len(ev.driving)} CAV nodes (all taken; '
+            f'{time.monotonic() - t0:.2f} s); size it with the pool parameter')
+        for cav in new:
+            cav._on_frame(raw)
 
     def destroy_node(self) -> None:
         for cav in self.cavs:
             cav.destroy_node()
         self.cavs = []
         super().destroy_node()
+
+
+def pool_params(given: set[str], scenario, shared: bool) -> None:
+    """NodeParameterError where a pool's parameters clash (a pool takes vehicles as they
+    enter an open road; it has no ids of its own)."""
+    bad = sorted(given & {'first_id', 'count', 'vehicle_ids'})
+    if bad:
+        raise NodeParameterError(f'{bad[0]} is invalid with pool: accepted is either a pool '
+                                 '(an open road) or fixed vehicles (first_id/count, '
+                                 'vehicle_ids)')
+    if scenario.road.kind != 'open':
+        raise NodeParameterError(f'pool is invalid on a ring (scenario={scenario.name!r}): '
+                                 'accepted only on an open road, whose vehicles enter and '
+                                 'leave (tf_core.params.road_names)')
+    if not shared:
+        raise NodeParameterError('shared_evaluation=false is invalid with pool: accepted '
+                                 'is true (the pool evaluates its vehicles together)')
 
 
 def _summary(host: VehicleHost) -> None:

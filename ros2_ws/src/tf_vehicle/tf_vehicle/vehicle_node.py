@@ -47,6 +47,7 @@ import socket
 import sys
 import time
 from functools import partial
+from typing import Callable
 
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -98,6 +99,10 @@ class CavNode(Node):
     Args:
         name: node name (default ``cav``).
         evaluator: a SharedEvaluator of the host; None = a SoloEvaluator of its own.
+        slot: a slot of a host's pool (tf_vehicle.cav.PoolEvaluator): the node drives the
+            vehicle the pool gives it in each frame, none while the slot is free, and has
+            no ``vehicle_id`` parameter; None = the node's own vehicle (``vehicle_id``).
+        grow: the host's call when its pool has more vehicles than slots (a slot's).
         done: future completed with the exit status when the node must stop.
         watch: the host's RunWatch; None = the node is a process of its own (the
             ``vehicle`` executable): it declares ``executor``, ``frame_timeout_s`` and
@@ -107,13 +112,17 @@ class CavNode(Node):
 
     def __init__(self, name: str = 'cav', *, evaluator: SharedEvaluator | None = None,
                  done: Future | None = None, profile: Profile | None = None,
-                 watch: RunWatch | None = None, **node_kwargs) -> None:
+                 watch: RunWatch | None = None, slot: int | None = None,
+                 grow: Callable[[bytes], None] | None = None, **node_kwargs) -> None:
         super().__init__(name, **node_kwargs)
         self.done = done if done is not None else Future()
         self.prof = profile
         p = partial(declare, self)
-        self.vehicle_id = p('vehicle_id', None, f'an integer in [0, {UINT32_MAX}]',
-                            'The vehicle id.', check=lambda v: 0 <= v <= UINT32_MAX, kind=int)
+        # a slot of a host's pool (an open road) drives whichever vehicle the pool gives it
+        self.slot, self.grow = slot, grow
+        self.vehicle_id = None if slot is not None else p(
+            'vehicle_id', None, f'an integer in [0, {UINT32_MAX}]', 'The vehicle id.',
+            check=lambda v: 0 <= v <= UINT32_MAX, kind=int)
         run = declare_run(self)
         self.scenario, _, _ = scenario_of(run)
         if watch is None:
@@ -128,7 +137,7 @@ class CavNode(Node):
                        f'{os.getpid()}')
         self._cmd = AccelCommand()
         self._cmd.header.frame_id = FRAME_ID
-        self._cmd.vehicle_id = self.vehicle_id
+        self._cmd.vehicle_id = self.vehicle_id or 0
         self._cmd.sender = self.sender
         self.answered = 0
         self.failure: str | None = None
@@ -146,7 +155,13 @@ class CavNode(Node):
             msg = self.evaluator.decode(raw)
             if self.watch.heard(msg.step):
                 self.watch.node.get_logger().info(f'joined the run at step {msg.step}')
-            answer = self.evaluator.command(msg, self.vehicle_id)
+            vehicle_id = (self.vehicle_id if self.slot is None
+                          else self.evaluator.vehicle(msg, self.slot))
+            if self.grow is not None and self.evaluator.short:
+                self.grow(raw)               # more vehicles than slots: the pool grows
+            if vehicle_id is None:
+                return                       # a free slot of the pool
+            answer = self.evaluator.command(msg, vehicle_id)
         except CavError as err:
             self._fail(str(err))
             return
@@ -156,6 +171,7 @@ class CavNode(Node):
         c = self._cmd
         c.header.stamp = msg.header.stamp
         c.step = msg.step
+        c.vehicle_id = vehicle_id
         c.ax, c.ay = answer.ax, answer.ay
         c.filter_changed, c.unsafe_pairs = answer.changed, answer.unsafe_pairs
         t1 = time.thread_time() if self.prof is not None else 0.0

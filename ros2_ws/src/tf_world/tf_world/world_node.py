@@ -87,7 +87,9 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
         (tf_core.params.lane_drop; the command lines' --lane-drop) [false].
     dump_npz (str): write the trajectories (x, y, vx, vy, fx, fy; arrays (K+1, n) and a
         column per obstacle, row k = state at step k and the accelerations applied from
-        it, as engine.run(record=True)) to this .npz file at the end; '' = none [''].
+        it, as engine.run(record=True)) to this .npz file at the end; on an open road x, y,
+        vx, vy (K+1, N) over the N vehicles that entered, NaN off the road, as
+        tf_core.sim.open_road.RoadRecorder; '' = none [''].
     log_every (int): progress log period in steps; 0 = every K/10 [0].
     executor (str): events | single [events].
     profile (bool): time the barrier wait, command callbacks, integration and publishing;
@@ -112,18 +114,20 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
-from tf_msgs.msg import AccelCommand, BeaconFrame, Metrics, RunEvent, WorldState
+from tf_msgs.msg import AccelCommand, BeaconFrame, EntryExit, Metrics, RunEvent, WorldState
 
 from tf_core.params import ParameterError, Scenario
 from tf_core.radio.channel import Channel, pack
 from tf_core.safety.monitor import SafetyMonitor
 from tf_core.sim import engine, incidents
+from tf_core.sim.open_road import OpenRoad, RoadRecorder
 from tf_core.sim.options import incidents_of
+from tf_core.state import Commands
 
 from tf_common import cdr, qos, topics
 from tf_common.arrays import f64, u8, u32
 from tf_common.node_params import NodeParameterError, accepted_after, declare, \
-    declare_run, radio_text, scenario_of
+    declare_run, given_overrides, radio_text, scenario_of
 from tf_common.profile import Profile
 from tf_common.run_end import Liveliness, signal_name
 from tf_common.run_watch import declare_gone_after
@@ -177,6 +181,11 @@ class WorldNode(Node):
             'required_state_readers', ['metrics'], "node names, e.g. [metrics, recorder] "
             "([''] = none)", 'WorldState readers to wait for before step 0, by node name.',
             kind=tuple)
+        self.required_hosts = p(
+            'required_hosts', [''], "node names, e.g. [vehicle_host_0, vehicle_host_1] "
+            "([''] = none)", 'Open roads: the vehicle hosts to wait for before step 0 (the '
+            'road starts empty: no vehicle answers to show that they are there).',
+            kind=tuple)
         gone_after_s = declare_gone_after(self)
         self.dump_npz = p('dump_npz', '', 'a writable file path, or empty for none')
         log_every = p('log_every', 0, 'an integer >= 0 (0 = every K/10 steps)',
@@ -191,20 +200,30 @@ class WorldNode(Node):
         self.lane_drop = p('lane_drop', False, 'true or false', "The authors' lane-drop "
                            'block: a stationary 0.25 L x 3 m obstacle against the right edge.')
         scenario, self.steps, self.window = scenario_of(run, steps, window)
-        self.scenario = with_incidents(scenario, n, self.incidents, self.lane_drop)
-        try:
-            self.state = engine.init(self.scenario, n, seed)
-        except ParameterError as err:
-            raise NodeParameterError(f'vehicles={n} is invalid: '
-                                     + accepted_after(err)) from None
+        self.open = scenario.road.kind == 'open'
+        self.road_run: OpenRoad | None = None    # an open road's stepper
+        if self.open:
+            self.scenario = open_road_scenario(scenario, self, self.incidents, self.lane_drop)
+            self.road_run = OpenRoad(self.scenario, seed, self.steps)
+            self.state, n = self.road_run.state, 0
+        else:
+            self.scenario = with_incidents(scenario, n, self.incidents, self.lane_drop)
+            try:
+                self.state = engine.init(self.scenario, n, seed)
+            except ParameterError as err:
+                raise NodeParameterError(f'vehicles={n} is invalid: '
+                                         + accepted_after(err)) from None
         self.family, self.seed, self.n = run.family, seed, n
         self.log_every = log_every or max(1, self.steps // 10)
         sc = self.scenario
         self.time_step = sc.measurement.time_step
         self.time_step_ns = round(self.time_step * 1e9)
         self.road = sc.road
-        self.monitor = SafetyMonitor(self.road.length, self.road.width)
-        self.monitor.observe(self.state)
+        if self.road_run is not None:
+            self.monitor = self.road_run.monitor
+        else:
+            self.monitor = SafetyMonitor(self.road.length, self.road.width)
+            self.monitor.observe(self.state)
         # the radio's channel (None: a perfect radio, the frame is everyone's view)
         self.channel = (None if sc.radio.perfect(sc.strategy)
                         else Channel(sc.radio, sc.strategy, self.road, self.state.n, seed))
@@ -226,7 +245,12 @@ class WorldNode(Node):
         self.t_start = time.monotonic()
         self.t_step1: float | None = None
         # the observers of the batch engine's step loop (tf_core.sim.engine.run)
-        self.recorder = engine.Recorder(self.state, self.steps) if self.dump_npz else None
+        if not self.dump_npz:
+            self.recorder = None
+        elif self.open:
+            self.recorder = RoadRecorder()
+        else:
+            self.recorder = engine.Recorder(self.state, self.steps)
         self.observers = [self.monitor] + ([self.recorder] if self.recorder else [])
 
         self.pub_frame = self.create_publisher(BeaconFrame, topics.BEACONS,
@@ -234,6 +258,8 @@ class WorldNode(Node):
         self.pub_event = self.create_publisher(RunEvent, topics.RUN_EVENTS, qos.RUN_EVENTS)
         self.pub_state = self.create_publisher(WorldState, topics.WORLD_STATE,
                                                qos.WORLD_STATE_WRITER)
+        self.pub_entry_exit = (self.create_publisher(EntryExit, topics.ENTRY_EXIT,
+                                                     qos.ENTRY_EXIT) if self.open else None)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK_WRITER)
         # raw=True: commands are read from their bytes (tf_common.cdr, ~1 us instead of
         # ~18 us each), or by rclpy's deserialize_message when the decoder's self-check fails.
@@ -258,20 +284,24 @@ class WorldNode(Node):
         readers = ', '.join(self.required_readers) or 'none'
         on_road = ['; incidents ' + ' '.join(self.incidents)] if self.incidents else []
         on_road += ['; the lane-drop block'] if self.lane_drop else []
+        who = (f'the vehicle hosts [{", ".join(self.required_hosts) or "none"}] (an open '
+               f'road, {len(self.road_run.bounds)} boundaries)' if self.open
+               else f'{n} vehicles')
         self.get_logger().info(
             f'{sc.name} ({run.family}, safety={run.safety}): n={n} seed={seed} '
             f'K={self.steps} window={self.window}; V2V {run.v2v_reliability}, radio '
             f'{self.radio_text}{"".join(on_road)}; waiting for '
-            f'the WorldState readers [{readers}] and {n} vehicles')
+            f'the WorldState readers [{readers}] and {who}')
+        if self.open and not self.required_hosts:
+            self.get_logger().warning('an open road without required_hosts: vehicles that '
+                                      'enter before their host is up fall back (brake)')
 
     # --- messages ------------------------------------------------------------------------
     def _frame_template(self) -> BeaconFrame:
         m = BeaconFrame()
         m.header.frame_id = FRAME_ID
         m.road_length, m.road_width = float(self.road.length), float(self.road.width)
-        s = self.state
-        m.vehicle_id = u32(s.vehicle_id)
-        m.length, m.width, m.desired_speed = f64(s.length), f64(s.width), f64(s.desired_speed)
+        _vehicles(m, self.state)
         return m
 
     def _state_template(self) -> WorldState:
@@ -280,9 +310,7 @@ class WorldNode(Node):
         m.time_step = float(self.time_step)
         m.road_length, m.road_width = float(self.road.length), float(self.road.width)
         m.scenario, m.seed = self.scenario.name, int(self.seed)
-        s = self.state
-        m.vehicle_id = u32(s.vehicle_id)
-        m.length, m.width, m.desired_speed = f64(s.length), f64(s.width), f64(s.desired_speed)
+        _vehicles(m, self.state)
         m.family, m.safety = self.family, self.scenario.strategy.safety
         m.steps, m.window = int(self.steps), int(self.window)
         m.detector_x = float(self.scenario.detector_x)
@@ -293,6 +321,8 @@ class WorldNode(Node):
         m, s = self._frame, self.state
         m.header.stamp = stamp(self.k, self.time_step_ns)
         m.step = self.k
+        if self.open:
+            _vehicles(m, s)
         m.x, m.y, m.vx, m.vy = f64(s.x), f64(s.y), f64(s.vx), f64(s.vy)
         if self.channel is not None and self.beacons_sent != self.k:
             self._transmit(m)
@@ -328,6 +358,8 @@ class WorldNode(Node):
         m, s, c = self._world, self.state, self.lock.counters
         m.header.stamp = t
         m.step = self.k
+        if self.open:
+            _vehicles(m, s)
         m.x, m.y, m.vx, m.vy = f64(s.x), f64(s.y), f64(s.vx), f64(s.vy)
         m.ax, m.ay, m.status = f64(ax), f64(ay), u8(status)
         m.crashes, m.road_exits = self.monitor.crashes, self.monitor.road_exits
@@ -413,7 +445,8 @@ class WorldNode(Node):
             if self.phase == 'failed':
                 return
         if self.phase == 'readers':
-            missing = self._missing_readers()
+            readers, hosts = self._missing_readers(), self._missing_hosts()
+            missing = readers + hosts
             if not missing:
                 self.phase = 'startup'
                 self.get_logger().info('WorldState readers present: '
@@ -422,7 +455,9 @@ class WorldNode(Node):
                 self._publish_state(none, none, world_status(self.n, self.state.n))
                 self.lock.begin(0)
             elif now - self.t_start > self.lock.policy.startup_timeout_s:
-                self._fail(f'startup: no WorldState reader {", ".join(missing)} after '
+                what = ([f'WorldState reader {", ".join(readers)}'] if readers else []) + (
+                    [f'vehicle host {", ".join(hosts)}'] if hosts else [])
+                self._fail(f'startup: no {" and no ".join(what)} after '
                            f'{self.lock.policy.startup_timeout_s:g} s (is it running, with the '
                            'same ROS_DOMAIN_ID?)')
             return
@@ -431,8 +466,12 @@ class WorldNode(Node):
             return
         if self.phase not in ('startup', 'running'):
             return
-        if self.phase == 'running' and self.lock.complete:   # every awaited one dropped
-            self._integrate()
+        if self.frame0_sent and self.lock.complete:
+            # no vehicle awaited: every one dropped, or an open road with none on it
+            until = now + TICK_S
+            while (self.lock.complete and self.phase in ('startup', 'running')
+                   and time.monotonic() < until):
+                self._integrate()
             return
         action = self.lock.poll()
         if action is Action.WAIT:
@@ -475,6 +514,16 @@ class WorldNode(Node):
         if not missing and self.pub_state.get_subscription_count() < len(self.required_readers):
             return list(self.required_readers)
         return missing
+
+    def _missing_hosts(self) -> list[str]:
+        """The required vehicle hosts (node names, or /ns/name) not yet in the graph."""
+        if not self.required_hosts:
+            return []
+        present: set[str] = set()
+        for name, ns in self.get_node_names_and_namespaces():
+            present.add(name)
+            present.add(f'{ns.rstrip("/")}/{name}')
+        return [h for h in self.required_hosts if h not in present]
 
     def _check_graph(self) -> None:
         """Fail on two command writers of nodes with one name cav_<id> (the same vehicle id
@@ -538,12 +587,16 @@ class WorldNode(Node):
                 f'step {self.k}: vehicle ids {_ids(lk.dropped_now)} fell back '
                 f'{lk.policy.drop_after} steps in a row: dropped from the barrier (fallback '
                 f'every step until they answer; {int(lk.dropped.sum())} dropped now)')
-        cmd = engine.applied(*(np.concatenate([a, np.zeros(s.n - n)]) for a in (ax, ay)))
-        if self.stops:
-            cmd = incidents.override(cmd, s, stopped, sc)
-        new = engine.step(s, cmd, sc)
-        engine.observe(self.observers, self.k + 1, s, cmd, new)
-        self.state = new
+        if self.road_run is not None:
+            fx, fy, status = self._step_open_road(ax, ay, fell)
+        else:
+            cmd = engine.applied(*(np.concatenate([a, np.zeros(s.n - n)]) for a in (ax, ay)))
+            if self.stops:
+                cmd = incidents.override(cmd, s, stopped, sc)
+            new = engine.step(s, cmd, sc)
+            engine.observe(self.observers, self.k + 1, s, cmd, new)
+            self.state = new
+            fx, fy, status = cmd.fx, cmd.fy, world_status(n, s.n, fell, stopped)
         self.k += 1
         t1 = time.perf_counter()
         if self.k == 1:
@@ -551,7 +604,7 @@ class WorldNode(Node):
             self.phase = 'running'
             self.get_logger().info(f'all {self.n} vehicles answered step 0 '
                                    f'({self.t_step1 - self.t_start:.1f} s after start)')
-        self._publish_state(cmd.fx, cmd.fy, world_status(n, s.n, fell, stopped))
+        self._publish_state(fx, fy, status)
         if self.k >= self.steps:
             self._finish()
             return
@@ -563,6 +616,48 @@ class WorldNode(Node):
             self.prof.add('publish', self.frame_sent_at - t1)
         if self.k % self.log_every == 0:
             self.get_logger().info(f'step {self.k}/{self.steps} ({self._rate():.1f} steps/s)')
+
+    def _step_open_road(self, ax: np.ndarray, ay: np.ndarray, fell: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One step of the open road (tf_core.sim.open_road.OpenRoad, the batch engine's
+        loop) with the commands of the vehicles on it; the barrier then waits for those on
+        the road after it, and the step's entries and exits are announced. Returns the
+        WorldState's ax, ay and status of the vehicles after the step (0 and live for
+        those that entered)."""
+        s, lk = self.state, self.lock
+        got = ~fell
+        cmd = Commands(fx=ax, fy=ay, changed=lk.changed & got,
+                       unsafe_pairs=np.where(got, lk.unsafe, 0))
+        change = self.road_run.step(cmd if s.n else None)
+        new = self.state = self.road_run.state
+        self.n = new.n
+        if self.recorder is not None:
+            rr = self.road_run
+            self.recorder.on_road_step(rr.k, new, rr.ring, rr.bounds, rr.ledger)
+        lk.change_vehicles(new.vehicle_id)
+        if change.left.size or change.entered.size:
+            self._publish_entry_exit(change.entered, change.left)
+        before = np.searchsorted(s.vehicle_id, new.vehicle_id)
+        stayed = np.isin(new.vehicle_id, s.vehicle_id)
+        fx, fy = np.zeros(new.n), np.zeros(new.n)
+        fx[stayed], fy[stayed] = ax[before[stayed]], ay[before[stayed]]
+        fell_new = np.zeros(new.n, dtype=bool)
+        fell_new[stayed] = fell[before[stayed]]
+        return fx, fy, world_status(new.n, new.n, fell_new)
+
+    def _publish_entry_exit(self, entered: np.ndarray, left: np.ndarray) -> None:
+        m, s, ledger = EntryExit(), self.state, self.road_run.ledger
+        m.header.frame_id = FRAME_ID
+        m.header.stamp = stamp(self.k + 1, self.time_step_ns)
+        m.step = self.k + 1
+        rows = np.searchsorted(s.vehicle_id, entered)
+        names = [b.name for b in self.road_run.bounds]
+        m.entered_id = u32(entered)
+        m.entered_at = [names[ledger.origin[v]] for v in entered.tolist()]
+        for name in ('x', 'y', 'vx', 'length', 'width', 'desired_speed'):
+            setattr(m, name, f64(getattr(s, name)[rows]))
+        m.left_id = u32(left)
+        self.pub_entry_exit.publish(m)
 
     def _rate(self) -> float:
         if self.t_step1 is None or self.k <= 1:
@@ -592,12 +687,26 @@ class WorldNode(Node):
             f'wrong step {c.rejected_wrong_step}, duplicate {c.rejected_duplicate}, '
             f'non-finite {c.rejected_non_finite}, unknown vehicle '
             f'{c.rejected_unknown_vehicle})')
+        if self.road_run is not None:
+            self._log_open_road()
         if self.prof is not None:
             self.get_logger().info('profile ' + self.prof.as_json(node='world', n=self.n,
                                                                  steps=self.steps))
         if not self.pub_event.wait_for_all_acked(Duration(seconds=END_ACK_S)):
             self.get_logger().warning('not every RunEvent reader acknowledged the end')
         resolve(self.done, EXIT_OK)
+
+    def _log_open_road(self) -> None:
+        """The open road's result, as ``python -m tf_core.run`` prints it for the same
+        options: its counts, then ``flow_veh_h=<value>`` (the last line)."""
+        r = self.road_run.result()
+        self.get_logger().info(
+            f'{r.scenario} seed={r.seed} K={r.steps}: arrived {sum(r.arrived)}, entered '
+            f'{sum(r.entered)}, left {r.left}, on the road {r.present}, queued '
+            f'{sum(r.queued)}; crashes {r.crashes}, road exits {r.road_exits}, unsafe pairs '
+            f'{r.unsafe_pairs}, filter changed {100 * r.filter_changed_share:.1f} % of '
+            f'commands; {r.vehicle_steps} vehicle-steps')
+        self.get_logger().info(f'flow_veh_h={r.flow_veh_h}')
 
     def _stop(self, signum: int) -> None:
         """SIGINT/SIGTERM: tell everyone the run is stopped, then exit 128 + signum."""
@@ -624,9 +733,35 @@ class WorldNode(Node):
     def _write_npz(self) -> None:
         path = self.dump_npz
         tmp = f'{path}.tmp{os.getpid()}.npz'
-        np.savez(tmp, vehicle_id=self.state.vehicle_id, **self.recorder.arrays)
+        if self.open:
+            arrays = self.recorder.arrays()
+            ids = np.arange(arrays['x'].shape[1])
+        else:
+            arrays, ids = self.recorder.arrays, self.state.vehicle_id
+        np.savez(tmp, vehicle_id=ids, **arrays)
         os.replace(tmp, path)
         self.get_logger().info(f'trajectories written to {path}')
+
+
+def open_road_scenario(scenario: Scenario, node: Node, texts: list[str],
+                       lane_drop: bool) -> Scenario:
+    """The scenario of an open road (its vehicles come from its demand); NodeParameterError
+    for what only a ring has."""
+    given = given_overrides(node)
+    for name, bad in (('vehicles', 'vehicles' in given), ('incidents', bool(texts)),
+                      ('lane_drop', lane_drop)):
+        if bad:
+            raise NodeParameterError(
+                f'{name} is invalid on an open road (scenario={scenario.name!r}): accepted '
+                'only on a ring; an open road\'s vehicles come from its demand '
+                '(docs/roads.md)')
+    return scenario
+
+
+def _vehicles(m: BeaconFrame | WorldState, s) -> None:
+    """The vehicles' ids and sizes of the message (the state's)."""
+    m.vehicle_id = u32(s.vehicle_id)
+    m.length, m.width, m.desired_speed = f64(s.length), f64(s.width), f64(s.desired_speed)
 
 
 def with_incidents(scenario: Scenario, n: int, texts: list[str], lane_drop: bool) -> Scenario:

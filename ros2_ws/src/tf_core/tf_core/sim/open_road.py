@@ -71,6 +71,33 @@ class RoadObserver(Protocol):
         ...
 
 
+class RoadRecorder:
+    """Observer: the states of an open road's run as arrays (K + 1, N) over the N vehicles
+    that entered (column = vehicle id), NaN where a vehicle is not on the road; row k is
+    the state after step k (row 0: the empty road).
+
+    ``arrays()``: x, y, vx, vy (m, m/s) as such arrays.
+    """
+
+    NAMES = ('x', 'y', 'vx', 'vy')
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[np.ndarray, ...]] = [(_NONE,) + (np.empty(0),) * 4]
+
+    def on_road_step(self, k: int, state: VehicleState, ring: RingOrder,
+                     bounds: list[Boundary], ledger: Ledger) -> None:
+        self.rows.append((state.vehicle_id.copy(),)
+                         + tuple(getattr(state, name).copy() for name in self.NAMES))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        n = max((int(row[0][-1]) + 1 for row in self.rows if row[0].size), default=0)
+        out = {name: np.full((len(self.rows), n), np.nan) for name in self.NAMES}
+        for k, (ids, *values) in enumerate(self.rows):
+            for name, v in zip(self.NAMES, values):
+                out[name][k, ids] = v
+        return out
+
+
 @dataclass(frozen=True)
 class OpenRunResult:
     """One open-road run: its counts, its safety and the measurement.

@@ -1,0 +1,30 @@
+# The vehicles that entered and left an open road in one step (docs/roads.md), published by
+# the world on the reliable /trafficfluid/world/entry_exit for every step with an entry or
+# an exit (none on a ring). The entered arrays have one entry per entered vehicle, in order
+# of vehicle_id; their place is where the vehicle entered, at the end of step `step`.
+
+# stamp: simulation time of the step; frame_id: "ring".
+std_msgs/Header header
+# Simulation step index (count of steps since step 0): the state after this step is the
+# first with the entered vehicles and the first without those that left.
+uint64 step
+
+# Vehicle identifier (unitless) of each entered vehicle, ascending.
+uint32[] entered_id
+# The boundary it entered at (text): "upstream" or the on-ramp's name ("ramp1", ...).
+string[] entered_at
+# Longitudinal position of the vehicle centre (m), on the road's x axis.
+float64[] x
+# Lateral position of the vehicle centre (m), 0 = right edge of the road.
+float64[] y
+# Longitudinal speed at entry (m/s).
+float64[] vx
+# Vehicle length (m): its class.
+float64[] length
+# Vehicle width (m).
+float64[] width
+# Desired (free-flow) speed of the vehicle (m/s).
+float64[] desired_speed
+
+# Vehicle identifier (unitless) of each vehicle that left at the road's end, ascending.
+uint32[] left_id
