@@ -7,6 +7,7 @@
 #
 #   scripts/launch_ring.sh --vehicles 150 --scenario nominal_nudging --steps 600 --seed 1
 #   scripts/launch_ring.sh --vehicles 100 --family authors2019+passing --incident 300:0
+#   scripts/launch_ring.sh --scenario motorway_onramp --steps 2500 --upstream 0:5000,300:0
 #   scripts/launch_ring.sh --help
 #
 # Nodes are started with `ros2 run <pkg> <exe>` when `ros2` is on PATH, else the installed
@@ -47,12 +48,22 @@ hold_risk() {  # tf_core.params.HOLD_RISK, the risk that sets the default hold H
     || echo "tf_core.params.HOLD_RISK's"
 }
 
+roads() {  # the open-road presets, as tf_core.params.road_names() lists them
+  local py=python3
+  [ -x "$ROOT/.venv/bin/python" ] && py="$ROOT/.venv/bin/python"
+  PYTHONPATH="$ROOT/ros2_ws/src/tf_core${PYTHONPATH:+:$PYTHONPATH}" "$py" -c \
+    'from tf_core.params import road_names; print(" ".join(road_names()))' 2>/dev/null
+}
+
 usage() {
   cat <<EOF
 usage: scripts/launch_ring.sh [options]
 
 One distributed run of the TrafficFluid ring (world + metrics + N CAV nodes in P vehicle
 host processes). Prints the FD point; the last line is exactly flow_veh_h=<value>.
+An open road (--scenario one of: $(roads | sed 's/ /, /g'); docs/roads.md): the world and P
+vehicle hosts whose pools of CAV nodes take the vehicles as they enter; the last line is
+what python -m tf_core.run prints for the same options.
 
   --vehicles N          number of vehicles n [150]
   --scenario NAME       preset scenario [nominal_nudging]
@@ -98,6 +109,11 @@ host processes). Prints the FD point; the last line is exactly flow_veh_h=<value
   --executor E          events | single, executor of every node [events]
   --no-shared-evaluation  each CAV computes itself even inside a host
   --profile             world and hosts log where the time goes (profile {json} lines)
+  Open roads (the options of python -m tf_core.run):
+  --upstream Q|T:Q,...  the upstream demand, veh/h [the preset's]
+  --ramp Q|T:Q,...      an on-ramp's demand, veh/h, one per on-ramp in order [the preset's]
+  --pool N              CAV nodes each host makes at the start [the demand's peak over the
+                        road at 25 m/s, split over the hosts]; a pool grows when all taken
   --extra-vehicle ID    also start one single-CAV 'vehicle' process for ID (repeatable;
                         e.g. to check duplicate or unknown vehicle ids)
   --world-param P:=V    extra world parameter, e.g. step_timeout_s:=1.0 (repeatable)
@@ -126,6 +142,7 @@ DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" SAFETY=filter Q
 RECORD="" STORAGE=mcap MARKERS=1 MARKERS_RATE=5
 V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
 EXTRA_VEHICLES=() WORLD_PARAMS=() STATE_READERS=(metrics) RADIO=() INCIDENTS=() LANE_DROP=false
+UPSTREAM="" RAMPS=() POOL="" GIVEN=()
 while [ $# -gt 0 ]; do
   opt=$1
   case "$opt" in
@@ -142,7 +159,7 @@ while [ $# -gt 0 ]; do
     --result|--log-dir|--dump-npz|--safety|--v2v-reliability|--executor|--extra-vehicle|\
     --world-param|--startup-timeout|--record|--storage|--markers-rate|--state-reader|\
     --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold|\
-    --incident) ;;
+    --incident|--upstream|--ramp|--pool) ;;
     *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
   val=""
@@ -152,6 +169,7 @@ while [ $# -gt 0 ]; do
     *) die_usage "unknown argument '$opt'" ;;
   esac
   shift
+  GIVEN+=("$opt")
   case "$opt" in
     --vehicles) VEHICLES=$val ;;
     --scenario) SCENARIO=$val ;;
@@ -174,6 +192,9 @@ while [ $# -gt 0 ]; do
     --storage) STORAGE=$val ;;
     --markers-rate) MARKERS_RATE=$val ;;
     --state-reader) STATE_READERS+=("$val") ;;
+    --upstream) UPSTREAM=$val ;;
+    --ramp) RAMPS+=("\"$val\"") ;;
+    --pool) POOL=$val ;;
     # the radio: node parameters v2v_*, checked by the nodes (one-line error, exit 2)
     --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold)
       [ -n "$val" ] || die_usage "$opt needs a value"
@@ -187,6 +208,26 @@ while [ $# -gt 0 ]; do
     *) die_usage "unknown option '$opt'" ;;
   esac
 done
+OPEN=0
+case " $(roads) " in *" $SCENARIO "*) OPEN=1 ;; esac
+if [ "$OPEN" = 1 ]; then
+  for opt in "${GIVEN[@]}"; do
+    case "$opt" in --vehicles|--record|--incident|--extra-vehicle|--window|--state-reader)
+      die_usage "$opt is invalid on an open road (--scenario=$SCENARIO): accepted only on a" \
+        "ring; an open road's vehicles come from its demand (--upstream, --ramp)" ;;
+    esac
+  done
+  [[ " ${GIVEN[*]} " == *" --family "* ]] || FAMILY=$(PYTHONPATH="$ROOT/ros2_ws/src/tf_core" \
+    "$ROOT/.venv/bin/python" -c "from tf_core.params import road_family as f; print(f('$SCENARIO'))")
+  [ -z "$POOL" ] || need_uint --pool "$POOL" "an integer >= 1" 1
+  [ "$LANE_DROP" = false ] || die_usage "--lane-drop is invalid on an open road: accepted" \
+    "only on a ring (motorway_lanedrop is the open road's lane drop)"
+  MARKERS=0 STATE_READERS=()
+  VEHICLES=$PROCESSES     # the hosts' count check below
+elif [ -n "$UPSTREAM" ] || [ ${#RAMPS[@]} -gt 0 ] || [ -n "$POOL" ]; then
+  die_usage "--upstream, --ramp and --pool are invalid on a ring: accepted only on an open" \
+    "road (--scenario one of: $(roads))"
+fi
 need_uint --vehicles "$VEHICLES" "an integer >= 1" 1
 need_uint --steps "$STEPS" "an integer >= 0 (0 = the scenario's)"
 need_uint --window "$WINDOW" "an integer >= 0 (0 = the scenario's)"
@@ -422,14 +463,38 @@ if [ "$MARKERS" = 1 ]; then
   start_node optional markers tf_metrics markers_node --ros-args \
     -p "rate_hz:=$MARKERS_RATE" -p style:=cube_lists || fail "cannot start markers"
 fi
-start_node metrics metrics tf_metrics metrics --ros-args -p "result:=$RESULT" \
-  -p "executor:=$EXECUTOR" || fail "cannot start metrics"
+[ "$OPEN" = 1 ] || start_node metrics metrics tf_metrics metrics --ros-args \
+  -p "result:=$RESULT" -p "executor:=$EXECUTOR" || fail "cannot start metrics"
 
 READERS=$(IFS=,; echo "${STATE_READERS[*]}")
-WORLD_ARGS=(-p "vehicles:=$VEHICLES" -p "seed:=$SEED" -p "steps:=$STEPS"
-            -p "window:=$WINDOW" -p "required_state_readers:=[$READERS]"
+WORLD_ARGS=(-p "seed:=$SEED" -p "steps:=$STEPS"
+            -p "window:=$WINDOW" -p "required_state_readers:=[${READERS:-\"\"}]"
             -p "startup_timeout_s:=$STARTUP_TIMEOUT" -p "profile:=$PROFILE"
             -p "lane_drop:=$LANE_DROP")
+if [ "$OPEN" = 1 ]; then
+  HOSTS=$(for ((h = 0; h < PROCESSES; h++)); do printf 'vehicle_host_%d,' "$h"; done)
+  WORLD_ARGS+=(-p "required_hosts:=[${HOSTS%,}]")
+  [ -n "$UPSTREAM" ] && WORLD_ARGS+=(-p "upstream:=$UPSTREAM")
+  [ ${#RAMPS[@]} -gt 0 ] && WORLD_ARGS+=(-p "ramps:=[$(IFS=,; echo "${RAMPS[*]}")]")
+  if [ -z "$POOL" ]; then
+    POOL=$(python - "$SCENARIO" "$FAMILY" "$PROCESSES" "$UPSTREAM" "${RAMPS[@]}" <<'EOF'
+import math, sys
+from tf_core.params import load_scenario
+from tf_core.sim.options import demand_profile
+name, family, hosts, upstream = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+ramps = [r.strip('"') for r in sys.argv[5:]]
+s = load_scenario(name, family)
+profiles = [demand_profile(upstream) if upstream else s.demand.upstream] + (
+    [demand_profile(r) for r in ramps] if ramps else list(s.demand.ramps))
+peak = sum(max((q for _, q in p), default=0.0) for p in profiles)   # veh/h
+print(max(1, math.ceil(peak / 3600.0 * s.road.length / 25.0 / hosts)))
+EOF
+) || fail "cannot size the pools (a bad --upstream or --ramp?)"
+  fi
+  log "open road: $PROCESSES host(s), a pool of $POOL CAV nodes each"
+else
+  WORLD_ARGS+=(-p "vehicles:=$VEHICLES")
+fi
 [ ${#INCIDENTS[@]} -gt 0 ] && WORLD_ARGS+=(-p "incidents:=[$(IFS=,; echo "${INCIDENTS[*]}")]")
 [ -n "$DUMP_NPZ" ] && WORLD_ARGS+=(-p "dump_npz:=$DUMP_NPZ")
 for wp in "${WORLD_PARAMS[@]}"; do WORLD_ARGS+=(-p "$wp"); done
@@ -439,8 +504,13 @@ start_node world world tf_world world --ros-args "${COMMON[@]}" "${WORLD_ARGS[@]
 first=0
 for ((h = 0; h < PROCESSES; h++)); do
   count=$(( (VEHICLES * (h + 1)) / PROCESSES - first ))
+  if [ "$OPEN" = 1 ]; then   # a pool of CAV nodes taking the ids h, h + P, h + 2P, ...
+    WHICH=(-p "pool:=$POOL" -p "pool_hosts:=$PROCESSES" -p "pool_index:=$h")
+  else
+    WHICH=(-p "first_id:=$first" -p "count:=$count")
+  fi
   start_node vehicle "vehicles_$h" tf_vehicle vehicle_host --ros-args \
-    -r "__node:=vehicle_host_$h" -p "first_id:=$first" -p "count:=$count" \
+    -r "__node:=vehicle_host_$h" "${WHICH[@]}" \
     -p "shared_evaluation:=$SHARED" -p "profile:=$PROFILE" -p use_sim_time:=true \
     -p "frame_timeout_s:=$FRAME_TIMEOUT" "${COMMON[@]}" \
     || fail "cannot start vehicle host $h"
@@ -512,6 +582,14 @@ for i in "${!NODE_PIDS[@]}"; do
   fi
 done
 
+if [ "$OPEN" = 1 ]; then   # the world's last lines: the batch run's result
+  LAST=$(grep -o 'flow_veh_h=.*' "$LOG_DIR/world.log" | tail -n 1)
+  [ -n "$LAST" ] || fail "no result in $LOG_DIR/world.log"
+  grep -o "\[world\]: $SCENARIO seed=.*" "$LOG_DIR/world.log" | tail -n 1 \
+    | sed "s/^\[world\]: /[$PROG] /" >&2
+  echo "$LAST"
+  exit 0
+fi
 [ -s "$RESULT" ] || fail "no result in $RESULT"
 python - "$RESULT" <<'EOF' || fail "cannot read $RESULT"
 import csv, sys

@@ -25,18 +25,7 @@ from .params import SAFETY_MODES, ParameterError, family_names, load_scenario, r
     road_names, scenario_names
 from .radio.options import radio_of, radio_options
 from .sim.engine import run
-from .sim.options import incident_options, incidents_of
-
-
-def demand_profile(text: str) -> list[list[float]]:
-    """The [t, q] points of ``Q`` (a constant, veh/h) or ``T:Q,T:Q,...`` (t in s)."""
-    try:
-        if ':' not in text:
-            return [[0.0, float(text)]]
-        return [[float(a), float(b)] for a, b in (p.split(':') for p in text.split(','))]
-    except ValueError:
-        raise ParameterError(f'demand={text!r} is invalid: accepted forms are Q or '
-                             'T:Q,T:Q,... (s, veh/h)') from None
+from .sim.options import demand_of, incident_options, incidents_of
 
 
 def _progress(quiet: bool):
@@ -126,11 +115,7 @@ def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
         k = args.steps or base.measurement.steps
         if args.steps < 0:
             raise ParameterError(f'steps={args.steps} is invalid: accepted range is >= 0')
-        demand = {}
-        if args.upstream is not None:
-            demand['upstream'] = demand_profile(args.upstream)
-        if args.ramp:
-            demand['ramps'] = [demand_profile(text) for text in args.ramp]
+        demand = demand_of(args.upstream, args.ramp)
         scenario = load_scenario(args.scenario, family, strategy={'safety': args.safety},
                                  measurement={'steps': k, 'window': min(k, base.measurement
                                                                         .window)},

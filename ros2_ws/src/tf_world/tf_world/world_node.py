@@ -121,7 +121,7 @@ from tf_core.radio.channel import Channel, pack
 from tf_core.safety.monitor import SafetyMonitor
 from tf_core.sim import engine, incidents
 from tf_core.sim.open_road import OpenRoad, RoadRecorder
-from tf_core.sim.options import incidents_of
+from tf_core.sim.options import demand_of, incidents_of
 from tf_core.state import Commands
 
 from tf_common import cdr, qos, topics
@@ -197,13 +197,19 @@ class WorldNode(Node):
                            "([''] = none)", 'Vehicles that break down: from step STEP on, '
                            'vehicles ID... take the backup command (brake to a stop, stay).',
                            kind=tuple)
+        upstream = p('upstream', '', "Q or T:Q,T:Q,... (s, veh/h), or '' for the preset's",
+                     "Open roads: the upstream demand (python -m tf_core.run's --upstream).")
+        ramps = p('ramps', [''], "Q or T:Q,... each, one per on-ramp ([''] = the preset's)",
+                  "Open roads: the on-ramps' demands (python -m tf_core.run's --ramp).",
+                  kind=tuple)
         self.lane_drop = p('lane_drop', False, 'true or false', "The authors' lane-drop "
                            'block: a stationary 0.25 L x 3 m obstacle against the right edge.')
         scenario, self.steps, self.window = scenario_of(run, steps, window)
         self.open = scenario.road.kind == 'open'
         self.road_run: OpenRoad | None = None    # an open road's stepper
         if self.open:
-            self.scenario = open_road_scenario(scenario, self, self.incidents, self.lane_drop)
+            self.scenario = open_road_scenario(scenario, self, self.incidents, self.lane_drop,
+                                               upstream, ramps)
             self.road_run = OpenRoad(self.scenario, seed, self.steps)
             self.state, n = self.road_run.state, 0
         else:
@@ -743,10 +749,10 @@ class WorldNode(Node):
         self.get_logger().info(f'trajectories written to {path}')
 
 
-def open_road_scenario(scenario: Scenario, node: Node, texts: list[str],
-                       lane_drop: bool) -> Scenario:
-    """The scenario of an open road (its vehicles come from its demand); NodeParameterError
-    for what only a ring has."""
+def open_road_scenario(scenario: Scenario, node: Node, texts: list[str], lane_drop: bool,
+                       upstream: str, ramps: list[str]) -> Scenario:
+    """The scenario of an open road with the demand of ``upstream`` and ``ramps`` (the
+    preset's where empty); NodeParameterError for a bad demand or what only a ring has."""
     given = given_overrides(node)
     for name, bad in (('vehicles', 'vehicles' in given), ('incidents', bool(texts)),
                       ('lane_drop', lane_drop)):
@@ -755,7 +761,12 @@ def open_road_scenario(scenario: Scenario, node: Node, texts: list[str],
                 f'{name} is invalid on an open road (scenario={scenario.name!r}): accepted '
                 'only on a ring; an open road\'s vehicles come from its demand '
                 '(docs/roads.md)')
-    return scenario
+    try:
+        return scenario.replace(demand=demand_of(upstream, ramps))
+    except ParameterError as err:
+        name = 'ramps' if ramps and 'ramp' in str(err) else 'upstream'
+        raise NodeParameterError(f'{name}={(ramps if name == "ramps" else upstream)!r} is '
+                                 'invalid: ' + accepted_after(err)) from None
 
 
 def _vehicles(m: BeaconFrame | WorldState, s) -> None:

@@ -1,13 +1,14 @@
 """The command-line options of incidents and obstacles, shared by one batch run
-(``tf_core.run``) and the sweep (``tf_core.studies.experiment``); the launch script takes
-the same ones."""
+(``tf_core.run``) and the sweep (``tf_core.studies.experiment``), and of an open road's
+demand (``tf_core.run``; the world node's ``upstream`` and ``ramps``); the launch script
+takes the same ones."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-from ..params import Road, lane_drop, parse_incident
+from ..params import ParameterError, Road, lane_drop, parse_incident
 
 
 def incident_options(ap: argparse.ArgumentParser) -> None:
@@ -26,3 +27,25 @@ def incidents_of(args: argparse.Namespace, road: Road) -> dict[str, Any]:
     ``Scenario.replace`` (ParameterError for bad values)."""
     return {'incidents': tuple(parse_incident(text) for text in args.incident),
             'obstacles': (lane_drop(road),) if args.lane_drop else ()}
+
+
+def demand_profile(text: str) -> list[list[float]]:
+    """The [t, q] points of ``Q`` (a constant, veh/h) or ``T:Q,T:Q,...`` (t in s)."""
+    try:
+        if ':' not in text:
+            return [[0.0, float(text)]]
+        return [[float(a), float(b)] for a, b in (p.split(':') for p in text.split(','))]
+    except ValueError:
+        raise ParameterError(f'demand={text!r} is invalid: accepted forms are Q or '
+                             'T:Q,T:Q,... (s, veh/h)') from None
+
+
+def demand_of(upstream: str | None, ramps: list[str]) -> dict[str, Any]:
+    """The ``demand`` group overrides of ``--upstream`` and ``--ramp`` (None / []: the
+    preset's), for ``Scenario.replace`` (ParameterError for bad values)."""
+    demand: dict[str, Any] = {}
+    if upstream:
+        demand['upstream'] = demand_profile(upstream)
+    if ramps:
+        demand['ramps'] = [demand_profile(text) for text in ramps]
+    return demand
