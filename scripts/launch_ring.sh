@@ -282,6 +282,27 @@ else
   }
 fi
 
+# --- an open road's demand, checked, and the pools' size ------------------------------
+if [ "$OPEN" = 1 ]; then
+  SIZE=$(python - "$SCENARIO" "$FAMILY" "$PROCESSES" "$UPSTREAM" "${RAMPS[@]}" <<'EOF'
+import math, sys
+from tf_core.params import ParameterError, load_scenario
+from tf_core.sim.options import demand_of
+name, family, hosts, upstream = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+ramps = [r.strip('"') for r in sys.argv[5:]]
+try:
+    s = load_scenario(name, family)
+    s = s.replace(demand=demand_of(upstream, ramps))
+except ParameterError as err:
+    sys.exit(f'launch_ring: {err}')
+profiles = (s.demand.upstream, *s.demand.ramps)
+peak = sum(max((q for _, q in p), default=0.0) for p in profiles)   # veh/h
+print(max(1, math.ceil(peak / 3600.0 * s.road.length / 25.0 / hosts)))
+EOF
+) || { echo "(see scripts/launch_ring.sh --help)" >&2; exit 2; }
+  POOL=${POOL:-$SIZE}
+fi
+
 # --- process bookkeeping ---------------------------------------------------------------
 NODE_PIDS=() NODE_NAMES=() NODE_ROLES=() SHOW_PIDS=()
 declare -A NODE_RC=() LOST_VEHICLES=()
@@ -476,21 +497,6 @@ if [ "$OPEN" = 1 ]; then
   WORLD_ARGS+=(-p "required_hosts:=[${HOSTS%,}]")
   [ -n "$UPSTREAM" ] && WORLD_ARGS+=(-p "upstream:=$UPSTREAM")
   [ ${#RAMPS[@]} -gt 0 ] && WORLD_ARGS+=(-p "ramps:=[$(IFS=,; echo "${RAMPS[*]}")]")
-  if [ -z "$POOL" ]; then
-    POOL=$(python - "$SCENARIO" "$FAMILY" "$PROCESSES" "$UPSTREAM" "${RAMPS[@]}" <<'EOF'
-import math, sys
-from tf_core.params import load_scenario
-from tf_core.sim.options import demand_profile
-name, family, hosts, upstream = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
-ramps = [r.strip('"') for r in sys.argv[5:]]
-s = load_scenario(name, family)
-profiles = [demand_profile(upstream) if upstream else s.demand.upstream] + (
-    [demand_profile(r) for r in ramps] if ramps else list(s.demand.ramps))
-peak = sum(max((q for _, q in p), default=0.0) for p in profiles)   # veh/h
-print(max(1, math.ceil(peak / 3600.0 * s.road.length / 25.0 / hosts)))
-EOF
-) || fail "cannot size the pools (a bad --upstream or --ramp?)"
-  fi
   log "open road: $PROCESSES host(s), a pool of $POOL CAV nodes each"
 else
   WORLD_ARGS+=(-p "vehicles:=$VEHICLES")

@@ -1,0 +1,68 @@
+"""scripts/launch_ring.sh on an open road, end to end: the world and pool hosts in real
+processes. Vehicles enter and leave while the world steps in lock step with those on the
+road; the run equals the batch run bit for bit (every vehicle, every step, from the empty
+road back to the empty road), a pool too small for the demand grows, and bad options fail
+with one clear line (exit 2)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tf_core.params import load_scenario
+from tf_core.sim import open_road
+from tf_core.sim.options import demand_of
+
+pytestmark = pytest.mark.e2e
+
+# ~60 vehicles in 40 s, on motorway_onramp's 4 km; all of them have left after 190 s
+DEMAND = ['--upstream', '0:4500,40:4500,41:0', '--ramp', '0:900,40:900,41:0']
+STEPS, SEED = 950, 4
+
+
+def batch(steps=STEPS, seed=SEED):
+    s = load_scenario('motorway_onramp', 'authors2019+passing').replace(
+        demand=demand_of(DEMAND[1], [DEMAND[3]]))
+    rec = open_road.RoadRecorder()
+    return open_road.run(s, seed, steps=steps, observers=(rec,)), rec.arrays()
+
+
+def test_an_open_road_run_equals_the_batch_run_and_a_small_pool_grows(launch, tmp_path):
+    npz = tmp_path / 'road.npz'
+    options = ['--scenario', 'motorway_onramp', '--steps', str(STEPS), '--seed', str(SEED),
+               *DEMAND]
+    proc = launch(*options, '--processes', '2', '--pool', '5', '--dump-npz', str(npz),
+                  timeout=180)
+    assert proc.returncode == 0, proc.stdout
+    r, ref = batch()
+    assert r.present == 0 and r.left == sum(r.entered) > 40     # empty, full, empty again
+    got = np.load(npz)
+    for k in ref:
+        assert got[k].shape == ref[k].shape == (STEPS + 1, r.left)
+        assert np.array_equal(got[k], ref[k], equal_nan=True), k
+    cli = subprocess.run([sys.executable, '-m', 'tf_core.run', *options, '--quiet'],
+                         capture_output=True, text=True, timeout=120)
+    assert cli.returncode == 0, cli.stderr
+    assert proc.stdout.rstrip('\n').splitlines()[-1] == cli.stdout.strip() == (
+        f'flow_veh_h={r.flow_veh_h}')
+    world = launch.log('world')
+    assert 'fallback 0,' in world and 'dropped 0,' in world
+    hosts = launch.log('vehicles_0') + launch.log('vehicles_1')
+    assert 'the pool grew to' in hosts                  # 5 slots for ~30 vehicles each
+    sent = sum(int(line.split(' commands sent')[0].rsplit(' ', 1)[-1])
+               for line in hosts.splitlines() if ' commands sent' in line)
+    assert sent >= r.vehicle_steps                      # every vehicle-step answered
+
+
+@pytest.mark.parametrize('extra, message', [
+    (['--vehicles', '10'], '--vehicles is invalid on an open road'),
+    (['--upstream', '0:x'], "demand='0:x' is invalid: accepted forms are Q or T:Q"),
+    (['--pool', '0'], '--pool=0 is invalid: accepted range is an integer >= 1'),
+], ids=['vehicles', 'demand', 'pool'])
+def test_bad_open_road_options_fail_with_one_line(launch, extra, message):
+    proc = launch('--scenario', 'motorway_onramp', '--steps', '10', *extra, timeout=90)
+    assert proc.returncode in (1, 2), proc.stdout
+    assert message in proc.stdout
