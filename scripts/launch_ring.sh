@@ -459,7 +459,9 @@ fail() {  # a node failed: report, stop everything, exit 1
 FRAME_TIMEOUT=$((STARTUP_TIMEOUT + 60))
 COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety:=$SAFETY"
         -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR" "${RADIO[@]}")
-log "n=$VEHICLES $SCENARIO ($FAMILY, safety=$SAFETY) K=$STEPS seed=$SEED over" \
+WHAT="n=$VEHICLES"
+[ "$OPEN" = 1 ] && WHAT="open road"
+log "$WHAT $SCENARIO ($FAMILY, safety=$SAFETY) K=$STEPS seed=$SEED over" \
     "$PROCESSES vehicle process(es), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOG_DIR"
 [ ${#RADIO[@]} -gt 0 ] && log "V2V radio: ${RADIO[*]}"
 [ ${#INCIDENTS[@]} -gt 0 ] && log "incidents: ${INCIDENTS[*]}"

@@ -23,7 +23,9 @@ SCRIPT = ROOT / 'scripts/launch_ring.sh'
 # options of the launch script that are no run setting a launch file needs: its own
 # logging and process handling, recording, hand-started extras (ros2 launch has its own)
 SCRIPT_ONLY = {'raw-strategy', 'domain-id', 'log-dir', 'dump-npz', 'record', 'state-reader',
-               'storage', 'profile', 'extra-vehicle', 'world-param', 'quiet', 'help'}
+               'storage', 'profile', 'extra-vehicle', 'world-param', 'quiet', 'help',
+               # open roads: the script's, not the ring's launch file
+               'upstream', 'ramp', 'pool'}
 # launch script option -> launch argument, where the name differs
 RENAMED = {'incident': 'incidents', 'startup-timeout': 'startup_timeout',
            'no-markers': 'markers', 'no-shared-evaluation': 'shared_evaluation'}

@@ -10,6 +10,14 @@ calls the engine's compiled strategy, :mod:`tf_core.model.kernel`, for itself fr
 snapshot), the same step and observers (SafetyMonitor, Recorder), so a distributed run
 reproduces the batch trajectories bit for bit.
 
+An open road (``scenario`` one of tf_core.params.road_names, docs/ros2_runtime.md "Open
+roads"): the world steps :class:`tf_core.sim.open_road.OpenRoad`, the batch engine's loop,
+with the commands of the vehicles on the road; the barrier waits for those only
+(``LockStep.change_vehicles``), the entries and exits of each step go out on the reliable
+/trafficfluid/world/entry_exit (EntryExit), the frames and WorldState carry the vehicles
+on the road, and the end logs the batch run's result line (last: ``flow_veh_h=``). Before
+step 0 it waits for the vehicle hosts named in ``required_hosts``.
+
 The V2V radio: with the default, perfect radio the frame of step k is the one snapshot every
 vehicle acts on. With an imperfect one (``v2v_*`` parameters: loss, latency or a range below
 Delta) the world runs the radio's channel (:class:`tf_core.radio.channel.Channel`, seeded by the
@@ -73,6 +81,10 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
         drop_after: the policy above [2.0, 3, brake, 60.0, 1.0, 3].
     required_state_readers (str[]): node names (or /ns/name) of the WorldState readers
         to wait for before step 0; [''] = none [[metrics]].
+    required_hosts (str[]): open roads: node names (or /ns/name) of the vehicle hosts to
+        wait for before step 0 [['']: none].
+    upstream (str), ramps (str[]): open roads: the demands, Q or T:Q,... (s, veh/h), as
+        python -m tf_core.run's --upstream and --ramp ['' and ['']: the preset's].
     gone_after_s (float): a metrics node (a required reader named metrics) without
         liveliness this long fails the run [4.0].
     v2v_reliability (str): best_effort | reliable, QoS of beacons and commands
@@ -472,10 +484,13 @@ class WorldNode(Node):
             return
         if self.phase not in ('startup', 'running'):
             return
-        if self.frame0_sent and self.lock.complete:
-            # no vehicle awaited: every one dropped, or an open road with none on it
+        if self.phase == 'running' and self.lock.complete:   # every awaited one dropped
+            self._integrate()
+            return
+        if self.frame0_sent and self.lock.n == 0:
+            # an open road with no vehicle on it: nobody to wait for (for up to a tick)
             until = now + TICK_S
-            while (self.lock.complete and self.phase in ('startup', 'running')
+            while (self.lock.n == 0 and self.phase in ('startup', 'running')
                    and time.monotonic() < until):
                 self._integrate()
             return
