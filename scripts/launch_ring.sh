@@ -217,8 +217,10 @@ if [ "$OPEN" = 1 ]; then
         "ring; an open road's vehicles come from its demand (--upstream, --ramp)" ;;
     esac
   done
+  # the road's own family unless --family is given (python -m tf_core.run's default)
   [[ " ${GIVEN[*]} " == *" --family "* ]] || FAMILY=$(PYTHONPATH="$ROOT/ros2_ws/src/tf_core" \
-    "$ROOT/.venv/bin/python" -c "from tf_core.params import road_family as f; print(f('$SCENARIO'))")
+    "$ROOT/.venv/bin/python" -c \
+    "from tf_core.params import road_family as f; print(f('$SCENARIO'))")
   [ -z "$POOL" ] || need_uint --pool "$POOL" "an integer >= 1" 1
   [ "$LANE_DROP" = false ] || die_usage "--lane-drop is invalid on an open road: accepted" \
     "only on a ring (motorway_lanedrop is the open road's lane drop)"
