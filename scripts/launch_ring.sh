@@ -212,7 +212,7 @@ OPEN=0
 case " $(roads) " in *" $SCENARIO "*) OPEN=1 ;; esac
 if [ "$OPEN" = 1 ]; then
   for opt in "${GIVEN[@]}"; do
-    case "$opt" in --vehicles|--record|--incident|--extra-vehicle|--window|--state-reader)
+    case "$opt" in --vehicles|--incident|--extra-vehicle|--window|--state-reader)
       die_usage "$opt is invalid on an open road (--scenario=$SCENARIO): accepted only on a" \
         "ring; an open road's vehicles come from its demand (--upstream, --ramp)" ;;
     esac
@@ -475,7 +475,11 @@ if [ -n "$RECORD" ]; then
   # it subscribes to WorldState (and so lets the world start) only once it has matched
   # every command writer and the metrics (and markers) writer: no command is missing; it
   # ends by itself after the world's end-of-run event, with everything sent before it
-  WAIT_FOR="\"/trafficfluid/vehicles/commands=$VEHICLES\",\"/trafficfluid/metrics=1\""
+  if [ "$OPEN" = 1 ]; then   # the pools' CAV nodes (no metrics node on an open road)
+    WAIT_FOR="\"/trafficfluid/vehicles/commands=$((POOL * PROCESSES))\""
+  else
+    WAIT_FOR="\"/trafficfluid/vehicles/commands=$VEHICLES\",\"/trafficfluid/metrics=1\""
+  fi
   [ "$MARKERS" = 1 ] && WAIT_FOR="$WAIT_FOR,\"/trafficfluid/markers=1\""
   start_node metrics recorder tf_metrics recorder --ros-args -p "bag_path:=$RECORD" \
     -p "storage:=$STORAGE" -p "wait_for_publishers:=[$WAIT_FOR]" \
@@ -514,8 +518,8 @@ start_node world world tf_world world --ros-args "${COMMON[@]}" "${WORLD_ARGS[@]
 first=0
 for ((h = 0; h < PROCESSES; h++)); do
   count=$(( (VEHICLES * (h + 1)) / PROCESSES - first ))
-  if [ "$OPEN" = 1 ]; then   # a pool of CAV nodes taking the ids h, h + P, h + 2P, ...
-    WHICH=(-p "pool:=$POOL" -p "pool_hosts:=$PROCESSES" -p "pool_index:=$h")
+  if [ "$OPEN" = 1 ]; then   # pool h: the vehicles the world gives vehicle_host_h
+    WHICH=(-p "pool:=$POOL" -p "pool_index:=$h")
   else
     WHICH=(-p "first_id:=$first" -p "count:=$count")
   fi

@@ -15,6 +15,9 @@ import pytest
 from tf_core.params import load_scenario
 from tf_core.sim import open_road
 from tf_core.sim.options import demand_of
+from tf_metrics import bag_io
+
+from .test_record_replay import read_with_mcap
 
 pytestmark = pytest.mark.e2e
 
@@ -55,6 +58,33 @@ def test_an_open_road_run_equals_the_batch_run_and_a_small_pool_grows(launch, tm
     sent = sum(int(line.split(' commands sent')[0].rsplit(' ', 1)[-1])
                for line in hosts.splitlines() if ' commands sent' in line)
     assert sent >= r.vehicle_steps                      # every vehicle-step answered
+
+
+def test_a_recorded_open_road_has_every_command_entry_and_exit(launch, tmp_path):
+    """The bag of an open-road run, read by a second, independent reader (mcap): one
+    command for each vehicle on the road at each step, every entry and exit, and the
+    trajectories of the bag (what the pictures read) are the batch run's."""
+    bag = tmp_path / 'bags' / 'road'
+    proc = launch('--scenario', 'motorway_onramp', '--steps', str(STEPS), '--seed',
+                  str(SEED), *DEMAND, '--record', str(bag), timeout=240)
+    assert proc.returncode == 0, proc.stdout
+    assert 'resends 0,' in launch.log('world')
+    r, ref = batch()
+    on = ~np.isnan(ref['x'])
+    got = read_with_mcap(bag)
+    commands = sorted((m.step, m.vehicle_id) for m in got[bag_io.COMMANDS])
+    wanted = sorted((k, v) for k, v in zip(*np.nonzero(on[:-1])))
+    assert len(commands) == len(wanted) == r.vehicle_steps and commands == wanted
+    changes = got[bag_io.ENTRY_EXIT]
+    entered = sorted(v for m in changes for v in m.entered_id)
+    assert entered == list(range(sum(r.entered)))
+    assert sorted(v for m in changes for v in m.left_id) == list(range(r.left))
+    assert all(len(m.entered_at) == len(m.entered_id) for m in changes)
+    assert sorted(m.step for m in got[bag_io.WORLD_STATE]) == list(range(STEPS + 1))
+    record = bag_io.load_trajectory(bag)
+    assert record.vehicle_id.tolist() == list(range(r.left))
+    for k in ('x', 'y', 'vx', 'vy'):
+        assert np.array_equal(getattr(record, k), ref[k], equal_nan=True), k
 
 
 @pytest.mark.parametrize('extra, message', [

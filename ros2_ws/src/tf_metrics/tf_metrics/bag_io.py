@@ -31,13 +31,14 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from tf_common import topics
-from tf_common.status import world_status
+from tf_common.status import STATUS_REMOVED, world_status
 from tf_core.sim.record import RunRecord
 
 # The run's topics and types, re-exported for the bag tools.
 BEACONS, COMMANDS, WORLD_STATE, METRICS = (topics.BEACONS, topics.COMMANDS,
                                            topics.WORLD_STATE, topics.METRICS)
 MARKERS, CLOCK, RUN_EVENTS = topics.MARKERS, topics.CLOCK, topics.RUN_EVENTS
+ENTRY_EXIT = topics.ENTRY_EXIT
 TOPIC_TYPES, RUN_TOPICS = topics.TOPIC_TYPES, topics.RUN_TOPICS
 TF_MSGS = ('AccelCommand', 'BeaconFrame', 'EntryExit', 'Metrics', 'RunEvent', 'WorldState')
 STORAGES = ('mcap', 'sqlite3')
@@ -585,13 +586,13 @@ def load_trajectory(path: str | os.PathLike, start: int | None = None,
                     stop: int | None = None, every: int = 1) -> RunRecord:
     """The WorldStates of a bag as the run's record (steps start..stop, every k-th).
 
-    The vehicle set must not change during the run (the world keeps removed vehicles in
-    WorldState with STATUS_REMOVED); a frame with another set raises BagError.
+    On a ring the vehicle set never changes (the world keeps removed vehicles in
+    WorldState with STATUS_REMOVED). On an open road it does: the record's vehicles are
+    every vehicle of the frames read, in order of id, and a vehicle's entries are NaN
+    (status STATUS_REMOVED) in the rows where it is not on the road.
     """
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in
-                                         ('x', 'y', 'vx', 'vy', 'ax', 'ay', 'status')}
-    steps: list[int] = []
-    first: WorldFrame | None = None
+    names = ('x', 'y', 'vx', 'vy', 'ax', 'ay', 'status')
+    frames: list[WorldFrame] = []
     with BagReader(path) as bag:
         for fr in bag.world_frames():
             if start is not None and fr.step < start:
@@ -600,26 +601,28 @@ def load_trajectory(path: str | os.PathLike, start: int | None = None,
                 continue
             if (fr.step - (start or 0)) % max(1, every):
                 continue
-            if first is None:
-                first = fr
-            elif not np.array_equal(fr.vehicle_id, first.vehicle_id):
-                raise BagError(f'step {fr.step}: the vehicle set changed')
-            steps.append(fr.step)
-            for k in rows:
-                rows[k].append(getattr(fr, k))
-    if first is None:
+            frames.append(fr)
+    if not frames:
         raise BagError(f'{path}: no WorldState in the requested steps')
-    order = np.argsort(np.asarray(steps), kind='stable')
-    stacked = {k: np.stack(v)[order] for k, v in rows.items()}
+    frames.sort(key=lambda fr: fr.step)
+    first = frames[0]
+    ids = np.unique(np.concatenate([np.asarray(fr.vehicle_id, dtype=np.int64)
+                                    for fr in frames]))
+    m, n = len(frames), ids.size
+    stacked = {k: np.full((m, n), np.nan) for k in names[:-1]}
+    stacked['status'] = np.full((m, n), STATUS_REMOVED, dtype=np.uint8)
+    sizes = {k: np.full(n, np.nan) for k in ('length', 'width', 'desired_speed')}
+    for row, fr in enumerate(frames):
+        cols = np.searchsorted(ids, np.asarray(fr.vehicle_id, dtype=np.int64))
+        for k in names:
+            stacked[k][row, cols] = getattr(fr, k)
+        for k, a in sizes.items():
+            a[cols] = getattr(fr, k)
     return RunRecord(scenario=first.scenario, seed=first.seed, time_step=first.time_step,
                      road_length=first.road_length, road_width=first.road_width,
                      detector_x=detector_x_of(path, first.road_length, first.scenario),
-                     steps=np.asarray(steps, dtype=np.int64)[order],
-                     vehicle_id=np.asarray(first.vehicle_id, dtype=np.int64),
-                     length=np.array(first.length, dtype=float),
-                     width=np.array(first.width, dtype=float),
-                     desired_speed=np.array(first.desired_speed, dtype=float),
-                     origin=f'bag {path}', **stacked)
+                     steps=np.asarray([fr.step for fr in frames], dtype=np.int64),
+                     vehicle_id=ids, origin=f'bag {path}', **sizes, **stacked)
 
 
 def detector_x_of(path: str | os.PathLike, road_length: float, scenario: str) -> float:

@@ -407,14 +407,15 @@ class SharedEvaluator(_Decoding):
 
 class PoolEvaluator(SharedEvaluator):
     """The accelerations of the vehicles a pool of CAV nodes drives on an open road, where
-    vehicles enter and leave: the host takes the vehicles of its share (``vehicle_id %
-    hosts == index``) as they appear in the frames, each into a free slot (a CAV node of
-    the pool), and frees the slot when the vehicle has left. One vectorised evaluation per
-    frame, as :class:`SharedEvaluator` (perfect radio: an open road has no other).
+    vehicles enter and leave: the host takes the vehicles the world gives its pool (the
+    frame's ``pool`` entry equal to ``index``) as they appear in the frames, each into a
+    free slot (a CAV node of the pool), and frees the slot when the vehicle has left. One
+    vectorised evaluation per frame, as :class:`SharedEvaluator` (perfect radio: an open
+    road has no other).
 
     Args:
         scenario: the scenario (an open road).
-        share: (hosts, index): this host's share of the vehicles.
+        index: this host's pool (its place in the world's ``required_hosts``).
         slots: the pool's size at the start.
         decode, warn: as :class:`SharedEvaluator`'s.
 
@@ -422,11 +423,11 @@ class PoolEvaluator(SharedEvaluator):
     (the host grows its pool by at least that many and calls :meth:`grow`).
     """
 
-    def __init__(self, scenario: Scenario, share: tuple[int, int], slots: int,
+    def __init__(self, scenario: Scenario, index: int, slots: int,
                  decode: Callable[[bytes], Any] | None = None,
                  warn: Warn | None = None) -> None:
         super().__init__(scenario, [], decode, warn)
-        self.hosts, self.index = share
+        self.index = index
         self.driving: list[int | None] = [None] * slots     # slot -> vehicle id
         self.slot_of: dict[int, int] = {}                  # vehicle id -> slot
         self.waiting: list[int] = []                        # vehicles without a slot
@@ -436,11 +437,30 @@ class PoolEvaluator(SharedEvaluator):
     def short(self) -> int:
         return len(self.waiting)
 
+    def warm_up(self) -> None:
+        """Evaluate one vehicle alone on the road, so that the compiled kernel is loaded
+        before the first vehicle enters. The road starts empty, so no startup handshake
+        does it, and the first evaluation (~0.5 s here) would fall under the step
+        timeout."""
+        s = self.scenario
+        length, width = s.placement.classes[0]
+        one = {'x': 0.25 * s.road.length, 'y': 0.5 * s.road.width, 'vx': 25.0, 'vy': 0.0,
+               'length': length, 'width': width, 'desired_speed': 30.0}
+        self.evaluate(VehicleState(vehicle_id=np.zeros(1, dtype=np.int64),
+                                   **{k: np.array([v]) for k, v in one.items()}),
+                      np.zeros(1, dtype=np.int64))
+
     def vehicle(self, msg: Any, slot: int) -> int | None:
         """The vehicle slot ``slot`` drives in frame ``msg`` (None: the slot is free)."""
         key = (msg.step, msg.x.tobytes())
         if key != self._key:
-            self._bind(frame_state(msg).vehicle_id)
+            ids = frame_state(msg).vehicle_id
+            pool = np.frombuffer(msg.pool, dtype=np.uint8)
+            if pool.shape != ids.shape:
+                raise CavError(f'the BeaconFrame of step {msg.step} gives no pool to its '
+                               'vehicles (a ring\'s frame, or a malformed one): a pool '
+                               'drives the vehicles of an open road')
+            self._bind(ids[pool == self.index])
             if self.ids.size:
                 self._evaluate(msg)
             else:
@@ -458,8 +478,7 @@ class PoolEvaluator(SharedEvaluator):
         self.waiting = self.waiting[slots:]
         return list(range(first, first + slots))
 
-    def _bind(self, frame_ids: np.ndarray) -> None:
-        mine = frame_ids[frame_ids % self.hosts == self.index]
+    def _bind(self, mine: np.ndarray) -> None:
         present = set(mine.tolist())
         for v in [v for v in self.slot_of if v not in present]:
             self.driving[self.slot_of.pop(v)] = None

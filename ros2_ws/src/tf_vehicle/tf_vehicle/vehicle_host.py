@@ -24,11 +24,12 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     first_id (int), count (int): the vehicles first_id .. first_id + count - 1 [0, 0].
     vehicle_ids (int[]): an explicit list instead of first_id/count [[]].
     pool (int): an open road instead (docs/roads.md): this many CAV nodes
-        ``<host>_slot_<j>`` made at the start, each taking a vehicle of the host's share
-        when it enters and free again when it has left; when all are taken the pool grows
-        by a quarter (the new nodes' first answers wait for the world's resend) [0: none].
-    pool_hosts (int), pool_index (int): the host's share of an open road's vehicles: the
-        ids with id % pool_hosts == pool_index [1, 0].
+        ``<host>_slot_<j>`` made at the start, each taking a vehicle the world gives the
+        host's pool when it enters and free again when it has left; when all are taken
+        the pool grows by a quarter (the new nodes answer the current frame at once) [0:
+        none].
+    pool_index (int): the host's pool: its place in the world's ``required_hosts``; the
+        world gives each entering vehicle a pool (the frame's ``pool``) [0].
     scenario, family, safety, v2v_reliability, v2v_range, v2v_loss, v2v_latency,
         v2v_loss_model, v2v_burst, v2v_hold: as the world's.
     frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0].
@@ -55,7 +56,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rclpy.time_source import TimeSource
+from tf_msgs.msg import BeaconFrame
 
+from tf_common import qos, topics
 from tf_common.node_params import UINT32_MAX, NodeParameterError, declare, declare_run, \
     given_overrides, radio_text, scenario_of
 from tf_common.profile import Profile
@@ -106,11 +109,9 @@ class VehicleHost(Node):
         pool = p('pool', 0, 'an integer >= 0 (0: the vehicles first_id/count or vehicle_ids)',
                  'Open roads: CAV nodes made at the start, each taking a vehicle as it '
                  'enters (the pool grows when they are all taken).', check=lambda v: v >= 0)
-        pool_hosts = p('pool_hosts', 1, 'an integer >= 1', 'Open roads: the pool hosts '
-                       'sharing the vehicles (this one takes ids with id % pool_hosts == '
-                       'pool_index).', check=lambda v: v >= 1)
-        pool_index = p('pool_index', 0, f'an integer in [0, pool_hosts - 1 = {pool_hosts - 1}]',
-                       check=lambda v: 0 <= v < pool_hosts)
+        pool_index = p('pool_index', 0, 'an integer in [0, 255]', 'Open roads: the pool '
+                       "(this host's place in the world's required_hosts) whose vehicles "
+                       'it drives.', check=lambda v: 0 <= v <= 255)
         run = declare_run(self)
         self.watch = vehicle_watch(self, self.done)
         shared = p('shared_evaluation', True, 'true or false')
@@ -126,8 +127,7 @@ class VehicleHost(Node):
         if pool:
             pool_params(given_overrides(self), sc, shared)
             self.ids = []
-            self.evaluator = PoolEvaluator(sc, (pool_hosts, pool_index), pool, decode_frame,
-                                           warn)
+            self.evaluator = PoolEvaluator(sc, pool_index, pool, decode_frame, warn)
             self.cavs = [self._slot(j) for j in range(pool)]
         else:
             self.ids = host_ids(first, count, listed, 'count' in given_overrides(self))
@@ -145,7 +145,14 @@ class VehicleHost(Node):
         self.time_source = TimeSource(node=self)
         for cav in self.cavs:
             self.time_source.attach_clock(cav.get_clock())
-        which = (f'a pool for vehicle ids % {pool_hosts} == {pool_index}' if pool
+        if pool:
+            # ready: the kernel loaded, then a BeaconFrame reader of the host's own, which
+            # the world waits for (required_hosts) before step 0
+            self.evaluator.warm_up()
+            self.ready = self.create_subscription(
+                BeaconFrame, topics.BEACONS, lambda _raw: None,
+                qos.beacon_reader(run.v2v_reliability), raw=True)
+        which = (f'pool {pool_index}' if pool
                  else f'ids {self.ids[0]}..{self.ids[-1]}')
         self.get_logger().info(
             f'{len(self.cavs)} CAV nodes ({which}, {sc.name}, '

@@ -249,6 +249,8 @@ class WorldNode(Node):
         self.beacons_sent = -1       # the last step whose beacons went on the air
         # the n vehicles; the obstacles after them have no node: never waited for
         self.lock = LockStep(self.state.vehicle_id[:n], Policy(**policy))
+        # open roads: the pools that drive the vehicles (one per required host, in order)
+        self.pools = Pools(len(self.required_hosts)) if self.open else None
         self.stops = incidents.any_stopped(sc)
         self.k = 0
         self.phase = 'readers'   # -> startup -> running -> finished | failed | stopped
@@ -341,6 +343,7 @@ class WorldNode(Node):
         m.step = self.k
         if self.open:
             _vehicles(m, s)
+            m.pool = u8(self.pools.of(s.vehicle_id))
         m.x, m.y, m.vx, m.vy = f64(s.x), f64(s.y), f64(s.vx), f64(s.vy)
         if self.channel is not None and self.beacons_sent != self.k:
             self._transmit(m)
@@ -537,13 +540,14 @@ class WorldNode(Node):
         return missing
 
     def _missing_hosts(self) -> list[str]:
-        """The required vehicle hosts (node names, or /ns/name) not yet in the graph."""
+        """The required vehicle hosts (node names, or /ns/name) not yet ready: a pool host
+        reads BeaconFrame itself once its CAV nodes are made and its kernel loaded."""
         if not self.required_hosts:
             return []
         present: set[str] = set()
-        for name, ns in self.get_node_names_and_namespaces():
-            present.add(name)
-            present.add(f'{ns.rstrip("/")}/{name}')
+        for info in self.get_subscriptions_info_by_topic(topics.BEACONS):
+            present.add(info.node_name)
+            present.add(f'{info.node_namespace.rstrip("/")}/{info.node_name}')
         return [h for h in self.required_hosts if h not in present]
 
     def _check_graph(self) -> None:
@@ -649,7 +653,17 @@ class WorldNode(Node):
         got = ~fell
         cmd = Commands(fx=ax, fy=ay, changed=lk.changed & got,
                        unsafe_pairs=np.where(got, lk.unsafe, 0))
+        pools = self.pools
+        for pool, lost in pools.update(s.vehicle_id, got, lk.dropped_now, lk.rejoined_now):
+            if lost:
+                self.get_logger().warning(
+                    f'step {self.k}: pool {pool} ({self.required_hosts[pool]}) is lost: '
+                    'none of its vehicles answered and some were dropped; its vehicles '
+                    'brake to a stop (fallback), entering ones go to the other pools')
+            else:
+                self.get_logger().warning(f'step {self.k}: pool {pool} answers again')
         change = self.road_run.step(cmd if s.n else None)
+        pools.enter(change.entered, change.left)
         new = self.state = self.road_run.state
         self.n = new.n
         if self.recorder is not None:
@@ -762,6 +776,57 @@ class WorldNode(Node):
         np.savez(tmp, vehicle_id=ids, **arrays)
         os.replace(tmp, path)
         self.get_logger().info(f'trajectories written to {path}')
+
+
+class Pools:
+    """Which vehicle host pool drives each vehicle of an open road (the frame's ``pool``).
+
+    Pool i is host i of the world's ``required_hosts`` (P of them). An entering vehicle
+    goes to pool id % P, or, when that pool is lost, to the next live one; it stays there.
+    A pool is lost when some of its vehicles were dropped from the barrier (rule 4 of
+    tf_world/lockstep.py) in a step in which none of its vehicles answered (its host is
+    gone or stalled), and live again when one of its vehicles is re-admitted. With P = 0
+    (no required hosts) every vehicle is pool 0 and no pool is ever lost.
+    """
+
+    def __init__(self, count: int) -> None:
+        self.count = count
+        self.lost: set[int] = set()
+        self.pool: dict[int, int] = {}
+
+    def of(self, ids: np.ndarray) -> np.ndarray:
+        """(n,) uint8: the pools of the vehicles ``ids``."""
+        return np.array([self.pool[v] for v in ids.tolist()], dtype=np.uint8)
+
+    def enter(self, entered: np.ndarray, left: np.ndarray) -> None:
+        """Give the entered vehicles their pools; forget those that left."""
+        for v in left.tolist():
+            self.pool.pop(v, None)
+        for v in entered.tolist():
+            self.pool[v] = self._live(v % self.count if self.count else 0)
+
+    def _live(self, first: int) -> int:
+        for j in range(self.count):
+            if (first + j) % self.count not in self.lost:
+                return (first + j) % self.count
+        return first
+
+    def update(self, ids: np.ndarray, got: np.ndarray, dropped: list[int],
+               rejoined: list[int]) -> list[tuple[int, bool]]:
+        """A step's barrier result (the vehicles ``ids``, who answered, who was dropped
+        and re-admitted): the pools that became lost (True) or live again (False)."""
+        changes = []
+        for v in rejoined:
+            p = self.pool.get(v)
+            if p in self.lost:
+                self.lost.discard(p)
+                changes.append((p, False))
+        answered = {self.pool[v] for v in ids[got].tolist()}
+        for p in sorted({self.pool[v] for v in dropped if v in self.pool}):
+            if p not in answered and p not in self.lost and self.count:
+                self.lost.add(p)
+                changes.append((p, True))
+        return changes
 
 
 def open_road_scenario(scenario: Scenario, node: Node, texts: list[str], lane_drop: bool,
