@@ -224,7 +224,7 @@ if [ "$OPEN" = 1 ]; then
   [ -z "$POOL" ] || need_uint --pool "$POOL" "an integer >= 1" 1
   [ "$LANE_DROP" = false ] || die_usage "--lane-drop is invalid on an open road: accepted" \
     "only on a ring (motorway_lanedrop is the open road's lane drop)"
-  MARKERS=0 STATE_READERS=()
+  STATE_READERS=()
   VEHICLES=$PROCESSES     # the hosts' count check below
 elif [ -n "$UPSTREAM" ] || [ ${#RAMPS[@]} -gt 0 ] || [ -n "$POOL" ]; then
   die_usage "--upstream, --ramp and --pool are invalid on a ring: accepted only on an open" \

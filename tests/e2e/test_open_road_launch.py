@@ -81,6 +81,10 @@ def test_a_recorded_open_road_has_every_command_entry_and_exit(launch, tmp_path)
     assert sorted(v for m in changes for v in m.left_id) == list(range(r.left))
     assert all(len(m.entered_at) == len(m.entered_id) for m in changes)
     assert sorted(m.step for m in got[bag_io.WORLD_STATE]) == list(range(STEPS + 1))
+    assert changes[-1].boundary == ['upstream', 'ramp1'] and list(changes[-1].queued) == [0, 0]
+    # the markers: the road from its preset, its ramp, detectors and queues
+    drawn = {mk.ns for arr in got[bag_io.MARKERS] for mk in arr.markers}
+    assert {'road', 'ramps', 'detector', 'queues', 'vehicle_classes'} <= drawn, drawn
     record = bag_io.load_trajectory(bag)
     assert record.vehicle_id.tolist() == list(range(r.left))
     for k in ('x', 'y', 'vx', 'vy'):

@@ -180,3 +180,26 @@ def test_markers_node_publishes_throttled(frame, monkeypatch):
     assert len(cubes) == frame.n - 2
     (det,) = [m for m in got[-1].markers if m.ns == 'detector']
     assert det.points[0].x == 500.0                  # the moderate_nudging preset: L/2
+
+
+def test_an_open_road_is_drawn_from_its_profile_ramps_detectors_and_queues():
+    from tf_core.params import load_scenario
+    from tf_core.sim.road_measure import detector_positions
+    s = load_scenario('motorway_onramp_widened', 'authors2019+passing')
+    ramp = s.road.on_ramps[0]
+    ms = markers.open_road_markers(s, queued=[3, 0])
+    right, left = (np.array(m['points']) for m in _by(ms, 'road'))
+    assert right[0, 0] == left[0, 0] == 0.0 and right[-1, 0] == left[-1, 0] == s.road.length
+    # the right edge dips by the ramp's merge zone, the left follows the widening
+    assert right[:, 1].min() == -ramp.width
+    assert set(right[right[:, 1] == -ramp.width, 0]) == {ramp.x0, ramp.x1}
+    assert left[:, 1].max() == max(w for _, w in s.road.profile) > s.road.width
+    dets = _by(ms, 'detector')
+    assert [m['points'][0][0] for m in dets] == detector_positions(s).tolist()
+    assert [m['id'] for m in _by(ms, 'ramps')] == [0, 1]
+    assert all(m['points'][-1][0] == ramp.x0 for m in _by(ms, 'ramps'))
+    texts = [m['text'] for m in _by(ms, 'queues') if m['type'] == 'TEXT_VIEW_FACING']
+    assert texts == ['upstream: 3 queued', 'ramp1: 0 queued']
+    bar = [m for m in _by(ms, 'queues') if m['type'] == 'LINE_STRIP'][0]
+    assert bar['points'][0][0] - bar['points'][1][0] == 3.0     # a metre per vehicle
+    assert not _by(markers.open_road_markers(s), 'queues')      # no queues known yet

@@ -17,6 +17,15 @@ OBSTACLE_RGB), ``road`` (LINE_STRIP right edge id 0, left edge id 1), ``detector
 across the road at the detector, id 0), and optionally ``labels`` (TEXT_VIEW_FACING with the
 speed %, id = vehicle_id).
 
+An open road (docs/roads.md; straight layout, x along the road in [0, L]):
+:func:`open_road_markers` draws its edges as its width profile has them (``road``: the
+right edge dips by each on-ramp's merge zone, the left one follows a widening or a lane
+drop), its on-ramps (``ramps``: the ramp's lane joining at its merge zone, drawn over
+RAMP_DRAWN_M, ids 2k and 2k + 1), its
+detectors (``detector``, one line each, id = index) and the boundaries' point queues
+(``queues``: a TEXT at each entry, "upstream: 3 queued", and a bar upstream of it, one
+metre per queued vehicle).
+
 Cost: a MarkerArray of 450 CUBEs takes ~130 ms to build and serialise in rclpy (nested
 messages are slow), so markers_node throttles. ``cube_lists`` is the cheap alternative for
 the straight layout: one CUBE_LIST per vehicle size class (namespace ``vehicle_classes``,
@@ -36,6 +45,7 @@ from tf_core.pictures.colors import DETECTOR_RGB, OBSTACLE_RGB, ROAD_EDGE_RGB, s
 
 FRAME_ID = 'ring'
 LAYOUTS = ('straight', 'circle')
+RAMP_DRAWN_M = 150.0     # how much of an on-ramp's lane the markers draw, m
 
 # visualization_msgs/Marker constants (numbers as in Marker.msg).
 TYPES = {'CUBE': 1, 'LINE_STRIP': 4, 'CUBE_LIST': 6, 'TEXT_VIEW_FACING': 9}
@@ -99,6 +109,44 @@ def road_markers(road_length: float, road_width: float, detector_x: float | None
                           road_length, road_width, layout)
         out.append(_line('detector', 0, np.stack([px, py, np.full(2, 0.05)], axis=-1),
                          DETECTOR_RGB, line_width))
+    return out
+
+
+def open_road_markers(scenario: Any, queued: list[int] | None = None,
+                      line_width: float = 0.3) -> list[dict[str, Any]]:
+    """The markers of an open road ``scenario`` (tf_core.params.Scenario; see the module
+    doc); ``queued``: each boundary's queue (upstream, then the on-ramps), None: none."""
+    from tf_core.road.profile import Profile
+    from tf_core.sim.road_measure import detector_positions
+    road = scenario.road
+    prof = Profile.of(road)
+    xs = np.concatenate([[0.0], prof.x, [road.length]])
+    out = []
+    for mid, edge, end in ((0, prof.right, 0.0), (1, prof.left, road.width)):
+        ys = np.concatenate([[edge[0] if edge.size else end], edge,
+                             [edge[-1] if edge.size else end]])
+        out.append(_line('road', mid, np.stack([xs, ys, np.zeros(xs.size)], axis=-1),
+                         ROAD_EDGE_RGB, line_width))
+    entries = [('upstream', 0.0, 0.5 * road.width)]
+    for k, ramp in enumerate(road.on_ramps):
+        for side, y in ((0, -ramp.width), (1, 0.0)):    # the ramp's lane, drawn joining
+            pts = np.array([[ramp.x0 - RAMP_DRAWN_M, y - RAMP_DRAWN_M / 10, 0.0],
+                            [ramp.x0, y, 0.0]])
+            out.append(_line('ramps', 2 * k + side, pts, ROAD_EDGE_RGB, line_width))
+        entries.append((f'ramp{k + 1}', ramp.x0, -0.5 * ramp.width))
+    for k, x in enumerate(detector_positions(scenario)):
+        right, left = prof.edges_at(np.array([x]))
+        out.append(_line('detector', k, np.array([[x, right[0], 0.05], [x, left[0], 0.05]]),
+                         DETECTOR_RGB, line_width))
+    for k, ((name, x, y), q) in enumerate(zip(entries, queued or [])):
+        out.append({'ns': 'queues', 'id': 2 * k, 'type': 'TEXT_VIEW_FACING', 'action': 'ADD',
+                    'position': (float(x), float(y), 3.0),
+                    'orientation': (0.0, 0.0, 0.0, 1.0), 'scale': (0.0, 0.0, 2.0),
+                    'color': (1.0, 1.0, 1.0, 1.0), 'points': [],
+                    'text': f'{name}: {int(q)} queued'})
+        out.append(_line('queues', 2 * k + 1, np.array([[x, y, 0.1], [x - max(q, 0.01), y,
+                                                                     0.1]]),
+                         OBSTACLE_RGB, 1.0))
     return out
 
 
@@ -177,13 +225,17 @@ def cube_lists(state: Any, height: float = 1.5, max_classes: int = 64) -> list[d
 
 def world_markers(state: Any, detector_x: float | None = None, layout: str = 'straight',
                   height: float = 1.5, labels: bool = False,
-                  style: str = 'cubes') -> list[dict[str, Any]]:
+                  style: str = 'cubes', road: list[dict[str, Any]] | None = None
+                  ) -> list[dict[str, Any]]:
     """Road, detector and vehicle markers of one state (see the module doc).
 
     ``style``: 'cubes' (one CUBE per vehicle) or 'cube_lists' (straight layout only).
+    ``road``: the road's markers (an open road's, :func:`open_road_markers`); None: the
+    ring's, with the detector at ``detector_x``.
     """
-    road = road_markers(float(state.road_length), float(state.road_width), detector_x,
-                        layout)
+    if road is None:
+        road = road_markers(float(state.road_length), float(state.road_width), detector_x,
+                            layout)
     if style == 'cube_lists':
         if layout != 'straight':
             raise ValueError("style='cube_lists' is invalid with layout "

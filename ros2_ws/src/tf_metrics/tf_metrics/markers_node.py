@@ -1,7 +1,10 @@
 """``markers_node``: /trafficfluid/world/state -> /trafficfluid/markers (MarkerArray).
 
 Keeps the latest WorldState and publishes its markers (see :mod:`tf_metrics.markers`) at
-most ``rate_hz`` times per second, only when a new step arrived. Frame: ``ring``. It ends
+most ``rate_hz`` times per second, only when a new step arrived. Frame: ``ring``. On an
+open road (the WorldState's scenario a road preset) it draws the road from the preset
+(edges, on-ramps, detectors; straight layout) and the point queues from the world's
+/trafficfluid/world/entry_exit. It ends
 with the run (tf_common/run_end.py): 0 when the world finished it, 3 when the world was
 stopped, 1 when it failed or the world is gone, 130/143 on its own SIGINT/SIGTERM.
 
@@ -27,7 +30,7 @@ from typing import Any
 
 from rclpy.node import Node
 from rclpy.task import Future
-from tf_msgs.msg import WorldState
+from tf_msgs.msg import EntryExit, WorldState
 from visualization_msgs.msg import MarkerArray
 
 from tf_common import qos, topics
@@ -74,6 +77,10 @@ class MarkersNode(Node):
         self._det_cache: dict[tuple[str, float], float] = {}
         self.sub = self.create_subscription(WorldState, topics.WORLD_STATE, self._on_state,
                                             qos.MARKERS_STATE_READER)
+        self.queued: list[int] | None = None         # an open road's queues, newest
+        self._roads: dict[tuple[str, str], Any] = {}
+        self.sub_queues = self.create_subscription(EntryExit, topics.ENTRY_EXIT,
+                                                   self._on_entry_exit, qos.ENTRY_EXIT)
         self.pub = self.create_publisher(MarkerArray, topics.MARKERS, qos.MARKERS_WRITER)
         self.timer = self.create_timer(1.0 / rate, self._tick)
         self.watch = RunWatch(self, self.done, RunEnd(declare_gone_after(self)))
@@ -81,6 +88,18 @@ class MarkersNode(Node):
     def _on_state(self, msg: WorldState) -> None:
         self.latest = msg
         self.watch.heard(int(msg.step))   # the end's line says after which step
+
+    def _on_entry_exit(self, msg: EntryExit) -> None:
+        self.queued = list(msg.queued)
+
+    def _open_road(self, msg: WorldState) -> Any:
+        """The open-road preset of the WorldState, or None (a ring)."""
+        key = (msg.scenario, msg.family)
+        if key not in self._roads:
+            from tf_core.params import load_scenario, road_names
+            self._roads[key] = (load_scenario(msg.scenario, msg.family or None)
+                                if msg.scenario in road_names() else None)
+        return self._roads[key]
 
     def _detector(self, msg: WorldState) -> float:
         if self.detector_x >= 0:
@@ -94,9 +113,11 @@ class MarkersNode(Node):
         msg = self.latest
         if msg is None or int(msg.step) == self.sent_step:
             return
-        dicts = markers.world_markers(msg, detector_x=self._detector(msg),
-                                      layout=self.layout, height=self.height,
-                                      labels=self.labels, style=self.style)
+        road = self._open_road(msg)
+        dicts = markers.world_markers(
+            msg, detector_x=self._detector(msg), layout='straight' if road else self.layout,
+            height=self.height, labels=self.labels, style=self.style,
+            road=None if road is None else markers.open_road_markers(road, self.queued))
         self.pub.publish(markers.to_marker_array(dicts, stamp=msg.header.stamp,
                                                  frame_id=self.frame_id))
         self.sent_step = int(msg.step)

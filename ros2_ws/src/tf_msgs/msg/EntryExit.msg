@@ -1,6 +1,7 @@
-# The vehicles that entered and left an open road in one step (docs/roads.md), published by
-# the world on the reliable /trafficfluid/world/entry_exit for every step with an entry or
-# an exit (none on a ring). The entered arrays have one entry per entered vehicle, in order
+# The vehicles that entered and left an open road in one step (docs/roads.md), and the
+# boundaries' point queues after it, published by the world on the reliable
+# /trafficfluid/world/entry_exit for every step with an entry, an exit or a queue that
+# changed (none on a ring). The entered arrays have one entry per entered vehicle, in order
 # of vehicle_id; their place is where the vehicle entered, at the end of step `step`.
 
 # stamp: simulation time of the step; frame_id: "ring".
@@ -28,3 +29,8 @@ float64[] desired_speed
 
 # Vehicle identifier (unitless) of each vehicle that left at the road's end, ascending.
 uint32[] left_id
+
+# The boundaries (text): "upstream", then the on-ramps ("ramp1", ...), in that order.
+string[] boundary
+# Vehicles waiting in each boundary's point queue after this step (count, unitless).
+uint32[] queued

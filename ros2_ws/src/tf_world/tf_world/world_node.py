@@ -223,6 +223,7 @@ class WorldNode(Node):
             self.scenario = open_road_scenario(scenario, self, self.incidents, self.lane_drop,
                                                upstream, ramps)
             self.road_run = OpenRoad(self.scenario, seed, self.steps)
+            self.queued = [0] * len(self.road_run.bounds)
             self.state, n = self.road_run.state, 0
         else:
             self.scenario = with_incidents(scenario, n, self.incidents, self.lane_drop)
@@ -670,8 +671,10 @@ class WorldNode(Node):
             rr = self.road_run
             self.recorder.on_road_step(rr.k, new, rr.ring, rr.bounds, rr.ledger)
         lk.change_vehicles(new.vehicle_id)
-        if change.left.size or change.entered.size:
-            self._publish_entry_exit(change.entered, change.left)
+        queued = [b.queued for b in self.road_run.bounds]
+        if change.left.size or change.entered.size or queued != self.queued:
+            self._publish_entry_exit(change.entered, change.left, queued)
+        self.queued = queued
         before = np.searchsorted(s.vehicle_id, new.vehicle_id)
         stayed = np.isin(new.vehicle_id, s.vehicle_id)
         fx, fy = np.zeros(new.n), np.zeros(new.n)
@@ -680,7 +683,8 @@ class WorldNode(Node):
         fell_new[stayed] = fell[before[stayed]]
         return fx, fy, world_status(new.n, new.n, fell_new)
 
-    def _publish_entry_exit(self, entered: np.ndarray, left: np.ndarray) -> None:
+    def _publish_entry_exit(self, entered: np.ndarray, left: np.ndarray,
+                            queued: list[int]) -> None:
         m, s, ledger = EntryExit(), self.state, self.road_run.ledger
         m.header.frame_id = FRAME_ID
         m.header.stamp = stamp(self.k + 1, self.time_step_ns)
@@ -692,6 +696,7 @@ class WorldNode(Node):
         for name in ('x', 'y', 'vx', 'length', 'width', 'desired_speed'):
             setattr(m, name, f64(getattr(s, name)[rows]))
         m.left_id = u32(left)
+        m.boundary, m.queued = names, u32(np.array(queued))
         self.pub_entry_exit.publish(m)
 
     def _rate(self) -> float:

@@ -58,6 +58,12 @@ def _accumulate(x0, x1, det_x, col, count, speed_sum, slowness_sum, cell, dist, 
             c += 1
 
 
+def detector_positions(scenario: Scenario) -> np.ndarray:
+    """(D,) the detectors of an open road, m: x = spacing, 2 spacing, ... < L."""
+    s = scenario.detectors.spacing
+    return s * np.arange(1, math.ceil(scenario.road.length / s))
+
+
 class RoadMeasure:
     """The measurement arrays of an open-road run (see the module doc).
 
@@ -80,7 +86,7 @@ class RoadMeasure:
         t = s.measurement.time_step
         self.time_step = t
         self.road_length = s.road.length
-        self.detector_x = det.spacing * np.arange(1, math.ceil(s.road.length / det.spacing))
+        self.detector_x = detector_positions(s)
         self.interval_steps = max(1, round(det.interval / t))
         self.interval_s = self.interval_steps * t
         n_int = math.ceil(steps / self.interval_steps)
