@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Metrics.msg"
   "msg/RunEvent.msg"
   "msg/EntryExit.msg"
+  "srv/RequestEntry.srv"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -11,6 +11,9 @@ WORLD_STATE = '/trafficfluid/world/state'
 RUN_EVENTS = '/trafficfluid/world/events'
 # world -> anyone, reliable, open roads only: the vehicles that entered and left in a step.
 ENTRY_EXIT = '/trafficfluid/world/entry_exit'
+# a CAV started by hand -> world, a service (tf_msgs/srv/RequestEntry), open roads only:
+# let it into a boundary's queue.
+REQUEST_ENTRY = '/trafficfluid/world/request_entry'
 # metrics node -> anyone: flow, density, speed over the window.
 METRICS = '/trafficfluid/metrics'
 # markers node -> RViz2/Foxglove: the road and the vehicles as a MarkerArray.

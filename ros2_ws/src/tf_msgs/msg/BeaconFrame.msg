@@ -53,5 +53,6 @@ uint8[] delivered
 # Open roads (empty on a ring): the vehicle host pool that drives each vehicle, in the order
 # of vehicle_id (unitless: the index of the host in the world's required_hosts). The world
 # gives each entering vehicle the pool id % P of the P pools, or the next live one when that
-# pool's host is lost (docs/ros2_runtime.md, "Open roads").
+# pool's host is lost (docs/ros2_runtime.md, "Open roads"); 255: a CAV started by hand
+# drives it (EntryExit's driver).
 uint8[] pool

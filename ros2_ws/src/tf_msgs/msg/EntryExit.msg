@@ -26,6 +26,9 @@ float64[] length
 float64[] width
 # Desired (free-flow) speed of the vehicle (m/s).
 float64[] desired_speed
+# Who drives it (text): the sender of a CAV started by hand that asked to enter
+# (tf_msgs/srv/RequestEntry), or "" for a vehicle of the demand (a host's pool drives it).
+string[] driver
 
 # Vehicle identifier (unitless) of each vehicle that left at the road's end, ascending.
 uint32[] left_id

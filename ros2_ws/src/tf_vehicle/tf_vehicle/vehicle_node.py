@@ -49,20 +49,23 @@ import time
 from functools import partial
 from typing import Callable
 
+import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from tf_msgs.msg import AccelCommand, BeaconFrame
 
 from tf_common import qos, topics
-from tf_common.node_params import UINT32_MAX, declare, declare_run, scenario_of
+from tf_common.node_params import UINT32_MAX, NodeParameterError, declare, declare_run, \
+    scenario_of
 from tf_common.profile import Profile
-from tf_common.run_end import RunEnd
+from tf_common.run_end import End, Ending, RunEnd
 from tf_common.run_watch import RunWatch, declare_gone_after
 from tf_common.runtime import EXECUTORS, resolve, run_main
 from tf_common.status import EXIT_FAILURE
 
 from .cav import CavError, SharedEvaluator, SoloEvaluator
+from .entering import Entering
 
 FRAME_ID = 'ring'
 
@@ -70,6 +73,11 @@ FRAME_ID = 'ring'
 def decode_frame(raw: bytes) -> BeaconFrame:
     """A BeaconFrame from its serialized bytes."""
     return deserialize_message(raw, BeaconFrame)
+
+
+def frame_ids(msg: BeaconFrame) -> list[int]:
+    """The vehicle ids of a frame."""
+    return np.frombuffer(msg.vehicle_id, dtype=np.uint32).tolist()
 
 
 def cav_name(vehicle_id: int) -> str:
@@ -84,13 +92,14 @@ def declare_frame_timeout(node: Node) -> float:
                    check=lambda v: v > 0, kind=float)
 
 
-def vehicle_watch(node: Node, done: Future) -> RunWatch:
+def vehicle_watch(node: Node, done: Future,
+                  on_end: Callable[[End], int | None] | None = None) -> RunWatch:
     """The end of the run for a vehicle process (the ``vehicle`` node's own, or the host's
     for all of its CAV nodes, which report every frame with ``heard``): declares
-    ``frame_timeout_s`` and ``gone_after_s``."""
+    ``frame_timeout_s`` and ``gone_after_s``; ``on_end`` as RunWatch's."""
     end = RunEnd(declare_gone_after(node), silence_s=declare_frame_timeout(node),
                  heard_what='BeaconFrame', silence_param='frame_timeout_s')
-    return RunWatch(node, done, end)
+    return RunWatch(node, done, end, on_end)
 
 
 class CavNode(Node):
@@ -120,15 +129,33 @@ class CavNode(Node):
         p = partial(declare, self)
         # a slot of a host's pool (an open road) drives whichever vehicle the pool gives it
         self.slot, self.grow = slot, grow
-        self.vehicle_id = None if slot is not None else p(
+        # a CAV started by hand on an open road: its vehicle id comes when it enters
+        self.entry = p('entry', '', "a boundary of the open road (upstream, ramp1, ...), or "
+                       "'' for a vehicle_id", 'Open roads: the boundary where this CAV asks '
+                       'to enter (tf_vehicle/entering.py).') if watch is None else ''
+        self.vehicle_id = None if slot is not None or self.entry else p(
             'vehicle_id', None, f'an integer in [0, {UINT32_MAX}]', 'The vehicle id.',
             check=lambda v: 0 <= v <= UINT32_MAX, kind=int)
         run = declare_run(self)
         self.scenario, _, _ = scenario_of(run)
+        if self.entry and self.scenario.road.kind != 'open':
+            raise NodeParameterError(f'entry={self.entry!r} is invalid on a ring (scenario='
+                                     f'{self.scenario.name!r}): accepted only on an open road'
+                                     '; a ring\'s CAV takes vehicle_id')
+        size = self.scenario.placement.classes[0]
+        vehicle = dict(
+            length=p('length', size[0], '> 0 m', 'Open roads, entry: the length.',
+                     check=lambda v: v > 0, kind=float),
+            width=p('width', size[1], '> 0 m', 'Open roads, entry: the width.',
+                    check=lambda v: v > 0, kind=float),
+            desired_speed=p('desired_speed', self.scenario.placement.vd_min, '> 0 m/s',
+                            'Open roads, entry: the desired speed.', check=lambda v: v > 0,
+                            kind=float)) if self.entry else {}
+        self.entering: Entering | None = None
         if watch is None:
             self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                    check=lambda v: v in EXECUTORS)
-            watch = vehicle_watch(self, self.done)
+            watch = vehicle_watch(self, self.done, self._on_end)
         self.watch = watch
         self.evaluator = (evaluator if evaluator is not None
                           else SoloEvaluator(self.scenario, decode_frame,
@@ -139,6 +166,8 @@ class CavNode(Node):
         self._cmd.header.frame_id = FRAME_ID
         self._cmd.vehicle_id = self.vehicle_id or 0
         self._cmd.sender = self.sender
+        if self.entry:
+            self.entering = Entering(self, self.entry, **vehicle)
         self.answered = 0
         self.failure: str | None = None
         self.pub = self.create_publisher(AccelCommand, topics.COMMANDS,
@@ -160,7 +189,9 @@ class CavNode(Node):
             if self.grow is not None and self.evaluator.short:
                 self.grow(raw)               # more vehicles than slots: the pool grows
             if vehicle_id is None:
-                return                       # a free slot of the pool
+                return                       # a free slot of the pool, or not yet entered
+            if self.entering is not None and vehicle_id not in frame_ids(msg):
+                return                       # it has left: EntryExit says so, and it ends
             answer = self.evaluator.command(msg, vehicle_id)
         except CavError as err:
             self._fail(str(err))
@@ -188,6 +219,15 @@ class CavNode(Node):
             self.prof.add('publish', t2 - t1)
             self.prof.add('callbacks', t2 - t0)
 
+    def _on_end(self, end: End) -> int | None:
+        """The run's end: a failure for a CAV that asked to enter and never did."""
+        why = (self.entering.on_end() if self.entering is not None
+               and end.ending is not Ending.SIGNAL else None)
+        if why is None:
+            return None
+        self.get_logger().error(why)
+        return EXIT_FAILURE
+
     def _fail(self, why: str) -> None:
         self.failure = why
         self.get_logger().error(why)
@@ -195,7 +235,8 @@ class CavNode(Node):
 
 
 def _name_from_args(argv: list[str]) -> str:
-    """cav_<id> from a ``-p vehicle_id:=N`` on the command line, else 'cav'.
+    """cav_<id> from a ``-p vehicle_id:=N`` on the command line, cav_<entry>_<pid> from a
+    ``-p entry:=NAME`` (a CAV started by hand on an open road), else 'cav'.
 
     Only picks the node's default name; the parameter itself is declared and validated by
     the node (a remap ``-r __node:=...`` still wins).
@@ -205,6 +246,10 @@ def _name_from_args(argv: list[str]) -> str:
             v = argv[i + 1].split(':=', 1)[1]
             if v.isdigit():
                 return cav_name(int(v))
+        if a in ('-p', '--param') and argv[i + 1].startswith('entry:='):
+            v = argv[i + 1].split(':=', 1)[1]
+            if v.isidentifier():
+                return f'cav_{v}_{os.getpid()}'
     return 'cav'
 
 

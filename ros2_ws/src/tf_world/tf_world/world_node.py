@@ -127,6 +127,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from tf_msgs.msg import AccelCommand, BeaconFrame, EntryExit, Metrics, RunEvent, WorldState
+from tf_msgs.srv import RequestEntry
 
 from tf_core.params import ParameterError, Scenario
 from tf_core.radio.channel import Channel, pack
@@ -158,6 +159,8 @@ END_ACK_S = 10.0         # the longest wait for the readers' acknowledgement of 
 STOP_ACK_S = 1.5         # the same for a failed or stopped run: a dead reader (the metrics
                          # node killed) never acknowledges, a live one does within ms
 METRICS_NODE = 'metrics'  # the required reader whose liveliness the world watches
+HAND_ACK_S = 0.5         # the longest wait for the EntryExit that names a hand-started
+                         # CAV's vehicle, before the frame of its first step
 
 
 def stamp(step: int, time_step_ns: int) -> Time:
@@ -281,6 +284,11 @@ class WorldNode(Node):
                                                qos.WORLD_STATE_WRITER)
         self.pub_entry_exit = (self.create_publisher(EntryExit, topics.ENTRY_EXIT,
                                                      qos.ENTRY_EXIT) if self.open else None)
+        # CAVs started by hand: (boundary, arrival index) -> sender, until it enters
+        self.hand: dict[tuple[int, int], str] = {}
+        self.entered_by: set[str] = set()
+        self.srv_entry = (self.create_service(RequestEntry, topics.REQUEST_ENTRY,
+                                              self._on_request_entry) if self.open else None)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK_WRITER)
         # raw=True: commands are read from their bytes (tf_common.cdr, ~1 us instead of
         # ~18 us each), or by rclpy's deserialize_message when the decoder's self-check fails.
@@ -664,7 +672,8 @@ class WorldNode(Node):
             else:
                 self.get_logger().warning(f'step {self.k}: pool {pool} answers again')
         change = self.road_run.step(cmd if s.n else None)
-        pools.enter(change.entered, change.left)
+        drivers = self._drivers(change)
+        pools.enter(change.entered, change.left, [d != '' for d in drivers])
         new = self.state = self.road_run.state
         self.n = new.n
         if self.recorder is not None:
@@ -673,8 +682,19 @@ class WorldNode(Node):
         lk.change_vehicles(new.vehicle_id)
         queued = [b.queued for b in self.road_run.bounds]
         if change.left.size or change.entered.size or queued != self.queued:
-            self._publish_entry_exit(change.entered, change.left, queued)
+            self._publish_entry_exit(change.entered, change.left, queued, drivers)
         self.queued = queued
+        if any(drivers):
+            # a CAV started by hand learns its id from EntryExit (reliable), before the
+            # frame (best effort) of its first step reaches it
+            t0 = time.monotonic()
+            if not self.pub_entry_exit.wait_for_all_acked(Duration(seconds=HAND_ACK_S)):
+                self.get_logger().warning(
+                    f'step {self.k + 1}: not every EntryExit reader acknowledged within '
+                    f'{HAND_ACK_S:g} s ({time.monotonic() - t0:.2f} s)')
+            for v, d in zip(change.entered.tolist(), drivers):
+                if d:
+                    self.get_logger().info(f'step {self.k + 1}: {d} entered as vehicle {v}')
         before = np.searchsorted(s.vehicle_id, new.vehicle_id)
         stayed = np.isin(new.vehicle_id, s.vehicle_id)
         fx, fy = np.zeros(new.n), np.zeros(new.n)
@@ -683,8 +703,43 @@ class WorldNode(Node):
         fell_new[stayed] = fell[before[stayed]]
         return fx, fy, world_status(new.n, new.n, fell_new)
 
+    def _drivers(self, change) -> list[str]:
+        """Who drives each entered vehicle: a hand-started CAV's sender, else ''."""
+        origin = self.road_run.ledger.origin
+        return [self.hand.pop((origin[v], a), '') for v, a in
+                zip(change.entered.tolist(), change.arrival.tolist())]
+
+    def _on_request_entry(self, req: RequestEntry.Request,
+                          res: RequestEntry.Response) -> RequestEntry.Response:
+        """A CAV started by hand asks to enter (tf_msgs/srv/RequestEntry)."""
+        res.step = self.k + 1
+        names = [b.name for b in self.road_run.bounds]
+        why = ''
+        if req.entry not in names:
+            why = f'entry={req.entry!r} is invalid: accepted are ' + ', '.join(names)
+        elif not (req.length > 0 and req.width > 0 and req.desired_speed > 0):
+            why = (f'length={req.length!r}, width={req.width!r}, desired_speed='
+                   f'{req.desired_speed!r} are invalid: accepted range is > 0 each')
+        elif self.phase not in ('readers', 'startup', 'running') or self.k + 1 >= self.steps:
+            why = f'the run is over (step {self.k} of {self.steps})'
+        elif req.sender in self.hand.values() or req.sender in self.entered_by:
+            why = f'{req.sender} asked already'
+        if why:
+            res.accepted, res.reason = False, why
+            self.get_logger().warning(f'entry refused to {req.sender!r}: {why}')
+            return res
+        b = names.index(req.entry)
+        index, res.ahead = self.road_run.add_arrival(b, req.length, req.width,
+                                                     req.desired_speed)
+        self.hand[(b, index)] = req.sender
+        self.entered_by.add(req.sender)
+        res.accepted, res.reason = True, ''
+        self.get_logger().info(f'step {self.k}: {req.sender} joins the {req.entry} queue '
+                               f'({res.ahead} before it)')
+        return res
+
     def _publish_entry_exit(self, entered: np.ndarray, left: np.ndarray,
-                            queued: list[int]) -> None:
+                            queued: list[int], drivers: list[str]) -> None:
         m, s, ledger = EntryExit(), self.state, self.road_run.ledger
         m.header.frame_id = FRAME_ID
         m.header.stamp = stamp(self.k + 1, self.time_step_ns)
@@ -695,6 +750,7 @@ class WorldNode(Node):
         m.entered_at = [names[ledger.origin[v]] for v in entered.tolist()]
         for name in ('x', 'y', 'vx', 'length', 'width', 'desired_speed'):
             setattr(m, name, f64(getattr(s, name)[rows]))
+        m.driver = drivers
         m.left_id = u32(left)
         m.boundary, m.queued = names, u32(np.array(queued))
         self.pub_entry_exit.publish(m)
@@ -783,6 +839,9 @@ class WorldNode(Node):
         self.get_logger().info(f'trajectories written to {path}')
 
 
+HAND = 255   # the frame's pool of a vehicle that a CAV started by hand drives
+
+
 class Pools:
     """Which vehicle host pool drives each vehicle of an open road (the frame's ``pool``).
 
@@ -803,12 +862,13 @@ class Pools:
         """(n,) uint8: the pools of the vehicles ``ids``."""
         return np.array([self.pool[v] for v in ids.tolist()], dtype=np.uint8)
 
-    def enter(self, entered: np.ndarray, left: np.ndarray) -> None:
-        """Give the entered vehicles their pools; forget those that left."""
+    def enter(self, entered: np.ndarray, left: np.ndarray, by_hand: list[bool]) -> None:
+        """Give the entered vehicles their pools (HAND for those a CAV started by hand
+        drives); forget those that left."""
         for v in left.tolist():
             self.pool.pop(v, None)
-        for v in entered.tolist():
-            self.pool[v] = self._live(v % self.count if self.count else 0)
+        for v, hand in zip(entered.tolist(), by_hand):
+            self.pool[v] = HAND if hand else self._live(v % self.count if self.count else 0)
 
     def _live(self, first: int) -> int:
         for j in range(self.count):
@@ -827,7 +887,7 @@ class Pools:
                 self.lost.discard(p)
                 changes.append((p, False))
         answered = {self.pool[v] for v in ids[got].tolist()}
-        for p in sorted({self.pool[v] for v in dropped if v in self.pool}):
+        for p in sorted({self.pool[v] for v in dropped if v in self.pool} - {HAND}):
             if p not in answered and p not in self.lost and self.count:
                 self.lost.add(p)
                 changes.append((p, True))

@@ -122,6 +122,19 @@ class Boundary:
         """Vehicles waiting in the point queue."""
         return self.arrived - self.entered
 
+    def add(self, step: int, length: float, width: float, desired_speed: float,
+            y_pref: float) -> int:
+        """One more arrival, in step ``step`` (> the steps already arrived): after the
+        drawn arrivals of that step. Returns its index in the arrays."""
+        i = int(np.searchsorted(self.step, step, side='right'))
+        if i < self.arrived:
+            raise ValueError(f'step={step} is invalid: accepted range is a step after the '
+                             'arrivals that have joined the queue')
+        for name, value in (('step', step), ('length', length), ('width', width),
+                            ('desired_speed', desired_speed), ('y_pref', y_pref)):
+            setattr(self, name, np.insert(getattr(self, name), i, value))
+        return i
+
     def arrive(self, step: int) -> int:
         """Let the arrivals of the step into ``step`` join the queue; how many arrived."""
         end = int(np.searchsorted(self.step, step, side='right'))

@@ -145,10 +145,12 @@ class OpenRunResult:
 
 @dataclass(frozen=True)
 class Change:
-    """Who left and who entered in one step (vehicle ids, ascending, (m,) int64 each)."""
+    """Who left and who entered in one step (vehicle ids, ascending, (m,) int64 each), and
+    each entered vehicle's index among its boundary's arrivals (``arrival``, (m,))."""
 
     left: np.ndarray
     entered: np.ndarray
+    arrival: np.ndarray
 
 
 class OpenRoad:
@@ -214,12 +216,14 @@ class OpenRoad:
         else:
             moved = state
         first_id = ledger.entered
+        arrival: list[int] = []
         for index, b in enumerate(self.bounds):
             col = (k - 1) // measure.interval_steps
             measure.arrivals[index, col] += b.arrive(k)
             first = b.entered
             moved, count = admit(moved, b, s, self.profile, ledger.entered)
             measure.entries[index, col] += count
+            arrival += range(first, first + count)
             if count:
                 ledger.origin += [index] * count
                 ledger.arrival += b.step[first:first + count].tolist()
@@ -229,7 +233,19 @@ class OpenRoad:
         self.ring = RingOrder.of(moved.x, self.ring)
         self.monitor.observe(moved, self.ring)
         self.state, self.k = moved, k
-        return Change(left=gone, entered=np.arange(first_id, ledger.entered, dtype=np.int64))
+        return Change(left=gone, entered=np.arange(first_id, ledger.entered, dtype=np.int64),
+                      arrival=np.array(arrival, dtype=np.int64))
+
+    def add_arrival(self, boundary: int, length: float, width: float,
+                    desired_speed: float) -> tuple[int, int]:
+        """One more vehicle at boundary ``boundary`` (index), arriving in the next step,
+        after that step's drawn arrivals (a CAV started by hand; it draws nothing, so the
+        demand's vehicles stay what they were). Returns (its index among the boundary's
+        arrivals, how many wait before it)."""
+        b = self.bounds[boundary]
+        ahead = int(np.searchsorted(b.step, self.k + 1, side='right')) - b.entered
+        i = b.add(self.k + 1, length, width, desired_speed, 0.5 * self.scenario.road.width)
+        return i, ahead
 
     def result(self, wall_time_s: float = 0.0) -> OpenRunResult:
         """The run so far (its counts, safety and measurement)."""
