@@ -287,7 +287,8 @@ fi
 # --- an open road's demand, checked, and the pools' size ------------------------------
 if [ "$OPEN" = 1 ]; then
   SIZE=$(python - "$SCENARIO" "$FAMILY" "$PROCESSES" "$UPSTREAM" "${RAMPS[@]}" <<'EOF'
-import math, sys
+import sys
+from tf_common.pools import pool_size
 from tf_core.params import ParameterError, load_scenario
 from tf_core.sim.options import demand_of
 name, family, hosts, upstream = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
@@ -297,9 +298,7 @@ try:
     s = s.replace(demand=demand_of(upstream, ramps))
 except ParameterError as err:
     sys.exit(f'launch_ring: {err}')
-profiles = (s.demand.upstream, *s.demand.ramps)
-peak = sum(max((q for _, q in p), default=0.0) for p in profiles)   # veh/h
-print(max(1, math.ceil(peak / 3600.0 * s.road.length / 25.0 / hosts)))
+print(pool_size(s, hosts))
 EOF
 ) || { echo "(see scripts/launch_ring.sh --help)" >&2; exit 2; }
   POOL=${POOL:-$SIZE}

@@ -38,7 +38,7 @@ class _Recorded:
         self.args, self.kwargs = args, kwargs
 
 
-def _load_with_stand_ins(monkeypatch):
+def _load_with_stand_ins(monkeypatch, path=LAUNCH_FILE):
     names = {'launch': ['LaunchDescription'],
              'launch.actions': ['DeclareLaunchArgument', 'EmitEvent', 'LogInfo',
                                 'OpaqueFunction', 'RegisterEventHandler',
@@ -50,7 +50,7 @@ def _load_with_stand_ins(monkeypatch):
         for cls in classes:
             setattr(fake, cls, type(cls, (_Recorded,), {}))
         monkeypatch.setitem(sys.modules, module, fake)
-    spec = importlib.util.spec_from_file_location('ring_launch', LAUNCH_FILE)
+    spec = importlib.util.spec_from_file_location(path.stem.replace(".", "_"), path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

@@ -15,7 +15,7 @@
   <exec_depend>tf_core</exec_depend>
   <exec_depend>tf_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <!-- launch/ring.launch.py (ros2 launch tf_world ring.launch.py) -->
+  <!-- launch/ring.launch.py and road.launch.py (ros2 launch tf_world ring.launch.py) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>tf_vehicle</exec_depend>

@@ -85,6 +85,8 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
         wait for before step 0 [['']: none].
     upstream (str), ramps (str[]): open roads: the demands, Q or T:Q,... (s, veh/h), as
         python -m tf_core.run's --upstream and --ramp ['' and ['']: the preset's].
+    result (str): open roads: a one-row CSV of the run's result (the batch run's counts
+        and flow_veh_h) written at the end; '' = none [''].
     gone_after_s (float): a metrics node (a required reader named metrics) without
         liveliness this long fails the run [4.0].
     v2v_reliability (str): best_effort | reliable, QoS of beacons and commands
@@ -111,6 +113,7 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import re
 import sys
@@ -203,6 +206,9 @@ class WorldNode(Node):
             kind=tuple)
         gone_after_s = declare_gone_after(self)
         self.dump_npz = p('dump_npz', '', 'a writable file path, or empty for none')
+        self.result = p('result', '', 'a writable file path, or empty for none',
+                        "Open roads: the run's result as a one-row CSV (the batch run's "
+                        'counts and flow_veh_h), written at the end.')
         log_every = p('log_every', 0, 'an integer >= 0 (0 = every K/10 steps)',
                       check=lambda v: v >= 0)
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
@@ -802,6 +808,9 @@ class WorldNode(Node):
             f'{sum(r.queued)}; crashes {r.crashes}, road exits {r.road_exits}, unsafe pairs '
             f'{r.unsafe_pairs}, filter changed {100 * r.filter_changed_share:.1f} % of '
             f'commands; {r.vehicle_steps} vehicle-steps')
+        if self.result:
+            write_road_result(self.result, r)
+            self.get_logger().info(f'result written to {self.result}')
         self.get_logger().info(f'flow_veh_h={r.flow_veh_h}')
 
     def _stop(self, signum: int) -> None:
@@ -912,6 +921,25 @@ def open_road_scenario(scenario: Scenario, node: Node, texts: list[str], lane_dr
         name = 'ramps' if ramps and 'ramp' in str(err) else 'upstream'
         raise NodeParameterError(f'{name}={(ramps if name == "ramps" else upstream)!r} is '
                                  'invalid: ' + accepted_after(err)) from None
+
+
+ROAD_RESULT = ('scenario', 'seed', 'steps', 'arrived', 'entered', 'left', 'present',
+               'queued', 'crashes', 'road_exits', 'unsafe_pairs', 'filter_changed_share',
+               'vehicle_steps', 'flow_veh_h')
+
+
+def write_road_result(path: str, r) -> None:
+    """An open road's result (tf_core.sim.open_road.OpenRunResult) as a one-row CSV (the
+    boundaries' counts summed), written whole or not at all."""
+    values = {name: getattr(r, name) for name in ROAD_RESULT}
+    for name in ('arrived', 'entered', 'queued'):
+        values[name] = sum(values[name])
+    tmp = f'{path}.tmp{os.getpid()}'
+    with open(tmp, 'w', newline='') as fh:
+        writer = csv.DictWriter(fh, fieldnames=ROAD_RESULT)
+        writer.writeheader()
+        writer.writerow(values)
+    os.replace(tmp, path)
 
 
 def _vehicles(m: BeaconFrame | WorldState, s) -> None:
