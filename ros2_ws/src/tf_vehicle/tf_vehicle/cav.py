@@ -452,6 +452,12 @@ class PoolEvaluator(SharedEvaluator):
 
     def vehicle(self, msg: Any, slot: int) -> int | None:
         """The vehicle slot ``slot`` drives in frame ``msg`` (None: the slot is free)."""
+        self.update(msg)
+        return self.driving[slot] if slot < len(self.driving) else None
+
+    def update(self, msg: Any) -> None:
+        """Take and free the vehicles of frame ``msg`` and evaluate them (once per frame;
+        ``driving`` then says which slot drives which)."""
         key = (msg.step, msg.x.tobytes())
         if key != self._key:
             ids = frame_state(msg).vehicle_id
@@ -466,7 +472,6 @@ class PoolEvaluator(SharedEvaluator):
             else:
                 self._answers = {}
             self._key = key
-        return self.driving[slot] if slot < len(self.driving) else None
 
     def grow(self, slots: int) -> list[int]:
         """``slots`` more slots; the waiting vehicles take the first of them. Returns the

@@ -62,9 +62,10 @@ from tf_common import qos, topics
 from tf_common.node_params import UINT32_MAX, NodeParameterError, declare, declare_run, \
     given_overrides, radio_text, scenario_of
 from tf_common.profile import Profile
-from tf_common.runtime import EXECUTORS, run_main
+from tf_common.runtime import EXECUTORS, resolve, run_main
+from tf_common.status import EXIT_FAILURE
 
-from .cav import PoolEvaluator, SharedEvaluator, SoloEvaluator
+from .cav import CavError, PoolEvaluator, SharedEvaluator, SoloEvaluator
 from .vehicle_node import CavNode, cav_name, decode_frame, vehicle_watch
 
 
@@ -146,11 +147,11 @@ class VehicleHost(Node):
         for cav in self.cavs:
             self.time_source.attach_clock(cav.get_clock())
         if pool:
-            # ready: the kernel loaded, then a BeaconFrame reader of the host's own, which
-            # the world waits for (required_hosts) before step 0
+            # ready: the kernel loaded, then the pool's one BeaconFrame reader, which the
+            # world waits for (required_hosts) before step 0
             self.evaluator.warm_up()
-            self.ready = self.create_subscription(
-                BeaconFrame, topics.BEACONS, lambda _raw: None,
+            self.sub_frames = self.create_subscription(
+                BeaconFrame, topics.BEACONS, self._on_pool_frame,
                 qos.beacon_reader(run.v2v_reliability), raw=True)
         which = (f'pool {pool_index}' if pool
                  else f'ids {self.ids[0]}..{self.ids[-1]}')
@@ -163,12 +164,35 @@ class VehicleHost(Node):
     def _slot(self, j: int) -> CavNode:
         """CAV node j of the pool (``<host>_slot_<j>``)."""
         return CavNode(f'{self.get_name()}_slot_{j:03d}', evaluator=self.evaluator, slot=j,
-                       grow=self._grow, done=self.done, profile=self.prof, watch=self.watch,
+                       done=self.done, profile=self.prof, watch=self.watch,
                        context=self.context, use_global_arguments=False,
                        enable_rosout=not self.lean, start_parameter_services=not self.lean,
                        parameter_overrides=self.run.overrides())
 
-    def _grow(self, raw: bytes) -> None:
+    def _on_pool_frame(self, raw: bytes) -> None:
+        """A frame: the pool takes and frees its vehicles (growing when all its slots are
+        taken), evaluates them at once, and each slot that drives one answers."""
+        if self.done.done():
+            return
+        t0 = time.thread_time() if self.prof is not None else 0.0
+        ev = self.evaluator
+        try:
+            msg = ev.decode(raw)
+            if self.watch.heard(msg.step):
+                self.get_logger().info(f'joined the run at step {msg.step}')
+            ev.update(msg)
+            if ev.short:
+                self._grow()
+        except CavError as err:
+            self.get_logger().error(str(err))
+            resolve(self.done, EXIT_FAILURE)
+            return
+        for slot, vehicle_id in enumerate(ev.driving):
+            if vehicle_id is not None:
+                self.cavs[slot].answer(msg, vehicle_id, t0)
+                t0 = 0.0
+
+    def _grow(self) -> None:
         """More of the host's vehicles on the road than slots: a quarter more slots (at
         least the vehicles waiting). A new slot's writer is not yet matched by the world,
         so its first answer may be lost; the world's resend (step_timeout_s) then gets it."""
@@ -182,8 +206,6 @@ class VehicleHost(Node):
         self.get_logger().warning(
             f'the pool grew to {len(ev.driving)} CAV nodes (all taken; '
             f'{time.monotonic() - t0:.2f} s); size it with the pool parameter')
-        for cav in new:
-            cav._on_frame(raw)
 
     def destroy_node(self) -> None:
         for cav in self.cavs:

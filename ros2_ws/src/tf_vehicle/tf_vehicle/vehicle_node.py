@@ -109,9 +109,9 @@ class CavNode(Node):
         name: node name (default ``cav``).
         evaluator: a SharedEvaluator of the host; None = a SoloEvaluator of its own.
         slot: a slot of a host's pool (tf_vehicle.cav.PoolEvaluator): the node drives the
-            vehicle the pool gives it in each frame, none while the slot is free, and has
-            no ``vehicle_id`` parameter; None = the node's own vehicle (``vehicle_id``).
-        grow: the host's call when its pool has more vehicles than slots (a slot's).
+            vehicle the pool gives it in each frame, none while the slot is free; it has no
+            ``vehicle_id`` parameter and no frame reader (the host reads the frame and
+            calls :meth:`answer`); None = the node's own vehicle (``vehicle_id``).
         done: future completed with the exit status when the node must stop.
         watch: the host's RunWatch; None = the node is a process of its own (the
             ``vehicle`` executable): it declares ``executor``, ``frame_timeout_s`` and
@@ -122,13 +122,13 @@ class CavNode(Node):
     def __init__(self, name: str = 'cav', *, evaluator: SharedEvaluator | None = None,
                  done: Future | None = None, profile: Profile | None = None,
                  watch: RunWatch | None = None, slot: int | None = None,
-                 grow: Callable[[bytes], None] | None = None, **node_kwargs) -> None:
+                 **node_kwargs) -> None:
         super().__init__(name, **node_kwargs)
         self.done = done if done is not None else Future()
         self.prof = profile
         p = partial(declare, self)
         # a slot of a host's pool (an open road) drives whichever vehicle the pool gives it
-        self.slot, self.grow = slot, grow
+        self.slot = slot
         # a CAV started by hand on an open road: its vehicle id comes when it enters
         self.entry = p('entry', '', "a boundary of the open road (upstream, ramp1, ...), or "
                        "'' for a vehicle_id", 'Open roads: the boundary where this CAV asks '
@@ -173,8 +173,10 @@ class CavNode(Node):
         self.pub = self.create_publisher(AccelCommand, topics.COMMANDS,
                                          qos.command_writer(run.v2v_reliability))
         # raw=True: the frame arrives serialized; the evaluator decodes it (once per host).
-        self.sub = self.create_subscription(BeaconFrame, topics.BEACONS, self._on_frame,
-                                            qos.beacon_reader(run.v2v_reliability), raw=True)
+        # A pool's slots have none: the host reads the frame once and they answer from it.
+        self.sub = (self.create_subscription(BeaconFrame, topics.BEACONS, self._on_frame,
+                                             qos.beacon_reader(run.v2v_reliability),
+                                             raw=True) if slot is None else None)
 
     def _on_frame(self, raw: bytes) -> None:
         if self.done.done():
@@ -184,14 +186,27 @@ class CavNode(Node):
             msg = self.evaluator.decode(raw)
             if self.watch.heard(msg.step):
                 self.watch.node.get_logger().info(f'joined the run at step {msg.step}')
-            vehicle_id = (self.vehicle_id if self.slot is None
-                          else self.evaluator.vehicle(msg, self.slot))
-            if self.grow is not None and self.evaluator.short:
-                self.grow(raw)               # more vehicles than slots: the pool grows
-            if vehicle_id is None:
-                return                       # a free slot of the pool, or not yet entered
-            if self.entering is not None and vehicle_id not in frame_ids(msg):
+            if self.vehicle_id is None:
+                return                       # a CAV started by hand, not yet entered
+            if self.entering is not None and self.vehicle_id not in frame_ids(msg):
                 return                       # it has left: EntryExit says so, and it ends
+        except CavError as err:
+            self._fail(str(err))
+            return
+        except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
+            self._fail(f'internal error: {type(err).__name__}: {err}')
+            return
+        self.answer(msg, self.vehicle_id, t0)
+
+    def answer(self, msg: BeaconFrame, vehicle_id: int, t0: float = 0.0) -> None:
+        """Publish the command of ``vehicle_id`` for frame ``msg`` (a pool's host calls it
+        for each of its slots that drives a vehicle); ``t0``: when the frame's callback
+        began (thread time, for the profile)."""
+        if self.done.done():
+            return
+        if self.prof is not None and not t0:
+            t0 = time.thread_time()
+        try:
             answer = self.evaluator.command(msg, vehicle_id)
         except CavError as err:
             self._fail(str(err))
