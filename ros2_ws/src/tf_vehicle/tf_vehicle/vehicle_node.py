@@ -24,7 +24,11 @@ Its node is named ``cav_<id>`` (e.g. ``cav_007``) unless remapped. Many CAVs in 
 ``vehicle_host`` (:mod:`tf_vehicle.vehicle_host`) creates these nodes itself.
 
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
-    vehicle_id (int): the vehicle, in [0, 2^32 - 1] (required).
+    vehicle_id (int): the vehicle, in [0, 2^32 - 1] (required, unless entry is given).
+    entry (str): open roads: the boundary (upstream, ramp1, ...) where this CAV asks to
+        enter; its vehicle id comes when it enters (tf_vehicle/entering.py) [''].
+    length, width (float, m), desired_speed (float, m/s): open roads, with entry: the
+        vehicle [Table 1's first class, 3.2 x 1.6; the placement's vd_min, 25.0].
     scenario (str), family (str), safety (str): the strategy, as the world's
         [nominal_nudging, paper, true].
     v2v_reliability (str): best_effort | reliable, as the world's [best_effort].
