@@ -62,8 +62,9 @@ def test_an_open_road_run_equals_the_batch_run_and_a_small_pool_grows(launch, tm
 
 def test_a_recorded_open_road_has_every_command_entry_and_exit(launch, tmp_path):
     """The bag of an open-road run, read by a second, independent reader (mcap): one
-    command for each vehicle on the road at each step, every entry and exit, and the
-    trajectories of the bag (what the pictures read) are the batch run's."""
+    command for each vehicle on the road at each step, every entry and exit; tf_replay
+    gives the run's flow from it, and its trajectories (what the pictures read) are the
+    batch run's."""
     bag = tmp_path / 'bags' / 'road'
     proc = launch('--scenario', 'motorway_onramp', '--steps', str(STEPS), '--seed',
                   str(SEED), *DEMAND, '--record', str(bag), timeout=240)
@@ -85,6 +86,13 @@ def test_a_recorded_open_road_has_every_command_entry_and_exit(launch, tmp_path)
     # the markers: the road from its preset, its ramp, detectors and queues
     drawn = {mk.ns for arr in got[bag_io.MARKERS] for mk in arr.markers}
     assert {'road', 'ramps', 'detector', 'queues', 'vehicle_classes'} <= drawn, drawn
+    assert all(len(m.left_x) == len(m.left_id) and all(x >= 4000.0 for x in m.left_x)
+               for m in changes)
+    # tf_replay recomputes the open road's measurement: the run's flow exactly
+    replay = subprocess.run([sys.executable, '-m', 'tf_metrics.replay', str(bag), '--check'],
+                            capture_output=True, text=True, timeout=120)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    assert replay.stdout.strip().splitlines()[-1] == f'flow_veh_h={r.flow_veh_h}'
     record = bag_io.load_trajectory(bag)
     assert record.vehicle_id.tolist() == list(range(r.left))
     for k in ('x', 'y', 'vx', 'vy'):

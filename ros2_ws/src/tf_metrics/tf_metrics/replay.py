@@ -11,6 +11,9 @@ Also checked, when the bag holds them: every recorded ``Metrics`` message with
 ``complete=True`` is recomputed over its own window (``window_steps`` steps ending at its
 ``step``) and compared field by field.
 
+An open road's bag gets the open road's measurement instead (:mod:`tf_metrics.road_replay`:
+its detectors, and as the last line the run's ``flow_veh_h=<value>``).
+
     tf_replay BAG [--steps K] [--window W] [--detector-x X] [--json] [--check]
 """
 
@@ -28,7 +31,7 @@ from tf_common.status import traffic
 from tf_core.safety.monitor import SafetyMonitor
 from tf_core.sim.detector import FlowLog
 
-from . import bag_io
+from . import bag_io, road_replay
 
 # Fields compared between a recomputation and a recorded Metrics message.
 COMPARED = ('density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
@@ -256,6 +259,10 @@ def main(argv: list[str] | None = None) -> int:
                         'message is reproduced exactly')
     a = p.parse_args(argv)
     try:
+        with bag_io.BagReader(a.bag) as bag:
+            first = next(bag.world_frames(), None)
+        if first is not None and road_replay.is_open_road(first):
+            return _open_road(a)
         r = replay(a.bag, steps=a.steps, window=a.window, detector_x=a.detector_x)
     except (bag_io.BagError, FileNotFoundError) as err:
         print(f'tf_replay: {err}', file=sys.stderr)
@@ -270,6 +277,20 @@ def main(argv: list[str] | None = None) -> int:
     if a.check and not (r.complete and r.metrics_equal):
         return 1
     return 0
+
+
+def _open_road(a: argparse.Namespace) -> int:
+    """tf_replay on an open road's bag (tf_metrics.road_replay): its own measurement."""
+    if a.steps is not None or a.window is not None or a.detector_x is not None:
+        print('tf_replay: --steps, --window and --detector-x are invalid on an open road\'s '
+              'bag: accepted only on a ring (its detectors are the road\'s)', file=sys.stderr)
+        return 2
+    r = road_replay.road_replay(a.bag)
+    if a.json:
+        print(json.dumps(asdict(r), indent=2))
+    else:
+        print(road_replay.summary(r))
+    return 1 if a.check and not r.complete else 0
 
 
 if __name__ == '__main__':

@@ -32,6 +32,9 @@ string[] driver
 
 # Vehicle identifier (unitless) of each vehicle that left at the road's end, ascending.
 uint32[] left_id
+# Its longitudinal position at the end of the step (m, >= the road's length): where the
+# step took it, which the measurement of the step counts (tf_metrics/road_replay.py).
+float64[] left_x
 
 # The boundaries (text): "upstream", then the on-ramps ("ramp1", ...), in that order.
 string[] boundary

@@ -688,7 +688,7 @@ class WorldNode(Node):
         lk.change_vehicles(new.vehicle_id)
         queued = [b.queued for b in self.road_run.bounds]
         if change.left.size or change.entered.size or queued != self.queued:
-            self._publish_entry_exit(change.entered, change.left, queued, drivers)
+            self._publish_entry_exit(change, queued, drivers)
         self.queued = queued
         if any(drivers):
             # a CAV started by hand learns its id from EntryExit (reliable), before the
@@ -744,12 +744,12 @@ class WorldNode(Node):
                                f'({res.ahead} before it)')
         return res
 
-    def _publish_entry_exit(self, entered: np.ndarray, left: np.ndarray,
-                            queued: list[int], drivers: list[str]) -> None:
+    def _publish_entry_exit(self, change, queued: list[int], drivers: list[str]) -> None:
         m, s, ledger = EntryExit(), self.state, self.road_run.ledger
         m.header.frame_id = FRAME_ID
         m.header.stamp = stamp(self.k + 1, self.time_step_ns)
         m.step = self.k + 1
+        entered = change.entered
         rows = np.searchsorted(s.vehicle_id, entered)
         names = [b.name for b in self.road_run.bounds]
         m.entered_id = u32(entered)
@@ -757,7 +757,7 @@ class WorldNode(Node):
         for name in ('x', 'y', 'vx', 'length', 'width', 'desired_speed'):
             setattr(m, name, f64(getattr(s, name)[rows]))
         m.driver = drivers
-        m.left_id = u32(left)
+        m.left_id, m.left_x = u32(change.left), f64(change.left_x)
         m.boundary, m.queued = names, u32(np.array(queued))
         self.pub_entry_exit.publish(m)
 

@@ -139,16 +139,17 @@ class OpenRunResult:
     def flow_veh_h(self) -> float:
         """The flow at the most downstream detector over the run, veh/h (0 without
         detectors): the last line of ``python -m tf_core.run`` on an open road."""
-        m = self.measure
-        return float(m.count[-1].sum() * 3600.0 / m.duration_s.sum()) if m.count.size else 0.0
+        return self.measure.outflow_veh_h()
 
 
 @dataclass(frozen=True)
 class Change:
-    """Who left and who entered in one step (vehicle ids, ascending, (m,) int64 each), and
-    each entered vehicle's index among its boundary's arrivals (``arrival``, (m,))."""
+    """Who left and who entered in one step (vehicle ids, ascending, (m,) int64 each), where
+    the step took those that left (``left_x``, m, >= L) and each entered vehicle's index
+    among its boundary's arrivals (``arrival``, (m,))."""
 
     left: np.ndarray
+    left_x: np.ndarray
     entered: np.ndarray
     arrival: np.ndarray
 
@@ -199,7 +200,7 @@ class OpenRoad:
         s, road, t = self.scenario, self.scenario.road, self.time_step
         state, measure, ledger = self.state, self.measure, self.ledger
         k = self.k + 1
-        gone = _NONE
+        gone, gone_x = _NONE, np.empty(0)
         if state.n:
             self.changed += int(np.count_nonzero(cmd.changed))
             self.unsafe += int(cmd.unsafe_pairs.sum())
@@ -208,7 +209,7 @@ class OpenRoad:
             measure.on_move(k, state.x, moved.x)
             out = moved.x >= road.length
             if out.any():
-                gone = moved.vehicle_id[out]
+                gone, gone_x = moved.vehicle_id[out], moved.x[out]
                 for vid in gone:
                     ledger.exit[vid] = k
                 self.left += int(gone.size)
@@ -233,7 +234,8 @@ class OpenRoad:
         self.ring = RingOrder.of(moved.x, self.ring)
         self.monitor.observe(moved, self.ring)
         self.state, self.k = moved, k
-        return Change(left=gone, entered=np.arange(first_id, ledger.entered, dtype=np.int64),
+        return Change(left=gone, left_x=gone_x,
+                      entered=np.arange(first_id, ledger.entered, dtype=np.int64),
                       arrival=np.array(arrival, dtype=np.int64))
 
     def add_arrival(self, boundary: int, length: float, width: float,

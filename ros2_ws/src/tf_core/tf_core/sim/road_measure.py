@@ -125,6 +125,13 @@ class RoadMeasure:
                     self.count, self.speed_sum, self.slowness_sum, self.cell_m, self.dist,
                     self.time, self.time_step, self.road_length)
 
+    def outflow_veh_h(self) -> float:
+        """The flow at the most downstream detector over the whole run, veh/h (0 without
+        detectors)."""
+        if not self.count.size:
+            return 0.0
+        return float(self.count[-1].sum() * 3600.0 / self.duration_s.sum())
+
     # the detectors' figures per interval, (D, I)
     @property
     def flow_veh_h(self) -> np.ndarray:
