@@ -112,6 +112,8 @@ what python -m tf_core.run prints for the same options.
   Open roads (the options of python -m tf_core.run):
   --upstream Q|T:Q,...  the upstream demand, veh/h [the preset's]
   --ramp Q|T:Q,...      an on-ramp's demand, veh/h, one per on-ramp in order [the preset's]
+  --road-length M       the road's length, m (python -m tf_core.run's --length) [the
+                        preset's]
   --pool N              CAV nodes each host makes at the start [the demand's peak over the
                         road at 25 m/s, split over the hosts]; a pool grows when all taken
   --extra-vehicle ID    also start one single-CAV 'vehicle' process for ID (repeatable;
@@ -142,7 +144,7 @@ DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" SAFETY=filter Q
 RECORD="" STORAGE=mcap MARKERS=1 MARKERS_RATE=5
 V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
 EXTRA_VEHICLES=() WORLD_PARAMS=() STATE_READERS=(metrics) RADIO=() INCIDENTS=() LANE_DROP=false
-UPSTREAM="" RAMPS=() POOL="" GIVEN=()
+UPSTREAM="" RAMPS=() POOL="" ROAD_LENGTH="" GIVEN=()
 while [ $# -gt 0 ]; do
   opt=$1
   case "$opt" in
@@ -159,7 +161,7 @@ while [ $# -gt 0 ]; do
     --result|--log-dir|--dump-npz|--safety|--v2v-reliability|--executor|--extra-vehicle|\
     --world-param|--startup-timeout|--record|--storage|--markers-rate|--state-reader|\
     --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold|\
-    --incident|--upstream|--ramp|--pool) ;;
+    --incident|--upstream|--ramp|--pool|--road-length) ;;
     *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
   val=""
@@ -195,6 +197,7 @@ while [ $# -gt 0 ]; do
     --upstream) UPSTREAM=$val ;;
     --ramp) RAMPS+=("\"$val\"") ;;
     --pool) POOL=$val ;;
+    --road-length) ROAD_LENGTH=$val ;;
     # the radio: node parameters v2v_*, checked by the nodes (one-line error, exit 2)
     --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold)
       [ -n "$val" ] || die_usage "$opt needs a value"
@@ -226,9 +229,10 @@ if [ "$OPEN" = 1 ]; then
     "only on a ring (motorway_lanedrop is the open road's lane drop)"
   STATE_READERS=()
   VEHICLES=$PROCESSES     # the hosts' count check below
-elif [ -n "$UPSTREAM" ] || [ ${#RAMPS[@]} -gt 0 ] || [ -n "$POOL" ]; then
-  die_usage "--upstream, --ramp and --pool are invalid on a ring: accepted only on an open" \
-    "road (--scenario one of: $(roads))"
+elif [ -n "$UPSTREAM" ] || [ ${#RAMPS[@]} -gt 0 ] || [ -n "$POOL" ] || [ -n "$ROAD_LENGTH" ]
+then
+  die_usage "--upstream, --ramp, --pool and --road-length are invalid on a ring: accepted" \
+    "only on an open road (--scenario one of: $(roads))"
 fi
 need_uint --vehicles "$VEHICLES" "an integer >= 1" 1
 need_uint --steps "$STEPS" "an integer >= 0 (0 = the scenario's)"
@@ -286,19 +290,26 @@ fi
 
 # --- an open road's demand, checked, and the pools' size ------------------------------
 if [ "$OPEN" = 1 ]; then
-  SIZE=$(python - "$SCENARIO" "$FAMILY" "$PROCESSES" "$UPSTREAM" "${RAMPS[@]}" <<'EOF'
+  SIZE=$(python - "$SCENARIO" "$FAMILY" "$PROCESSES" "$ROAD_LENGTH" "$UPSTREAM" \
+    "${RAMPS[@]}" <<'EOF'
 import sys
 from tf_common.pools import pool_size
 from tf_core.params import ParameterError, load_scenario
 from tf_core.sim.options import demand_of
-name, family, hosts, upstream = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
-ramps = [r.strip('"') for r in sys.argv[5:]]
+name, family, hosts, length, upstream = sys.argv[1:6]
+ramps = [r.strip('"') for r in sys.argv[6:]]
+try:
+    metres = float(length or 0)
+except ValueError:
+    sys.exit(f'launch_ring: --road-length={length} is invalid: accepted range is a number, m')
 try:
     s = load_scenario(name, family)
+    if metres:
+        s = s.replace(road={'length': metres})
     s = s.replace(demand=demand_of(upstream, ramps))
 except ParameterError as err:
     sys.exit(f'launch_ring: {err}')
-print(pool_size(s, hosts))
+print(pool_size(s, int(hosts)))
 EOF
 ) || { echo "(see scripts/launch_ring.sh --help)" >&2; exit 2; }
   POOL=${POOL:-$SIZE}
@@ -460,6 +471,7 @@ fail() {  # a node failed: report, stop everything, exit 1
 FRAME_TIMEOUT=$((STARTUP_TIMEOUT + 60))
 COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety:=$SAFETY"
         -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR" "${RADIO[@]}")
+[ -n "$ROAD_LENGTH" ] && COMMON+=(-p "road_length:=$ROAD_LENGTH")
 WHAT="n=$VEHICLES"
 [ "$OPEN" = 1 ] && WHAT="open road"
 log "$WHAT $SCENARIO ($FAMILY, safety=$SAFETY) K=$STEPS seed=$SEED over" \

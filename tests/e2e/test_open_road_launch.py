@@ -21,14 +21,17 @@ from .test_record_replay import read_with_mcap
 
 pytestmark = pytest.mark.e2e
 
-# ~60 vehicles in 40 s, on motorway_onramp's 4 km; all of them have left after 190 s
+# ~60 vehicles in 40 s, on motorway_onramp (4 km, or 3 km with --road-length); all of them
+# have left after 190 s
 DEMAND = ['--upstream', '0:4500,40:4500,41:0', '--ramp', '0:900,40:900,41:0']
 STEPS, SEED = 950, 4
 
 
-def batch(steps=STEPS, seed=SEED):
+def batch(steps=STEPS, seed=SEED, length=None):
     s = load_scenario('motorway_onramp', 'authors2019+passing').replace(
         demand=demand_of(DEMAND[1], [DEMAND[3]]))
+    if length is not None:
+        s = s.replace(road={'length': length})
     rec = open_road.RoadRecorder()
     return open_road.run(s, seed, steps=steps, observers=(rec,)), rec.arrays()
 
@@ -37,16 +40,17 @@ def test_an_open_road_run_equals_the_batch_run_and_a_small_pool_grows(launch, tm
     npz = tmp_path / 'road.npz'
     options = ['--scenario', 'motorway_onramp', '--steps', str(STEPS), '--seed', str(SEED),
                *DEMAND]
-    proc = launch(*options, '--processes', '2', '--pool', '5', '--dump-npz', str(npz),
-                  timeout=180)
+    proc = launch(*options, '--road-length', '3000', '--processes', '2', '--pool', '5',
+                  '--dump-npz', str(npz), timeout=180)
     assert proc.returncode == 0, proc.stdout
-    r, ref = batch()
+    r, ref = batch(length=3000.0)
     assert r.present == 0 and r.left == sum(r.entered) > 40     # empty, full, empty again
     got = np.load(npz)
     for k in ref:
         assert got[k].shape == ref[k].shape == (STEPS + 1, r.left)
         assert np.array_equal(got[k], ref[k], equal_nan=True), k
-    cli = subprocess.run([sys.executable, '-m', 'tf_core.run', *options, '--quiet'],
+    cli = subprocess.run([sys.executable, '-m', 'tf_core.run', *options, '--length', '3000',
+                          '--quiet'],
                          capture_output=True, text=True, timeout=120)
     assert cli.returncode == 0, cli.stderr
     assert proc.stdout.rstrip('\n').splitlines()[-1] == cli.stdout.strip() == (
@@ -103,7 +107,8 @@ def test_a_recorded_open_road_has_every_command_entry_and_exit(launch, tmp_path)
     (['--vehicles', '10'], '--vehicles is invalid on an open road'),
     (['--upstream', '0:x'], "demand='0:x' is invalid: accepted forms are Q or T:Q"),
     (['--pool', '0'], '--pool=0 is invalid: accepted range is an integer >= 1'),
-], ids=['vehicles', 'demand', 'pool'])
+    (['--road-length', '2100'], 'on_ramp.x1=2300.0 is invalid: accepted range is <= L'),
+], ids=['vehicles', 'demand', 'pool', 'length'])
 def test_bad_open_road_options_fail_with_one_line(launch, extra, message):
     proc = launch('--scenario', 'motorway_onramp', '--steps', '10', *extra, timeout=90)
     assert proc.returncode in (1, 2), proc.stdout

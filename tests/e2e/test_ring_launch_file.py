@@ -25,7 +25,7 @@ SCRIPT = ROOT / 'scripts/launch_ring.sh'
 SCRIPT_ONLY = {'raw-strategy', 'domain-id', 'log-dir', 'dump-npz', 'record', 'state-reader',
                'storage', 'profile', 'extra-vehicle', 'world-param', 'quiet', 'help',
                # open roads: the script's, not the ring's launch file
-               'upstream', 'ramp', 'pool'}
+               'upstream', 'ramp', 'pool', 'road-length'}
 # launch script option -> launch argument, where the name differs
 RENAMED = {'incident': 'incidents', 'startup-timeout': 'startup_timeout',
            'no-markers': 'markers', 'no-shared-evaluation': 'shared_evaluation'}

@@ -19,7 +19,8 @@ LAUNCH_FILE = ROOT / 'ros2_ws/src/tf_world/launch/road.launch.py'
 # the script's own, as in test_ring_launch_file.py)
 OPEN_ROAD = {'scenario': 'scenario', 'family': 'family', 'steps': 'steps', 'seed': 'seed',
              'safety': 'safety', 'processes': 'processes', 'pool': 'pool',
-             'upstream': 'upstream', 'ramp': 'ramps', 'no-markers': 'markers',
+             'upstream': 'upstream', 'ramp': 'ramps', 'road-length': 'road_length',
+             'no-markers': 'markers',
              'markers-rate': 'markers_rate', 'v2v-reliability': 'v2v_reliability',
              'executor': 'executor', 'startup-timeout': 'startup_timeout'}
 

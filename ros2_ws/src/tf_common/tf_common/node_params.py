@@ -116,11 +116,13 @@ def accepted_after(err: ParameterError) -> str:
 
 @functools.lru_cache(maxsize=16)
 def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: int = 0,
-                 radio: Radio | None = None) -> tuple[Scenario, int, int]:
+                 radio: Radio | None = None, road_length: float = 0.0
+                 ) -> tuple[Scenario, int, int]:
     """The scenario of the node parameters, with K = steps (0: the preset's), the flow
     window (0: the preset's, capped at K as engine.run does) and the V2V radio (None: the
     default, a perfect radio). ``name`` is a ring scenario of the family or an open road
-    (tf_core.params.road_names) with the family's strategy.
+    (tf_core.params.road_names) with the family's strategy; ``road_length`` (m, an open
+    road's; 0: the preset's).
 
     Returns (scenario, K, W). Raises NodeParameterError naming the node parameter. Cached:
     the n CAV nodes of a host share one load.
@@ -140,6 +142,15 @@ def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: in
         raise NodeParameterError(f'window={window} is invalid: accepted range is '
                                  f'[0, steps={k}] (0 = the scenario\'s, capped at steps)')
     scenario = base.replace(measurement={'steps': k, 'window': w})
+    if road_length:
+        if scenario.road.kind != 'open':
+            raise NodeParameterError(f'road_length={road_length!r} is invalid on a ring '
+                                     f'(scenario={name!r}): accepted only on an open road')
+        try:
+            scenario = scenario.replace(road={'length': road_length})
+        except ParameterError as err:
+            raise NodeParameterError(f'road_length={road_length!r} is invalid: '
+                                     + accepted_after(err)) from None
     if radio is not None and radio != Radio():
         try:
             scenario = scenario.replace(radio=dataclasses.asdict(radio))
@@ -205,7 +216,8 @@ class RunParams:
 
     The radio's (``v2v_*``, see :data:`RADIO_PARAMS`): range in m (0 = Delta), loss in
     [0, 1), latency in steps, loss model, mean burst in steps, hold H in steps (0 = the
-    default); the defaults are a perfect radio.
+    default); the defaults are a perfect radio. ``road_length``: an open road's length, m
+    (0 = the preset's; python -m tf_core.run's --length).
     """
 
     scenario: str
@@ -218,6 +230,7 @@ class RunParams:
     v2v_loss_model: str = 'bernoulli'
     v2v_burst: float = 4.0
     v2v_hold: int = 0
+    road_length: float = 0.0
 
     def overrides(self) -> list[Parameter]:
         """The same values as parameter overrides (for the CAV nodes a host creates)."""
@@ -249,6 +262,9 @@ def declare_run(node: Node) -> RunParams:
     for name, (_, default, kind, accepted) in RADIO_PARAMS.items():
         values[name] = p(name, default, accepted, RADIO_DESCRIPTIONS[name], kind=kind)
         radio_value(name, values[name])
+    values['road_length'] = p('road_length', 0.0, ">= 0 m (0 = the preset's)",
+                              "Open roads: the road's length; world and vehicles must agree.",
+                              check=lambda v: v >= 0, kind=float)
     return RunParams(**values)
 
 
@@ -271,4 +287,5 @@ def undeclared_overrides(node: Node) -> tuple[list[str], list[str]]:
 
 def scenario_of(run: RunParams, steps: int = 0, window: int = 0) -> tuple[Scenario, int, int]:
     """:func:`run_scenario` of the run parameters."""
-    return run_scenario(run.scenario, run.family, run.safety, steps, window, run.radio)
+    return run_scenario(run.scenario, run.family, run.safety, steps, window, run.radio,
+                        run.road_length)

@@ -66,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
                    "[the preset's]")
     g.add_argument('--ramp', action='append', default=[], metavar='Q|T:Q,...',
                    help="an on-ramp's demand, veh/h, one per on-ramp in order [the preset's]")
+    g.add_argument('--length', type=float, metavar='M',
+                   help="the road's length, m [the preset's]")
     g.add_argument('--out', help='write the measurement (CSV and plots) into this folder')
     ap.add_argument('--quiet', action='store_true', help='no progress on stderr')
     args = ap.parse_args(argv)
@@ -116,11 +118,12 @@ def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
         if args.steps < 0:
             raise ParameterError(f'steps={args.steps} is invalid: accepted range is >= 0')
         demand = demand_of(args.upstream, args.ramp)
+        road = {} if args.length is None else {'road': {'length': args.length}}
         scenario = load_scenario(args.scenario, family, strategy={'safety': args.safety},
                                  measurement={'steps': k, 'window': min(k, base.measurement
                                                                         .window)},
                                  radio=vars(radio_of(args)), demand=demand,
-                                 **incidents_of(args, base.road))
+                                 **road, **incidents_of(args, base.road))
     except ParameterError as err:
         print(f'{ap.prog}: error: {err}', file=sys.stderr)
         return 2

@@ -78,7 +78,7 @@ class MarkersNode(Node):
         self.sub = self.create_subscription(WorldState, topics.WORLD_STATE, self._on_state,
                                             qos.MARKERS_STATE_READER)
         self.queued: list[int] | None = None         # an open road's queues, newest
-        self._roads: dict[tuple[str, str], Any] = {}
+        self._roads: dict[tuple[str, str, float], Any] = {}
         self.sub_queues = self.create_subscription(EntryExit, topics.ENTRY_EXIT,
                                                    self._on_entry_exit, qos.ENTRY_EXIT)
         self.pub = self.create_publisher(MarkerArray, topics.MARKERS, qos.MARKERS_WRITER)
@@ -94,11 +94,14 @@ class MarkersNode(Node):
 
     def _open_road(self, msg: WorldState) -> Any:
         """The open-road preset of the WorldState, or None (a ring)."""
-        key = (msg.scenario, msg.family)
+        key = (msg.scenario, msg.family, msg.road_length)
         if key not in self._roads:
             from tf_core.params import load_scenario, road_names
-            self._roads[key] = (load_scenario(msg.scenario, msg.family or None)
-                                if msg.scenario in road_names() else None)
+            road = (load_scenario(msg.scenario, msg.family or None)
+                    if msg.scenario in road_names() else None)
+            if road is not None and road.road.length != msg.road_length:
+                road = road.replace(road={'length': float(msg.road_length)})  # road_length
+            self._roads[key] = road
         return self._roads[key]
 
     def _detector(self, msg: WorldState) -> float:

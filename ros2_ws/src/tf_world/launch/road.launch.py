@@ -41,6 +41,7 @@ ARGUMENTS = {
     'pool': ('0', "CAV nodes per host at the start; 0 = from the demand's peak"),
     'upstream': ('', "the upstream demand, Q or T:Q,... (s, veh/h) [the preset's]"),
     'ramps': ('', "the on-ramps' demands, several separated by ';' [the preset's]"),
+    'road_length': ('0', "the road's length, m; 0 = the preset's"),
     'result': ('', "CSV file for the run's result [a new /tmp/tf_road.XXXXXX/result.csv]"),
     'markers': ('true', 'publish /trafficfluid/markers (RViz2/Foxglove)'),
     'markers_rate': ('5.0', 'MarkerArray rate, Hz'),
@@ -56,13 +57,18 @@ def _nodes(context):
     processes, startup = int(arg['processes']), int(arg['startup_timeout'])
     family = arg['family'] or road_family(arg['scenario'])
     ramps = [t.strip() for t in arg['ramps'].split(';') if t.strip()]
-    pool = int(arg['pool']) or pool_size(load_scenario(arg['scenario'], family).replace(
-        demand=demand_of(arg['upstream'], ramps)), processes)
+    length = float(arg['road_length'])
+    scenario = load_scenario(arg['scenario'], family)
+    if length:
+        scenario = scenario.replace(road={'length': length})
+    pool = int(arg['pool']) or pool_size(
+        scenario.replace(demand=demand_of(arg['upstream'], ramps)), processes)
     result = arg['result'] or os.path.join(tempfile.mkdtemp(prefix='tf_road.'), 'result.csv')
     if os.path.exists(result):
         os.remove(result)
     common = {'scenario': arg['scenario'], 'family': family, 'safety': arg['safety'],
-              'v2v_reliability': arg['v2v_reliability'], 'executor': arg['executor']}
+              'v2v_reliability': arg['v2v_reliability'], 'executor': arg['executor'],
+              **({'road_length': length} if length else {})}
     hosts = [f'vehicle_host_{h}' for h in range(processes)]
     world_params = {'seed': int(arg['seed']), 'steps': int(arg['steps']),
                     'required_state_readers': [''], 'required_hosts': hosts,

@@ -227,6 +227,10 @@ class WorldNode(Node):
                            'block: a stationary 0.25 L x 3 m obstacle against the right edge.')
         scenario, self.steps, self.window = scenario_of(run, steps, window)
         self.open = scenario.road.kind == 'open'
+        if not self.open and (upstream or ramps):
+            raise NodeParameterError('upstream and ramps are invalid on a ring (scenario='
+                                     f'{scenario.name!r}): accepted only on an open road '
+                                     '(tf_core.params.road_names)')
         self.road_run: OpenRoad | None = None    # an open road's stepper
         if self.open:
             self.scenario = open_road_scenario(scenario, self, self.incidents, self.lane_drop,
