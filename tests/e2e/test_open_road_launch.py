@@ -70,11 +70,11 @@ def test_a_recorded_open_road_has_every_command_entry_and_exit(launch, tmp_path)
     gives the run's flow from it, and its trajectories (what the pictures read) are the
     batch run's."""
     bag = tmp_path / 'bags' / 'road'
-    proc = launch('--scenario', 'motorway_onramp', '--steps', str(STEPS), '--seed',
-                  str(SEED), *DEMAND, '--record', str(bag), timeout=240)
+    proc = launch('--scenario', 'motorway_onramp', '--road-length', '3000', '--steps',
+                  str(STEPS), '--seed', str(SEED), *DEMAND, '--record', str(bag), timeout=240)
     assert proc.returncode == 0, proc.stdout
     assert 'resends 0,' in launch.log('world')
-    r, ref = batch()
+    r, ref = batch(length=3000.0)
     on = ~np.isnan(ref['x'])
     got = read_with_mcap(bag)
     commands = sorted((m.step, m.vehicle_id) for m in got[bag_io.COMMANDS])
@@ -90,7 +90,7 @@ def test_a_recorded_open_road_has_every_command_entry_and_exit(launch, tmp_path)
     # the markers: the road from its preset, its ramp, detectors and queues
     drawn = {mk.ns for arr in got[bag_io.MARKERS] for mk in arr.markers}
     assert {'road', 'ramps', 'detector', 'queues', 'vehicle_classes'} <= drawn, drawn
-    assert all(len(m.left_x) == len(m.left_id) and all(x >= 4000.0 for x in m.left_x)
+    assert all(len(m.left_x) == len(m.left_id) and all(x >= 3000.0 for x in m.left_x)
                for m in changes)
     # tf_replay recomputes the open road's measurement: the run's flow exactly
     replay = subprocess.run([sys.executable, '-m', 'tf_metrics.replay', str(bag), '--check'],

@@ -72,6 +72,8 @@ def road_replay(path: str | Path) -> RoadReplay:
     first = frames[min(frames)]
     steps = int(first.run_steps or max(frames))
     s = load_scenario(first.scenario, first.family or None)
+    if s.road.length != first.road_length:          # the run's road_length
+        s = s.replace(road={'length': float(first.road_length)})
     measure = RoadMeasure(s, steps, 1 + len(s.road.on_ramps))
     missing = [k for k in range(steps + 1) if k not in frames]
     for k in range(1, steps + 1):
