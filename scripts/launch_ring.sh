@@ -32,27 +32,24 @@ set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=launch_ring
 
-families() {  # the preset families, as tf_core.params.family_names() lists them
+core_py() {  # python -c CODE with tf_core importable, before the environment is set up
   local py=python3
   [ -x "$ROOT/.venv/bin/python" ] && py="$ROOT/.venv/bin/python"
-  PYTHONPATH="$ROOT/ros2_ws/src/tf_core${PYTHONPATH:+:$PYTHONPATH}" "$py" -c \
-    'from tf_core.params import family_names; print(" | ".join(family_names()))' \
-    2>/dev/null || echo "see tf_core/presets/scenarios.yaml"
+  PYTHONPATH="$ROOT/ros2_ws/src/tf_core${PYTHONPATH:+:$PYTHONPATH}" "$py" -c "$1" 2>/dev/null
+}
+
+families() {  # the preset families, as tf_core.params.family_names() lists them
+  core_py 'from tf_core.params import family_names; print(" | ".join(family_names()))' \
+    || echo "see tf_core/presets/scenarios.yaml"
 }
 
 hold_risk() {  # tf_core.params.HOLD_RISK, the risk that sets the default hold H
-  local py=python3
-  [ -x "$ROOT/.venv/bin/python" ] && py="$ROOT/.venv/bin/python"
-  PYTHONPATH="$ROOT/ros2_ws/src/tf_core${PYTHONPATH:+:$PYTHONPATH}" "$py" -c \
-    'from tf_core.params import HOLD_RISK; print(f"{HOLD_RISK:g}")' 2>/dev/null \
+  core_py 'from tf_core.params import HOLD_RISK; print(f"{HOLD_RISK:g}")' \
     || echo "tf_core.params.HOLD_RISK's"
 }
 
 roads() {  # the open-road presets, as tf_core.params.road_names() lists them
-  local py=python3
-  [ -x "$ROOT/.venv/bin/python" ] && py="$ROOT/.venv/bin/python"
-  PYTHONPATH="$ROOT/ros2_ws/src/tf_core${PYTHONPATH:+:$PYTHONPATH}" "$py" -c \
-    'from tf_core.params import road_names; print(" ".join(road_names()))' 2>/dev/null
+  core_py 'from tf_core.params import road_names; print(" ".join(road_names()))'
 }
 
 usage() {
@@ -61,9 +58,10 @@ usage: scripts/launch_ring.sh [options]
 
 One distributed run of the TrafficFluid ring (world + metrics + N CAV nodes in P vehicle
 host processes). Prints the FD point; the last line is exactly flow_veh_h=<value>.
-An open road (--scenario one of: $(roads | sed 's/ /, /g'); docs/roads.md): the world and P
-vehicle hosts whose pools of CAV nodes take the vehicles as they enter; the last line is
-what python -m tf_core.run prints for the same options.
+An open road (docs/roads.md), --scenario one of
+  $(roads | sed 's/ /, /g'):
+the world and P vehicle hosts whose pools of CAV nodes take the vehicles as they enter;
+the last line is what python -m tf_core.run prints for the same options.
 
   --vehicles N          number of vehicles n [150]
   --scenario NAME       preset scenario [nominal_nudging]
@@ -221,9 +219,8 @@ if [ "$OPEN" = 1 ]; then
     esac
   done
   # the road's own family unless --family is given (python -m tf_core.run's default)
-  [[ " ${GIVEN[*]} " == *" --family "* ]] || FAMILY=$(PYTHONPATH="$ROOT/ros2_ws/src/tf_core" \
-    "$ROOT/.venv/bin/python" -c \
-    "from tf_core.params import road_family as f; print(f('$SCENARIO'))")
+  [[ " ${GIVEN[*]} " == *" --family "* ]] \
+    || FAMILY=$(core_py "from tf_core.params import road_family as f; print(f('$SCENARIO'))")
   [ -z "$POOL" ] || need_uint --pool "$POOL" "an integer >= 1" 1
   [ "$LANE_DROP" = false ] || die_usage "--lane-drop is invalid on an open road: accepted" \
     "only on a ring (motorway_lanedrop is the open road's lane drop)"
