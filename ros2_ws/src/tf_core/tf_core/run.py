@@ -129,12 +129,8 @@ def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
         return 2
     progress = _progress(args.quiet)
     r = open_road.run(scenario, args.seed, progress=progress)
-    print(f'[run] {scenario.name} ({family}) seed={r.seed} K={r.steps}: arrived '
-          f'{sum(r.arrived)}, entered {sum(r.entered)}, left {r.left}, on the road '
-          f'{r.present}, queued {sum(r.queued)}; crashes {r.crashes}, road exits '
-          f'{r.road_exits}, unsafe pairs {r.unsafe_pairs}, filter changed '
-          f'{100 * r.filter_changed_share:.1f} % of commands; {r.vehicle_steps} '
-          f'vehicle-steps in {r.wall_time_s:.1f} s', file=sys.stderr)
+    print(f'[run] {scenario.name} ({family}) seed={r.seed} K={r.steps}: {r.counts_text()} '
+          f'in {r.wall_time_s:.1f} s', file=sys.stderr)
     if args.out:
         from .studies.road_report import write
         command = 'python -m tf_core.run ' + ' '.join(sys.argv[1:] if argv is None else argv)

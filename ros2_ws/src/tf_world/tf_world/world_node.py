@@ -236,7 +236,6 @@ class WorldNode(Node):
             self.scenario = open_road_scenario(scenario, self, self.incidents, self.lane_drop,
                                                upstream, ramps)
             self.road_run = OpenRoad(self.scenario, seed, self.steps)
-            self.queued = [0] * len(self.road_run.bounds)
             self.state, n = self.road_run.state, 0
         else:
             self.scenario = with_incidents(scenario, n, self.incidents, self.lane_drop)
@@ -294,9 +293,10 @@ class WorldNode(Node):
                                                qos.WORLD_STATE_WRITER)
         self.pub_entry_exit = (self.create_publisher(EntryExit, topics.ENTRY_EXIT,
                                                      qos.ENTRY_EXIT) if self.open else None)
-        # CAVs started by hand: (boundary, arrival index) -> sender, until it enters
+        # CAVs started by hand: (boundary, arrival index) -> sender, until it enters; and
+        # every sender that was let into a queue (each asks once)
         self.hand: dict[tuple[int, int], str] = {}
-        self.entered_by: set[str] = set()
+        self.asked: set[str] = set()
         self.srv_entry = (self.create_service(RequestEntry, topics.REQUEST_ENTRY,
                                               self._on_request_entry) if self.open else None)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK_WRITER)
@@ -546,13 +546,18 @@ class WorldNode(Node):
                    f'answered; V2V readers matched {self.pub_frame.get_subscription_count()}, '
                    f'command writers matched {self.sub_cmd.get_publisher_count()})')
 
+    def _readers_of(self, topic: str) -> set[str]:
+        """The nodes with a subscription to ``topic`` in the graph: name and /ns/name."""
+        present: set[str] = set()
+        for info in self.get_subscriptions_info_by_topic(topic):
+            present.add(info.node_name)
+            present.add(f'{info.node_namespace.rstrip("/")}/{info.node_name}')
+        return present
+
     def _missing_readers(self) -> list[str]:
         """The required WorldState readers not yet in the graph (all of them while the
         writer has matched fewer readers than are required)."""
-        present: set[str] = set()
-        for info in self.get_subscriptions_info_by_topic(topics.WORLD_STATE):
-            present.add(info.node_name)
-            present.add(f'{info.node_namespace.rstrip("/")}/{info.node_name}')
+        present = self._readers_of(topics.WORLD_STATE)
         missing = [r for r in self.required_readers if r not in present]
         if not missing and self.pub_state.get_subscription_count() < len(self.required_readers):
             return list(self.required_readers)
@@ -563,10 +568,7 @@ class WorldNode(Node):
         reads BeaconFrame itself once its CAV nodes are made and its kernel loaded."""
         if not self.required_hosts:
             return []
-        present: set[str] = set()
-        for info in self.get_subscriptions_info_by_topic(topics.BEACONS):
-            present.add(info.node_name)
-            present.add(f'{info.node_namespace.rstrip("/")}/{info.node_name}')
+        present = self._readers_of(topics.BEACONS)
         return [h for h in self.required_hosts if h not in present]
 
     def _check_graph(self) -> None:
@@ -690,10 +692,10 @@ class WorldNode(Node):
             rr = self.road_run
             self.recorder.on_road_step(rr.k, new, rr.ring, rr.bounds, rr.ledger)
         lk.change_vehicles(new.vehicle_id)
-        queued = [b.queued for b in self.road_run.bounds]
-        if change.left.size or change.entered.size or queued != self.queued:
-            self._publish_entry_exit(change, queued, drivers)
-        self.queued = queued
+        queue = self.road_run.measure.queue       # (K + 1, B): each boundary's, each step
+        k = self.road_run.k
+        if change.left.size or change.entered.size or (queue[k] != queue[k - 1]).any():
+            self._publish_entry_exit(change, queue[k], drivers)
         if any(drivers):
             # a CAV started by hand learns its id from EntryExit (reliable), before the
             # frame (best effort) of its first step reaches it
@@ -732,7 +734,7 @@ class WorldNode(Node):
                    f'{req.desired_speed!r} are invalid: accepted range is > 0 each')
         elif self.phase not in ('readers', 'startup', 'running') or self.k + 1 >= self.steps:
             why = f'the run is over (step {self.k} of {self.steps})'
-        elif req.sender in self.hand.values() or req.sender in self.entered_by:
+        elif req.sender in self.asked:
             why = f'{req.sender} asked already'
         if why:
             res.accepted, res.reason = False, why
@@ -742,13 +744,13 @@ class WorldNode(Node):
         index, res.ahead = self.road_run.add_arrival(b, req.length, req.width,
                                                      req.desired_speed)
         self.hand[(b, index)] = req.sender
-        self.entered_by.add(req.sender)
+        self.asked.add(req.sender)
         res.accepted, res.reason = True, ''
         self.get_logger().info(f'step {self.k}: {req.sender} joins the {req.entry} queue '
                                f'({res.ahead} before it)')
         return res
 
-    def _publish_entry_exit(self, change, queued: list[int], drivers: list[str]) -> None:
+    def _publish_entry_exit(self, change, queued: np.ndarray, drivers: list[str]) -> None:
         m, s, ledger = EntryExit(), self.state, self.road_run.ledger
         m.header.frame_id = FRAME_ID
         m.header.stamp = stamp(self.k + 1, self.time_step_ns)
@@ -762,7 +764,7 @@ class WorldNode(Node):
             setattr(m, name, f64(getattr(s, name)[rows]))
         m.driver = drivers
         m.left_id, m.left_x = u32(change.left), f64(change.left_x)
-        m.boundary, m.queued = names, u32(np.array(queued))
+        m.boundary, m.queued = names, u32(queued)
         self.pub_entry_exit.publish(m)
 
     def _rate(self) -> float:
@@ -806,12 +808,7 @@ class WorldNode(Node):
         """The open road's result, as ``python -m tf_core.run`` prints it for the same
         options: its counts, then ``flow_veh_h=<value>`` (the last line)."""
         r = self.road_run.result()
-        self.get_logger().info(
-            f'{r.scenario} seed={r.seed} K={r.steps}: arrived {sum(r.arrived)}, entered '
-            f'{sum(r.entered)}, left {r.left}, on the road {r.present}, queued '
-            f'{sum(r.queued)}; crashes {r.crashes}, road exits {r.road_exits}, unsafe pairs '
-            f'{r.unsafe_pairs}, filter changed {100 * r.filter_changed_share:.1f} % of '
-            f'commands; {r.vehicle_steps} vehicle-steps')
+        self.get_logger().info(f'{r.scenario} seed={r.seed} K={r.steps}: {r.counts_text()}')
         if self.result:
             write_road_result(self.result, r)
             self.get_logger().info(f'result written to {self.result}')

@@ -135,6 +135,15 @@ class OpenRunResult:
     ledger: Ledger
     boundary_names: tuple[str, ...]
 
+    def counts_text(self) -> str:
+        """The run's counts in one line (``python -m tf_core.run`` and the world node print
+        it): arrivals, entries, exits, queues, safety, the filter, the vehicle-steps."""
+        return (f'arrived {sum(self.arrived)}, entered {sum(self.entered)}, left {self.left}, '
+                f'on the road {self.present}, queued {sum(self.queued)}; crashes '
+                f'{self.crashes}, road exits {self.road_exits}, unsafe pairs '
+                f'{self.unsafe_pairs}, filter changed {100 * self.filter_changed_share:.1f} % '
+                f'of commands; {self.vehicle_steps} vehicle-steps')
+
     @property
     def flow_veh_h(self) -> float:
         """The flow at the most downstream detector over the run, veh/h (0 without
