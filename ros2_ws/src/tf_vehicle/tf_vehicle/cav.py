@@ -431,7 +431,6 @@ class PoolEvaluator(SharedEvaluator):
         self.driving: list[int | None] = [None] * slots     # slot -> vehicle id
         self.slot_of: dict[int, int] = {}                  # vehicle id -> slot
         self.waiting: list[int] = []                        # vehicles without a slot
-        self.taken = 0                                      # vehicles taken so far
 
     @property
     def short(self) -> int:
@@ -449,11 +448,6 @@ class PoolEvaluator(SharedEvaluator):
         self.evaluate(VehicleState(vehicle_id=np.zeros(1, dtype=np.int64),
                                    **{k: np.array([v]) for k, v in one.items()}),
                       np.zeros(1, dtype=np.int64))
-
-    def vehicle(self, msg: Any, slot: int) -> int | None:
-        """The vehicle slot ``slot`` drives in frame ``msg`` (None: the slot is free)."""
-        self.update(msg)
-        return self.driving[slot] if slot < len(self.driving) else None
 
     def update(self, msg: Any) -> None:
         """Take and free the vehicles of frame ``msg`` and evaluate them (once per frame;
@@ -500,5 +494,4 @@ class PoolEvaluator(SharedEvaluator):
             return False
         self.driving[slot] = vehicle_id
         self.slot_of[vehicle_id] = slot
-        self.taken += 1
         return True

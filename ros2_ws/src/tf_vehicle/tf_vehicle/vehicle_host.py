@@ -65,8 +65,8 @@ from tf_common.profile import Profile
 from tf_common.runtime import EXECUTORS, resolve, run_main
 from tf_common.status import EXIT_FAILURE
 
-from .cav import CavError, PoolEvaluator, SharedEvaluator, SoloEvaluator
-from .vehicle_node import CavNode, cav_name, decode_frame, vehicle_watch
+from .cav import PoolEvaluator, SharedEvaluator, SoloEvaluator
+from .vehicle_node import CavNode, cav_name, decode_frame, failure, vehicle_watch
 
 
 def host_ids(first_id: int, count: int, vehicle_ids: list[int],
@@ -183,8 +183,8 @@ class VehicleHost(Node):
             ev.update(msg)
             if ev.short:
                 self._grow()
-        except CavError as err:
-            self.get_logger().error(str(err))
+        except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
+            self.get_logger().error(failure(err))
             resolve(self.done, EXIT_FAILURE)
             return
         for slot, vehicle_id in enumerate(ev.driving):

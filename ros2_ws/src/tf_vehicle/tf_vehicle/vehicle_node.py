@@ -79,6 +79,13 @@ def decode_frame(raw: bytes) -> BeaconFrame:
     return deserialize_message(raw, BeaconFrame)
 
 
+def failure(err: Exception) -> str:
+    """The error line of a frame's callback that failed: a CavError's own text (the frame
+    cannot be answered), else an internal error."""
+    return str(err) if isinstance(err, CavError) else (
+        f'internal error: {type(err).__name__}: {err}')
+
+
 def frame_ids(msg: BeaconFrame) -> list[int]:
     """The vehicle ids of a frame."""
     return np.frombuffer(msg.vehicle_id, dtype=np.uint32).tolist()
@@ -194,11 +201,8 @@ class CavNode(Node):
                 return                       # a CAV started by hand, not yet entered
             if self.entering is not None and self.vehicle_id not in frame_ids(msg):
                 return                       # it has left: EntryExit says so, and it ends
-        except CavError as err:
-            self._fail(str(err))
-            return
         except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
-            self._fail(f'internal error: {type(err).__name__}: {err}')
+            self._fail(failure(err))
             return
         self.answer(msg, self.vehicle_id, t0)
 
@@ -212,11 +216,8 @@ class CavNode(Node):
             t0 = time.thread_time()
         try:
             answer = self.evaluator.command(msg, vehicle_id)
-        except CavError as err:
-            self._fail(str(err))
-            return
         except Exception as err:  # noqa: BLE001 - callbacks must never raise (runtime.py)
-            self._fail(f'internal error: {type(err).__name__}: {err}')
+            self._fail(failure(err))
             return
         c = self._cmd
         c.header.stamp = msg.header.stamp
