@@ -12,7 +12,7 @@ import types
 from tf_common.pools import pool_size
 from tf_core.params import load_scenario
 
-from .test_ring_launch_file import ROOT, SCRIPT, _load_with_stand_ins, _nodes
+from .test_ring_launch_file import ROOT, SCRIPT, _launched, _load_with_stand_ins, _nodes
 
 LAUNCH_FILE = ROOT / 'ros2_ws/src/tf_world/launch/road.launch.py'
 # the script's open-road options and their launch arguments (the rest are the ring's or
@@ -23,16 +23,6 @@ OPEN_ROAD = {'scenario': 'scenario', 'family': 'family', 'steps': 'steps', 'seed
              'no-markers': 'markers',
              'markers-rate': 'markers_rate', 'v2v-reliability': 'v2v_reliability',
              'executor': 'executor', 'startup-timeout': 'startup_timeout'}
-
-
-def _launched(mod, tmp_path, **given):
-    values = {name: default for name, (default, _) in mod.ARGUMENTS.items()}
-    values['result'] = str(tmp_path / 'result.csv')
-    values.update({k: str(v) for k, v in given.items()})
-    context = types.SimpleNamespace(launch_configurations=values)
-    described = mod.generate_launch_description()
-    (opaque,) = [a for a in described.args[0] if type(a).__name__ == 'OpaqueFunction']
-    return opaque.kwargs['function'](context)
 
 
 def test_the_open_road_options_of_the_launch_script_are_launch_arguments(monkeypatch):

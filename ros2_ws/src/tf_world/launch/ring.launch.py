@@ -18,13 +18,12 @@ import csv
 import os
 import tempfile
 
-from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
-                            RegisterEventHandler, SetEnvironmentVariable)
+from launch.actions import EmitEvent, LogInfo, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch_ros.actions import Node
 from tf_common.node_params import RADIO_DESCRIPTIONS, RADIO_PARAMS
+from tf_world.launch_file import describe
 
 # name -> (default, description): the launch script's options, its defaults
 ARGUMENTS = {
@@ -131,10 +130,4 @@ def _nodes(context):
 
 
 def generate_launch_description():
-    return LaunchDescription(
-        [DeclareLaunchArgument(name, default_value=default, description=text)
-         for name, (default, text) in ARGUMENTS.items()]
-        + [SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                  os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')),
-           SetEnvironmentVariable('PYTHONUNBUFFERED', '1'),
-           OpaqueFunction(function=_nodes)])
+    return describe(ARGUMENTS, _nodes)

@@ -20,15 +20,14 @@ import functools
 import os
 import tempfile
 
-from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
-                            RegisterEventHandler, SetEnvironmentVariable)
+from launch.actions import EmitEvent, LogInfo, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch_ros.actions import Node
 from tf_common.pools import pool_size
 from tf_core.params import load_scenario, road_family
 from tf_core.sim.options import demand_of
+from tf_world.launch_file import describe
 
 # name -> (default, description): the launch script's options on an open road
 ARGUMENTS = {
@@ -112,18 +111,11 @@ def _nodes(context):
         print(f'flow_veh_h={row["flow_veh_h"]}', flush=True)
         return [EmitEvent(event=Shutdown(reason='the run ended'))]
 
-    for node, name in zip(actions, ['world', *hosts]):
-        actions_end = functools.partial(node_ended, name)
-        actions.append(RegisterEventHandler(OnProcessExit(target_action=node,
-                                                          on_exit=actions_end)))
-    return actions
+    ends = [RegisterEventHandler(OnProcessExit(target_action=node,
+                                               on_exit=functools.partial(node_ended, name)))
+            for node, name in zip(actions, ['world', *hosts])]   # the world, then the hosts
+    return actions + ends
 
 
 def generate_launch_description():
-    return LaunchDescription(
-        [DeclareLaunchArgument(name, default_value=default, description=text)
-         for name, (default, text) in ARGUMENTS.items()]
-        + [SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                  os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')),
-           SetEnvironmentVariable('PYTHONUNBUFFERED', '1'),
-           OpaqueFunction(function=_nodes)])
+    return describe(ARGUMENTS, _nodes)
