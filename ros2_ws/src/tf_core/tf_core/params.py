@@ -199,6 +199,10 @@ class Strategy:
             longitudinally safe while the follower could still accelerate at this much,
             and laterally safe otherwise. None: u_x^b+ (a pair keeps L only where that
             costs the follower nothing).
+        filter_human_reaction: s; the filter's reasonable worst case of a human driver
+            (docs/mixed_traffic.md): it may go on this long at u_x^b+ and at its lateral
+            speed before it brakes as a CAV's backup does. Ours: 1.0 s, above the human
+            model's reaction time (``Traffic.reaction_time``, 0.6 s) and a step.
         The fields below mirror what the authors' 2019 code does where it differs from
         the text (docs/model.md, "The authors' 2019 code"); each default is the text's.
         aura_margin_x: m added to the aura's flat longitudinal half-length
@@ -271,6 +275,7 @@ class Strategy:
     safety: str = 'filter'
     guard_horizon: float = 1.0
     filter_long_accel: float | None = None
+    filter_human_reaction: float = 1.0
     aura_margin_x: float = 0.0
     aura_margin_y: float = 0.0
     aura_ramp_margin_y: float = 0.0
@@ -316,6 +321,7 @@ class Strategy:
         _positive('strategy.interaction_range', self.interaction_range)
         _one_of('strategy.safety', self.safety, SAFETY_MODES)
         _positive('strategy.guard_horizon', self.guard_horizon)
+        _non_negative('strategy.filter_human_reaction', self.filter_human_reaction)
         if self.filter_long_accel is not None:
             _require(math.isfinite(self.filter_long_accel), 'strategy.filter_long_accel',
                      self.filter_long_accel, 'a finite number (m/s^2) or None')
@@ -424,6 +430,76 @@ class Radio:
         if stay <= 0.0:
             return 2 if self.loss > HOLD_RISK else 1
         return max(1, 1 + math.ceil(math.log(HOLD_RISK / self.loss) / math.log(stay) - 1e-9))
+
+
+@dataclass(frozen=True)
+class Traffic:
+    """Who drives the vehicles (docs/mixed_traffic.md): the CAVs' share, and the human
+    driver the others have.
+
+    A human keeps to virtual lanes ``lane_width`` m wide, follows by the Intelligent
+    Driver Model (IDM, Treiber, Hennecke & Helbing 2000, Phys. Rev. E 62, 1805; its
+    Table I calibration: ``idm_*``) with the reaction time and the estimation errors of
+    the Human Driver Model (HDM, Treiber, Kesting & Helbing 2006, Physica A 360, 71:
+    ``reaction_time``, ``distance_error``, ``inverse_ttc_error``, ``error_time``), and
+    changes lanes by MOBIL (Kesting, Treiber & Helbing 2007, Transp. Res. Rec. 1999, 86:
+    ``politeness``, ``safe_decel``, ``change_threshold``, ``keep_right_bias``). It
+    neither nudges nor answers nudging, runs no safety filter and sends no beacon.
+
+    Attributes:
+        cav_share: the CAVs' share of the vehicles, in [0, 1]; the others are human
+            (round((1 - share) n) of them, drawn from the run's seed).
+        idm_accel: a, m/s^2, the IDM's maximum acceleration.
+        idm_decel: b, m/s^2, its comfortable deceleration.
+        idm_time_gap: T, s, its desired time gap.
+        idm_jam_gap: s_0, m, its minimum gap.
+        idm_delta: delta, its acceleration exponent.
+        reaction_time: T', s: a human's command is the IDM's on what it saw T' ago
+            (the HDM's delay, rounded to whole steps).
+        distance_error: V_s, the relative error of the gaps it estimates (HDM).
+        inverse_ttc_error: sigma_r, 1/s, the error of the inverse time to collision it
+            estimates (HDM).
+        error_time: tau, s, the correlation time of both errors (Wiener processes).
+        politeness: p of MOBIL.
+        safe_decel: b_safe, m/s^2: no lane change that makes the new follower brake
+            harder (MOBIL's safety criterion).
+        change_threshold: Delta a_th, m/s^2, MOBIL's threshold.
+        keep_right_bias: Delta a_bias, m/s^2, MOBIL's bias towards the right lane.
+        lane_width: m, the virtual lanes' width (centres at lane_width (l + 1/2)).
+        lateral_speed: m/s, the lateral speed of a lane change and of keeping the lane.
+    """
+
+    cav_share: float = 1.0
+    idm_accel: float = 0.73
+    idm_decel: float = 1.67
+    idm_time_gap: float = 1.6
+    idm_jam_gap: float = 2.0
+    idm_delta: float = 4.0
+    reaction_time: float = 0.6
+    distance_error: float = 0.1
+    inverse_ttc_error: float = 0.01
+    error_time: float = 20.0
+    politeness: float = 0.5
+    safe_decel: float = 4.0
+    change_threshold: float = 0.1
+    keep_right_bias: float = 0.3
+    lane_width: float = 3.4
+    lateral_speed: float = 1.0
+
+    def __post_init__(self) -> None:
+        _unit_interval('traffic.cav_share', self.cav_share)
+        for name in ('idm_accel', 'idm_decel', 'idm_time_gap', 'idm_delta', 'error_time',
+                     'safe_decel', 'lane_width', 'lateral_speed'):
+            _positive(f'traffic.{name}', getattr(self, name))
+        for name in ('idm_jam_gap', 'reaction_time', 'distance_error', 'inverse_ttc_error',
+                     'change_threshold', 'keep_right_bias'):
+            _non_negative(f'traffic.{name}', getattr(self, name))
+        _unit_interval('traffic.politeness', self.politeness)
+
+    @property
+    def mixed(self) -> bool:
+        """Some vehicles are human-driven."""
+        return self.cav_share < 1.0
 
 
 # Table 1 of the paper: (length, width) in m of the six dimension classes.
@@ -657,6 +733,7 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     demand: Demand = field(default_factory=Demand)
     detectors: Detectors = field(default_factory=Detectors)
+    traffic: Traffic = field(default_factory=Traffic)
 
     def __post_init__(self) -> None:
         if self.road.kind == 'open':
@@ -680,6 +757,14 @@ class Scenario:
         widest = max(w for _, w in self.placement.classes)
         _require(widest < self.road.width, 'road.width', self.road.width,
                  f'> the widest vehicle class ({widest} m)')
+        if self.traffic.mixed:
+            _require(self.road.kind == 'ring' and self.radio.perfect(self.strategy)
+                     and not self.incidents and not self.obstacles, 'traffic.cav_share',
+                     self.traffic.cav_share, '1 except on a ring with the perfect radio and '
+                     'no incidents or obstacles (human drivers are not on open roads, '
+                     'radios or incidents yet)')
+            _require(self.traffic.lane_width >= widest, 'traffic.lane_width',
+                     self.traffic.lane_width, f'>= the widest vehicle class ({widest} m)')
 
     def _check_open(self) -> None:
         """The conditions of an open road (docs/roads.md)."""
@@ -720,10 +805,10 @@ class Scenario:
                                     for v in value)
                 continue
             if key not in ('strategy', 'road', 'placement', 'measurement', 'radio', 'demand',
-                           'detectors'):
+                           'detectors', 'traffic'):
                 raise ParameterError(f'unknown parameter group {key!r}: accepted are '
                                      'name, strategy, road, placement, measurement, radio, '
-                                     'incidents, obstacles, demand, detectors')
+                                     'incidents, obstacles, demand, detectors, traffic')
             current = getattr(self, key)
             kwargs[key] = _replace_fields(current, key, value)
         return dataclasses.replace(self, **kwargs)
