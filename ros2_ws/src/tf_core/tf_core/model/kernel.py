@@ -45,11 +45,11 @@ _FLOATS = ('c_x_ca', 'c_y_ca', 'gamma_x', 'gamma_y', 'time_gap_x', 'time_gap_y',
            'eta', 'alpha', 'beta', 'ux_min', 'ux_max', 'uy_max', 'interaction_range',
            'guard_horizon', 'aura_margin_x', 'aura_margin_y', 'aura_ramp_margin_y',
            'eq12_time_gap', 'leader_speed_margin', 'speed_factor',
-           'long_accel_threshold') + pas.FLOATS
+           'long_accel_threshold', 'filter_human_reaction') + pas.FLOATS
 (C_X, C_Y, GAMMA_X, GAMMA_Y, TGX, TGY, OMEGA, ETA, ALPHA, BETA, UX_MIN, UX_MAX, UY_MAX,
  RANGE, HORIZON, MX, MY, RMY, EQ12, SPEED_MARGIN, SPEED_FACTOR,
- LONG_FREE) = range(len(_FLOATS) - len(pas.FLOATS))
-PASSING_FIRST = LONG_FREE + 1       # the passing coefficients are f[PASSING_FIRST:]
+ LONG_FREE, HUMAN_REACTION) = range(len(_FLOATS) - len(pas.FLOATS))
+PASSING_FIRST = HUMAN_REACTION + 1  # the passing coefficients are f[PASSING_FIRST:]
 # m: a follower whose budget (gap + the leader's D) exceeds that of full acceleration by
 # this much is free (L, and its bound above u_x^b+ and the filter's threshold): its pair
 # changes no bound, so the kernel skips it. 1e-6 m is ~1e-7 m/s of speed, far above the
@@ -208,6 +208,13 @@ def _filter_pair(gap, budget, vx_f, stop_f, dy, w_f, w_l, left_f, right_f, left_
     unsafe = not long_ok and not lat_ok
     return ((not keep_lat and long_ok) or unsafe, long_limit, keep_lat or unsafe, wall_f,
             room - wall_f, left, unsafe)
+
+
+@numba.njit(**JIT)
+def _human_stop(v, a, b, tr, t):
+    """m: how far a human at v m/s goes at its reasonable worst case: ``tr`` s more at
+    a m/s^2 (its reaction), then braking as a CAV's backup does (b m/s^2)."""
+    return v * tr + 0.5 * a * tr * tr + _stopping_distance(v + a * tr, b, t)
 
 
 @numba.njit(**JIT)
@@ -388,15 +395,17 @@ def _extremes(vx, length):
 
 # The edges of a ring (constant): an empty profile (tf_core.road.profile.Profile).
 NO_EDGES = np.empty(0)
+# the kernel's ``cav`` when every vehicle is a CAV
+EVERY_ONE = np.empty(0, np.bool_)
 
 
 @numba.njit(**JIT)
-def strategy_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
-                    o, road_length, road_width, t):
+def strategy_kernel(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego,
+                    every, f, o, road_length, road_width, t):
     """Commands, m/s^2, of the ego vehicles on the ring (constant edges): see
     :func:`road_kernel`."""
-    return road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
-                       o, road_length, road_width, NO_EDGES, NO_EDGES, NO_EDGES, t)
+    return road_kernel(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego,
+                       every, f, o, road_length, road_width, NO_EDGES, NO_EDGES, NO_EDGES, t)
 
 
 @numba.njit(**JIT)
@@ -407,7 +416,7 @@ def kernel_work(n, e_n, f, o, road_width):
 
     (floats (5, e_n): the commands and the filter's intervals; changed (e_n,);
     unsafe (e_n,); strongest (3, k) and (2, k): the candidates kept of S^rp / S^ng;
-    fwd: passing's candidates; per vehicle (4, n): the filter's stopping distances
+    fwd: passing's candidates; per vehicle (6, n): the filter's stopping distances
     (n = 0 without the filter); (5 n,): passing's vehicles in ring order (n = 0 without
     passing)).
     """
@@ -415,17 +424,22 @@ def kernel_work(n, e_n, f, o, road_width):
     n_fwd = int(road_width / f[PASSING_FIRST + pas.GRID]) + 3 if o[PASSING] != 0 else 1
     return (np.empty((5, e_n)), np.zeros(e_n, np.bool_), np.zeros(e_n, np.int64),
             np.empty((3, kb)), np.empty((2, kb), np.int64), np.empty(n_fwd),
-            np.empty((4, n if o[FILTER] != 0 else 0)),
+            np.empty((6, n if o[FILTER] != 0 else 0)),
             np.empty(5 * n if o[PASSING] != 0 else 0))
 
 
 @numba.njit(**JIT)
-def road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f, o,
-                road_length, road_width, px, pr, pl, t):
+def road_kernel(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego, every,
+                f, o, road_length, road_width, px, pr, pl, t):
     """Commands, m/s^2, of the ego vehicles: eqs. (1)-(2) + 4.F, then the safety filter.
 
     Args:
         x, y, vx, vy, length, width, vd, vid: (n,) the state's arrays (m, m/s, ids).
+        cav: (n,) bool, which vehicles are CAVs, or empty (:data:`EVERY_ONE`): all are. A
+            human driver (docs/mixed_traffic.md) does not nudge, and the filter takes it
+            at its reasonable worst case: it may go on for ``filter_human_reaction`` s at
+            u_x^b+ and at its lateral speed before it brakes as a CAV's backup does
+            (:func:`_human_stop`).
         order, rank, sx: (n,) the state's :class:`tf_core.road.neighbours.RingOrder`.
         ego: (E,) positions of the ego vehicles.
         every: ``ego`` is arange(n): the safety filter then decides each pair once, as its
@@ -443,14 +457,14 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, ever
     Returns:
         (fx, fy, changed, unsafe_pairs), each (E,): as :class:`tf_core.state.Commands`.
     """
-    return road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
-                            every, f, o, road_length, road_width, px, pr, pl, t,
+    return road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
+                            ego, every, f, o, road_length, road_width, px, pr, pl, t,
                             kernel_work(x.size, ego.size, f, o, road_width))
 
 
 @numba.njit(inline='always', **JIT)
-def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego, every, f,
-                     o, road_length, road_width, px, pr, pl, t, work):
+def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego,
+                     every, f, o, road_length, road_width, px, pr, pl, t, work):
     """:func:`road_kernel` into ``work`` (:func:`kernel_work` for at least n vehicles and
     exactly E egos); the arrays it returns are views of ``work``."""
     n = x.size
@@ -485,8 +499,9 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
         hi_fx[a], flt_hi[a], flt_lo[a] = ux_max, u, -u
     if filt:
         stop_x, stop_left, stop_right = per_vehicle[0], per_vehicle[1], per_vehicle[2]
-        free_budget = per_vehicle[3]
+        free_budget, stop_follow, reach_follow = per_vehicle[3], per_vehicle[4], per_vehicle[5]
         a_free = max(f[LONG_FREE], ux_max)
+        tr = f[HUMAN_REACTION]
         for j in range(n):
             stop_x[j] = _stopping_distance(vx[j], b, t)
             stop_left[j] = _stopping_distance(vy[j], u, t)
@@ -495,9 +510,26 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
             v_free = vx[j] + a_free * t
             free_budget[j] = (0.5 * t * (vx[j] + v_free) + _stopping_distance(v_free, b, t)
                               + FREE_MARGIN)
+            # j as a follower: D(v_x), and how far ahead a leader can bound it
+            stop_follow[j] = stop_x[j]
+            reach_follow[j] = _filter_reach(vx[j], length[j], l_max, b, ux_max, t)
+            if cav.size > 0 and not cav[j]:
+                # a human at its reasonable worst case (docs/mixed_traffic.md)
+                stop_follow[j] = _human_stop(vx[j], ux_max, b, tr, t)
+                free_budget[j] = (0.5 * t * (vx[j] + v_free)
+                                  + _human_stop(v_free, ux_max, b, tr, t) + FREE_MARGIN)
+                reach_follow[j] = (vx[j] * t + 0.5 * ux_max * t * t
+                                   + _human_stop(vx[j] + ux_max * t, ux_max, b, tr, t)
+                                   + 0.5 * (length[j] + l_max) + EDGE_MARGIN)
+                stop_left[j] = max(vy[j], 0.0) * tr + stop_left[j]
+                stop_right[j] = max(-vy[j], 0.0) * tr + stop_right[j]
         # the farthest any follower can be bound (the fastest, longest one), plus 1 m for
         # rounding: the scan back only bounds the search, each follower's window decides
         flt_back = _filter_reach(vx_max, l_max, l_max, b, ux_max, t) + REACH_MARGIN
+        if cav.size > 0:
+            flt_back = max(flt_back, vx_max * t + 0.5 * ux_max * t * t
+                           + _human_stop(vx_max + ux_max * t, ux_max, b, tr, t) + l_max
+                           + EDGE_MARGIN + REACH_MARGIN)
     for a in range(ego.size):
         i = ego[a]
         x_e, y_e, vx_e, vy_e = x[i], y[i], vx[i], vy[i]
@@ -640,10 +672,9 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
                 if (filt and not every and ext >= bwd_flt and d <= half_ring
                         and not (gap >= 0.0 and gap + stop_x[i] >= free_budget[j])
                         and (x_e + road_length if wrapped else x_e)
-                        <= x[j] + (min(_filter_reach(vx[j], length[j], l_max, b, ux_max, t),
-                                       half_ring) + REACH_MARGIN)):
+                        <= x[j] + (min(reach_follow[j], half_ring) + REACH_MARGIN)):
                     _, _, walls, _, wall, left, bad = _filter_pair(
-                        gap, gap + stop_x[i], vx[j], stop_x[j], y_e - y[j], width[j], w_e,
+                        gap, gap + stop_x[i], vx[j], stop_follow[j], y_e - y[j], width[j], w_e,
                         stop_left[j], stop_right[j], stop_left[i], stop_right[i], b, u, t,
                         f[LONG_FREE])
                     if walls:
@@ -663,7 +694,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, order, rank, sx, ego,
                     else:
                         mag = _aura(-d, -dy, vx[j], vx_e, vy[j], vy_e, length[j], l_e,
                                     width[j], w_e, f)
-                    if mag > 0.0:
+                    if mag > 0.0 and (cav.size == 0 or cav[j]):
                         count = _keep_strongest(mag, vid[j], j, d, dy, count, n_ng, b_mag,
                                                 b_id, b_j, b_dist, b_dy)
                 if layer and ext >= bwd_lat:
@@ -733,7 +764,9 @@ def accelerations_fn(strategy: Strategy, road: Road,
     """The strategy as one function ``fn(state, ego=None, ring=None) -> Commands``.
 
     ``ego``: (E,) positions in ``state`` of the vehicles to compute, None for all;
-    ``ring``: the state's :class:`tf_core.road.neighbours.RingOrder` when the caller has it. The
+    ``ring``: the state's :class:`tf_core.road.neighbours.RingOrder` when the caller has it;
+    ``cav``: (n,) bool, the vehicles that are CAVs (None: all; the others are human drivers,
+    docs/mixed_traffic.md). The
     safety filter (``safety='filter'``) is compiled in too. On the ring the kernel is
     :func:`strategy_kernel`; on an open road :func:`road_kernel` with the road's edges, on
     the ring it is simulated on (``Road.ring_length``).
@@ -742,20 +775,21 @@ def accelerations_fn(strategy: Strategy, road: Road,
     profile = Profile.of(road)
 
     def fn(state: VehicleState, ego: np.ndarray | None = None,
-           ring: RingOrder | None = None) -> Commands:
+           ring: RingOrder | None = None, cav: np.ndarray | None = None) -> Commands:
         e = (np.arange(state.n, dtype=np.int64) if ego is None
              else np.asarray(ego, dtype=np.int64))
+        who = EVERY_ONE if cav is None else np.asarray(cav, dtype=np.bool_)
         ring = RingOrder.of(state.x) if ring is None else ring
         if profile.constant:
             fx, fy, changed, unsafe = strategy_kernel(
                 state.x, state.y, state.vx, state.vy, state.length, state.width,
-                state.desired_speed, state.vehicle_id, ring.order, ring.rank,
+                state.desired_speed, state.vehicle_id, who, ring.order, ring.rank,
                 ring.sorted_x, e, ego is None, floats, options, road.ring_length,
                 road.width, time_step)
         else:
             fx, fy, changed, unsafe = road_kernel(
                 state.x, state.y, state.vx, state.vy, state.length, state.width,
-                state.desired_speed, state.vehicle_id, ring.order, ring.rank,
+                state.desired_speed, state.vehicle_id, who, ring.order, ring.rank,
                 ring.sorted_x, e, ego is None, floats, options, road.ring_length,
                 profile.widest, profile.x, profile.right, profile.left, time_step)
         return Commands(fx=fx, fy=fy, changed=changed, unsafe_pairs=unsafe)

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, NO_EDGES, \
     _add_wall, _filter_reach, _stopping_distance, _wall_limit, coefficients, filter_clip, \
-    kernel_work, road_kernel_into
+    EVERY_ONE, kernel_work, road_kernel_into
 from ..model.potential import aura_reach
 from ..params import Radio, Road, Strategy
 from ..road.neighbours import REACH_MARGIN, RingOrder, resort_ring_into, ring_offset, \
@@ -252,8 +252,8 @@ def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox
     if nominal_x.size:
         fx, fy = nominal_x[r:r + 1], nominal_y[r:r + 1]
     else:
-        fx, fy, _, _ = road_kernel_into(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, order,
-                                        rank, sx, one, False, f, o, road_length,
+        fx, fy, _, _ = road_kernel_into(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, EVERY_ONE,
+                                        order, rank, sx, one, False, f, o, road_length,
                                         road_width, NO_EDGES, NO_EDGES, NO_EDGES, t, work)
     if not filt:
         return fx[0], fy[0], False, 0

@@ -30,9 +30,10 @@ from ..params import Scenario
 from ..radio.aged_filter import Receivers, blind_pairs
 from ..radio.channel import Channel, Memory, horizon
 from ..road.neighbours import RingOrder
+from ..safety.blame import CrashCauses
 from ..safety.monitor import SafetyMonitor
 from ..state import Commands, VehicleState
-from . import incidents
+from . import humans, incidents
 from .detector import FlowWindow
 from .kinematics import advance
 from .placement import initial_state
@@ -52,6 +53,9 @@ class RunResult:
     step) cases where the aged filter could show neither and froze, and ``blind_pairs``
     the (pair, step) cases of a pair not longitudinally safe while one of the two held no
     valid beacon of the other (assumption H failed: :func:`tf_core.radio.aged_filter.blind_pairs`).
+    In mixed traffic (``Scenario.traffic``) ``humans`` is the number of human-driven
+    vehicles and ``crashes_by_cav``, ``crashes_by_human`` split the crashes by the kind of
+    the vehicle that caused each (:mod:`tf_core.safety.blame`).
     """
 
     scenario: str
@@ -71,6 +75,9 @@ class RunResult:
     safety: str
     fallbacks: int = 0
     blind_pairs: int = 0
+    crashes_by_cav: int = 0
+    crashes_by_human: int = 0
+    humans: int = 0
     trajectory: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
@@ -222,8 +229,13 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     start = time.perf_counter()
     incidents.check(scenario, n)
     state = init(scenario, n, seed)
+    mixed = scenario.traffic.mixed
+    if mixed:
+        human = humans.human_mask(scenario, n, seed)
+        state = humans.on_lanes(state, human, scenario)
     if evaluate is None:
-        evaluate = (accelerations_fn(scenario.strategy, road, meas.time_step)
+        evaluate = (humans.MixedStrategy(scenario, human, seed) if mixed
+                    else accelerations_fn(scenario.strategy, road, meas.time_step)
                     if scenario.radio.perfect(scenario.strategy)
                     else AgedStrategy(scenario, state.n, seed))
     stops = incidents.any_stopped(scenario)
@@ -235,7 +247,8 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     monitor.observe(state, ring)
     counts = _Counts()
     recorder = Recorder(state, k_steps) if record else None
-    observers = [flow, monitor, counts] + ([recorder] if recorder is not None else [])
+    causes = CrashCauses(state, human, road.length, meas.time_step) if mixed else None
+    observers = [flow, monitor, counts] + [o for o in (recorder, causes) if o is not None]
     for k in range(1, k_steps + 1):
         cmd = evaluate(state, ring=ring)
         if stops:
@@ -257,6 +270,9 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
         safety=scenario.strategy.safety,
         fallbacks=getattr(evaluate, 'fallbacks', 0),
         blind_pairs=getattr(evaluate, 'blind_pairs', 0),
+        crashes_by_cav=causes.by_cav if causes else 0,
+        crashes_by_human=causes.by_human if causes else 0,
+        humans=int(human.sum()) if mixed else 0,
         trajectory=None if recorder is None else recorder.arrays)
 
 

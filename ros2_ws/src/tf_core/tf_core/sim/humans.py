@@ -1,0 +1,118 @@
+"""Mixed traffic on the ring (docs/mixed_traffic.md): which vehicles humans drive, their
+place on the lanes, and the strategy of a run with both.
+
+A run's humans are drawn from its seed on a stream of their own, so the placement of 4.G
+and everything else the seed draws stay what they are; with ``cav_share`` 1 a run is
+bit for bit the all-CAV run. Each step the CAVs compute their commands by the compiled
+kernel (:mod:`tf_core.model.kernel`: the humans do not nudge, and its safety filter takes
+them at their reasonable worst case), the humans theirs by
+:func:`tf_core.model.human.commands` from the frame of their reaction time ago.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from ..model import human
+from ..model.kernel import accelerations_fn
+from ..params import ParameterError, Scenario
+from ..road.neighbours import RingOrder
+from ..safety.monitor import overlapping_pairs
+from ..state import Commands, VehicleState
+
+# The stream (with the run's seed) that draws who is human and the humans' errors.
+STREAM = 21
+
+
+def human_mask(scenario: Scenario, n: int, seed: int) -> np.ndarray:
+    """(n,) bool: the vehicles humans drive, round((1 - cav_share) n) of them, drawn from
+    ``seed`` (their own stream)."""
+    count = int(round((1.0 - scenario.traffic.cav_share) * n))
+    mask = np.zeros(n, dtype=bool)
+    mask[np.random.default_rng([int(seed), STREAM]).permutation(n)[:count]] = True
+    return mask
+
+
+def nearest_lanes(y: np.ndarray, lane_width: float, lanes: int) -> np.ndarray:
+    """(n,) the lane whose centre is nearest to each y (m)."""
+    return np.clip(np.floor(y / lane_width), 0, lanes - 1).astype(np.int64)
+
+
+def on_lanes(state: VehicleState, mask: np.ndarray, scenario: Scenario) -> VehicleState:
+    """The state with the humans (``mask``) moved sideways onto their nearest lane's
+    centre; ParameterError where that makes two vehicles overlap (zones of 4.G narrower
+    than the lanes)."""
+    t = scenario.traffic
+    lanes = human.lane_count(scenario.road.width, t.lane_width)
+    y = state.y.copy()
+    y[mask] = t.lane_width * (nearest_lanes(y[mask], t.lane_width, lanes) + 0.5)
+    out = state.replace(y=y)
+    if overlapping_pairs(out, scenario.road.length):
+        raise ParameterError(f'n={state.n} is invalid with traffic.cav_share='
+                             f'{t.cav_share}: the humans on their lanes would overlap '
+                             'vehicles of the narrower zones this many vehicles need')
+    return out
+
+
+class MixedStrategy:
+    """The strategy of every vehicle of a mixed run: ``evaluate(state, ring=ring)``, called
+    once per step in order from k = 0 (the humans keep their reaction time's frames, their
+    lanes and their estimation errors).
+
+    Args:
+        scenario: a ring with ``traffic.cav_share`` < 1.
+        human_of: (n,) bool, the human-driven vehicles (:func:`human_mask`).
+        seed: the run's seed (the errors' stream).
+    """
+
+    def __init__(self, scenario: Scenario, human_of: np.ndarray, seed: int) -> None:
+        s, t = scenario, scenario.traffic
+        self.time_step = s.measurement.time_step
+        self.human = np.asarray(human_of, dtype=bool)
+        self.humans = np.flatnonzero(self.human)
+        self.cavs = np.flatnonzero(~self.human)
+        self.cav = ~self.human
+        self.kernel = accelerations_fn(s.strategy, s.road, self.time_step)
+        self.p = human.coefficients(t)
+        self.lanes = human.lane_count(s.road.width, t.lane_width)
+        self.delay = int(round(t.reaction_time / self.time_step))
+        self.frames: deque = deque(maxlen=self.delay + 1)
+        self.lane: np.ndarray | None = None
+        self.rng = np.random.default_rng([int(seed), STREAM, 1])
+        n = self.human.size
+        self.err_s = self.rng.standard_normal(n)            # stationary: unit variance
+        self.err_r = self.rng.standard_normal(n)
+        self.error_time = t.error_time
+        st = s.strategy
+        self.limits = (st.ux_min, st.ux_max, st.uy_max, st.beta)
+        self.reach = st.interaction_range
+        self.road = s.road
+
+    def __call__(self, state: VehicleState, ego: np.ndarray | None = None,
+                 ring: RingOrder | None = None) -> Commands:
+        ring = RingOrder.of(state.x) if ring is None else ring
+        n = state.n
+        fx, fy = np.zeros(n), np.zeros(n)
+        changed = np.zeros(n, dtype=bool)
+        unsafe = np.zeros(n, dtype=np.int64)
+        if self.cavs.size:
+            cmd = self.kernel(state, ego=self.cavs, ring=ring, cav=self.cav)
+            fx[self.cavs], fy[self.cavs] = cmd.fx, cmd.fy
+            changed[self.cavs], unsafe[self.cavs] = cmd.changed, cmd.unsafe_pairs
+        if self.lane is None:
+            self.lane = nearest_lanes(state.y, self.p[human.LANE_W], self.lanes)
+        seen = human.frame(state.x, state.y, state.vx, state.vy, state.length, state.width,
+                           ring.order)
+        self.frames.append((seen, ring.rank.astype(np.int64),
+                            state.desired_speed[ring.order]))
+        old, rank, vds = self.frames[0]                       # the reaction time ago
+        ux_min, ux_max, uy_max, beta = self.limits
+        human.commands(old, rank, vds, state.y, state.vx, state.vy, state.desired_speed,
+                       self.humans, self.lane, self.err_s, self.err_r, self.p,
+                       self.road.ring_length, self.road.width, self.reach, ux_min, ux_max,
+                       uy_max, beta, self.time_step, fx, fy)
+        human.advance_errors(self.err_s, self.err_r, self.rng, self.time_step,
+                             self.error_time)
+        return Commands(fx=fx, fy=fy, changed=changed, unsafe_pairs=unsafe)

@@ -1,0 +1,170 @@
+"""Mixed traffic in the batch engine (sim/humans.py, the kernel's ``cav`` mask,
+safety/blame.py): the all-CAV run unchanged, who is human, humans that do not nudge, the
+filter's worst case of a human, and CAVs among adversarial humans with no crash a CAV
+caused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tf_core.model import kernel
+from tf_core.model.kernel import accelerations_fn
+from tf_core.params import ParameterError, load_scenario
+from tf_core.road.neighbours import RingOrder, ring_offset
+from tf_core.safety.blame import CrashCauses, cause
+from tf_core.sim import engine, humans
+from tf_core.sim.kinematics import advance
+
+from .helpers import make_state
+
+BASE = load_scenario('nominal_nudging', 'authors2019')
+FN = accelerations_fn(BASE.strategy, BASE.road, 0.2)
+
+
+def test_a_share_of_one_is_the_all_cav_run_bit_for_bit():
+    a = engine.run(BASE, 60, 3, steps=200, record=True)
+    b = engine.run(BASE.replace(traffic={'cav_share': 1.0}), 60, 3, steps=200, record=True)
+    for key in ('x', 'y', 'vx', 'vy'):
+        assert a.trajectory[key].tobytes() == b.trajectory[key].tobytes()
+    assert b.humans == 0
+
+
+def test_an_all_cav_mask_is_the_kernel_without_one():
+    rng = np.random.default_rng(5)
+    state = engine.init(BASE, 80, 2)
+    state = state.replace(vx=rng.uniform(0, 30, state.n), vy=rng.uniform(-0.5, 0.5, state.n))
+    ego = np.arange(0, 80, 3)
+    a = FN(state, ego=ego)
+    b = FN(state, ego=ego, cav=np.ones(state.n, dtype=bool))
+    assert a.fx.tobytes() == b.fx.tobytes() and a.fy.tobytes() == b.fy.tobytes()
+    assert (a.changed == b.changed).all() and (a.unsafe_pairs == b.unsafe_pairs).all()
+
+
+def test_who_is_human_is_drawn_from_the_seed_on_its_own_stream():
+    s = BASE.replace(traffic={'cav_share': 0.8})
+    m = humans.human_mask(s, 100, 4)
+    assert m.sum() == 20
+    assert (m == humans.human_mask(s, 100, 4)).all()
+    assert not (m == humans.human_mask(s, 100, 5)).all()
+    # the placement of 4.G is the all-CAV one, the humans moved onto their lanes' centres
+    state = humans.on_lanes(engine.init(s, 100, 4), m, s)
+    cav = engine.init(BASE, 100, 4)
+    assert state.x.tobytes() == cav.x.tobytes()
+    assert set(np.round(state.y[m], 12)) <= {1.7, 5.1, 8.5}
+    assert (state.y[~m] == cav.y[~m]).all()
+
+
+def test_mixed_traffic_is_refused_where_it_does_not_run_yet():
+    with pytest.raises(ParameterError, match='traffic.cav_share'):
+        BASE.replace(traffic={'cav_share': 0.5}, radio={'loss': 0.1})
+    with pytest.raises(ParameterError, match='traffic.cav_share'):
+        load_scenario('motorway_onramp', traffic={'cav_share': 0.5})
+    with pytest.raises(ParameterError, match='traffic.cav_share'):
+        BASE.replace(traffic={'cav_share': 1.5})
+
+
+def test_a_human_does_not_nudge():
+    """A CAV with a vehicle 12 m behind it in its band: a CAV there nudges it (a larger
+    f_x and f_y than alone), a human there does not (the CAV's command alone)."""
+    pair = make_state([100.0, 88.0], [5.3, 5.1], vx=20.0, vd=30.0)
+    alone = make_state([100.0], [5.3], vx=20.0, vd=30.0)
+    one = FN(alone)
+    nudged = FN(pair, ego=np.array([0]))
+    human_behind = FN(pair, ego=np.array([0]), cav=np.array([True, False]))
+    assert nudged.fx[0] > one.fx[0]
+    assert human_behind.fx[0] == one.fx[0] and human_behind.fy[0] == one.fy[0]
+
+
+def test_the_filter_takes_a_human_follower_at_its_worst_case():
+    """A CAV 30 m ahead of a vehicle in the lane to its right, moving towards it at 1.4
+    m/s with 0.6 m between them. Behind it a CAV could stop (L holds: no bound on the
+    CAV's side); a human, who may go on 1 s at u_x^b+ before braking, could not: the pair
+    keeps Y and the CAV's lateral command is clipped to its wall; 80 m ahead it is free."""
+    def command(gap, follower_is_cav):
+        state = make_state([100.0, 100.0 + gap + 4.5], [1.7, 1.7 + 1.8 + 0.6], vx=25.0,
+                           vy=[0.0, -1.4], vd=30.0)
+        return FN(state, ego=np.array([1]), cav=np.array([follower_is_cav, True]))
+    behind_cav, behind_human = command(30.0, True), command(30.0, False)
+    assert not behind_cav.changed[0] and behind_human.changed[0]
+    assert behind_human.fy[0] > behind_cav.fy[0] + 0.3
+    assert not command(80.0, False).changed[0]
+    # the worst case's distance: 25 m/s x 1 s + 2 m/s^2 x 1 s^2 / 2, then braking at 4.5
+    assert kernel._human_stop(25.0, 2.0, 4.5, 1.0, 0.2) == pytest.approx(
+        25.0 + 1.0 + kernel._stopping_distance(27.0, 4.5, 0.2))
+
+
+def test_a_crash_is_caused_by_who_moved_into_the_band_or_else_the_follower():
+    def states(ys_a, ys_b, xs=(100.0, 104.0)):
+        return [make_state(list(xs), [ya, yb], width=1.8) for ya, yb in zip(ys_a, ys_b)]
+    # b (ahead) moves right into a's band: b caused it
+    assert cause(states([1.7, 1.7, 1.7], [4.0, 3.5, 3.0]), 0, 1, 1000.0) == 1
+    # both in one band all along: the follower (a, behind)
+    assert cause(states([1.7, 1.7], [1.8, 1.8]), 0, 1, 1000.0) == 0
+    assert cause(states([1.8, 1.8], [1.7, 1.7], xs=(104.0, 100.0)), 0, 1, 1000.0) == 1
+
+
+def _human_commands(state, ring, human_idx, rng, s):
+    """Adversarial humans within their bounds, holding their lane: a random u_x, mostly
+    in [-1, u_x^b+] up to the desired speed, and for one human in twenty each step full
+    braking at u_x^b- (kept only where the human can still stop behind its leader, as any
+    human within its bounds can)."""
+    st_ = s.strategy
+    b, t = -st_.ux_min, s.measurement.time_step
+    fx = np.where(rng.random(human_idx.size) < 0.05, st_.ux_min,
+                  rng.uniform(-1.0, st_.ux_max, human_idx.size))
+    fx = np.minimum(fx, (state.desired_speed[human_idx] - state.vx[human_idx]) / t)
+    fy = np.zeros(human_idx.size)
+    order, rank = ring.order, ring.rank
+    n = state.n
+    for k, i in enumerate(human_idx):
+        budget = np.inf
+        for step in range(1, n):
+            j = order[(rank[i] + step) % n]
+            d = ring_offset(state.x[j] - state.x[i], s.road.length)
+            if d > 300.0:
+                break
+            if abs(state.y[j] - state.y[i]) < 0.5 * (state.width[i] + state.width[j]):
+                gap = d - 0.5 * (state.length[i] + state.length[j])
+                budget = min(budget, gap + kernel._stopping_distance(state.vx[j], b, t))
+        if budget < np.inf:
+            fx[k] = min(fx[k], kernel._wall_limit(budget, state.vx[i], b, t))
+        fx[k] = max(fx[k], max(-b, -state.vx[i] / t))
+        fy[k] = min(max(-state.vy[i] / t, -st_.uy_max), st_.uy_max)
+    return fx, fy
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10 ** 6), share=st.sampled_from([0.2, 0.5, 0.8]),
+       n=st.sampled_from([40, 90, 140]))
+def test_cavs_among_adversarial_humans_cause_no_crash(seed, share, n):
+    s = BASE.replace(traffic={'cav_share': share}, measurement={'steps': 300, 'window': 300})
+    t = s.measurement.time_step
+    state = engine.init(s, n, seed)
+    human = humans.human_mask(s, n, seed)
+    state = humans.on_lanes(state, human, s)
+    cavs, human_idx = np.flatnonzero(~human), np.flatnonzero(human)
+    rng = np.random.default_rng(seed)
+    causes = CrashCauses(state, human, s.road.length, t)
+    for k in range(1, 301):
+        ring = RingOrder.of(state.x)
+        cmd = FN(state, ego=cavs, ring=ring, cav=~human)
+        fx, fy = np.zeros(n), np.zeros(n)
+        fx[cavs], fy[cavs] = cmd.fx, cmd.fy
+        fx[human_idx], fy[human_idx] = _human_commands(state, ring, human_idx, rng, s)
+        new = advance(state, fx, fy, t, s.road.length)
+        causes.on_step(k, state, cmd, new, RingOrder.of(new.x))
+        state = new
+    assert causes.by_cav == 0
+
+
+@pytest.mark.parametrize('share', [0.0, 0.5])
+def test_a_mixed_run_counts_its_crashes_by_cause(share):
+    s = BASE.replace(traffic={'cav_share': share})
+    r = engine.run(s, 60, 2, steps=600)
+    assert r.humans == round((1 - share) * 60)
+    assert r.crashes == r.crashes_by_cav + r.crashes_by_human
+    assert r.crashes_by_cav == 0
+    assert r.flow_veh_h > 0
