@@ -136,7 +136,7 @@ def test_lane_keeping_arrives_at_the_centre_without_overshoot():
         ys.append(y)
         assert abs(vy) <= P[human.LAT_SPEED] + 1e-12
     assert min(ys) >= 1.7 - 1e-12
-    assert abs(ys[-1] - 1.7) < 1e-9
+    assert abs(ys[-1] - 1.7) < human.LANE_TOL
 
 
 def test_the_errors_are_unit_variance_wiener_processes():

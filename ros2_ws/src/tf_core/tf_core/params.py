@@ -760,9 +760,9 @@ class Scenario:
         if self.traffic.mixed:
             _require(self.road.kind == 'ring' and self.radio.perfect(self.strategy)
                      and not self.incidents and not self.obstacles, 'traffic.cav_share',
-                     self.traffic.cav_share, '1 except on a ring with the perfect radio and '
-                     'no incidents or obstacles (human drivers are not on open roads, '
-                     'radios or incidents yet)')
+                     self.traffic.cav_share, '[0, 1] on a ring with the perfect radio and '
+                     'no incidents or obstacles, 1 elsewhere (human drivers are not on open '
+                     'roads, imperfect radios or incidents yet)')
             _require(self.traffic.lane_width >= widest, 'traffic.lane_width',
                      self.traffic.lane_width, f'>= the widest vehicle class ({widest} m)')
 

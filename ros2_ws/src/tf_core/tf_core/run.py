@@ -4,6 +4,7 @@ exactly ``flow_veh_h=<value>``, the value the launch script prints for the same 
     python -m tf_core.run --vehicles 150 --scenario nominal_nudging --family authors2019 \\
         --steps 600 --seed 1 --v2v-loss 0.3 --v2v-latency 1
     python -m tf_core.run --vehicles 100 --family authors2019+passing --incident 500:0
+    python -m tf_core.run --vehicles 120 --family authors2019 --cav-share 0.8
     python -m tf_core.run --scenario motorway_onramp --steps 3000 --out results/onramp
 
 An open road (``--scenario`` one of the ``roads`` presets: docs/roads.md) runs with its
@@ -25,7 +26,8 @@ from .params import SAFETY_MODES, ParameterError, family_names, load_scenario, r
     road_names, scenario_names
 from .radio.options import radio_of, radio_options
 from .sim.engine import run
-from .sim.options import demand_of, incident_options, incidents_of
+from .sim.options import demand_of, incident_options, incidents_of, traffic_of, \
+    traffic_options
 
 
 def _progress(quiet: bool):
@@ -61,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
                     help='what keeps the vehicles apart [%(default)s]')
     radio_options(ap)
     incident_options(ap)
+    traffic_options(ap)
     g = ap.add_argument_group('open roads (docs/roads.md)')
     g.add_argument('--upstream', metavar='Q|T:Q,...', help='the upstream demand, veh/h '
                    "[the preset's]")
@@ -88,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         radio = radio_of(args)
         scenario = load_scenario(args.scenario, args.family, strategy={'safety': args.safety},
                                  measurement={'steps': k, 'window': w},
-                                 radio=vars(radio), **incidents_of(args, base.road))
+                                 radio=vars(radio), **incidents_of(args, base.road),
+                                 **traffic_of(args))
     except ParameterError as err:
         print(f'{ap.prog}: error: {err}', file=sys.stderr)
         return 2
@@ -103,6 +107,10 @@ def main(argv: list[str] | None = None) -> int:
           f'{r.detector_crossings}, crashes {r.crashes}, road exits {r.road_exits}, unsafe '
           f'pairs {r.unsafe_pairs}, filter changed {100 * r.filter_changed_share:.1f} % of '
           f'commands, froze {r.fallbacks} times ({r.wall_time_s:.1f} s)', file=sys.stderr)
+    if scenario.traffic.mixed:
+        print(f'[run] mixed traffic: {r.n - r.humans} CAVs, {r.humans} human drivers; '
+              f'crashes caused by a CAV {r.crashes_by_cav}, by a human {r.crashes_by_human}',
+              file=sys.stderr)
     print(f'flow_veh_h={r.flow_veh_h}')
     return 0
 
@@ -123,7 +131,7 @@ def _open_road(ap: argparse.ArgumentParser, args: argparse.Namespace,
                                  measurement={'steps': k, 'window': min(k, base.measurement
                                                                         .window)},
                                  radio=vars(radio_of(args)), demand=demand,
-                                 **road, **incidents_of(args, base.road))
+                                 **road, **incidents_of(args, base.road), **traffic_of(args))
     except ParameterError as err:
         print(f'{ap.prog}: error: {err}', file=sys.stderr)
         return 2

@@ -45,6 +45,10 @@ FLOATS = ('idm_accel', 'idm_decel', 'idm_time_gap', 'idm_jam_gap', 'idm_delta',
 # lane's centre), and the lateral distance (m) within which it counts as on its lane.
 LANE_ACCEL = 0.5
 ON_LANE = 0.05
+# m: a human this close to the lateral position it heads for does not steer towards it
+# (it does not start to move sideways from rest to correct less; the safety filter's worst
+# case of a human, who goes on at its lateral speed, then rests on its lane).
+LANE_TOL = ON_LANE
 # m: the smallest gap the IDM divides by (a body overlap is a gap of 0).
 MIN_GAP = 1e-3
 # s: a human takes another vehicle to cover the band it is moving across at its lateral
@@ -210,8 +214,11 @@ def _mobil(p0, xs, ys, vxs, vys, ls, ws, vds, v0, lane, lanes, road_length, reac
 @numba.njit(**JIT)
 def lateral_speed(y, y_to, p, t):
     """v_y*, m/s: towards ``y_to`` at ``lateral_speed``, arriving at rest
-    (sqrt(2 LANE_ACCEL |dy|) near it) and never past it within a step of t s."""
+    (sqrt(2 LANE_ACCEL |dy|) near it) and never past it within a step of t s; 0 within
+    :data:`LANE_TOL` of it (a human does not start to creep sideways from rest)."""
     dy = y_to - y
+    if abs(dy) < LANE_TOL:
+        return 0.0
     v = min(p[LAT_SPEED], math.sqrt(2.0 * LANE_ACCEL * abs(dy)), abs(dy) / t)
     return v if dy > 0.0 else -v
 

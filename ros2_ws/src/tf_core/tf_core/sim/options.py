@@ -1,7 +1,7 @@
-"""The command-line options of incidents and obstacles, shared by one batch run
-(``tf_core.run``) and the sweep (``tf_core.studies.experiment``), and of an open road's
-demand (``tf_core.run``; the world node's ``upstream`` and ``ramps``); the launch script
-takes the same ones."""
+"""The command-line options of incidents and obstacles and of mixed traffic, shared by one
+batch run (``tf_core.run``) and the sweep (``tf_core.studies.experiment``), and of an open
+road's demand (``tf_core.run``; the world node's ``upstream`` and ``ramps``); the launch
+script takes the incidents' and the demand's."""
 
 from __future__ import annotations
 
@@ -49,3 +49,17 @@ def demand_of(upstream: str | None, ramps: list[str]) -> dict[str, Any]:
     if ramps:
         demand['ramps'] = [demand_profile(text) for text in ramps]
     return demand
+
+
+def traffic_options(ap: argparse.ArgumentParser) -> None:
+    """``--cav-share``, in a group of its own."""
+    g = ap.add_argument_group('mixed traffic (docs/mixed_traffic.md; default: every '
+                              'vehicle a CAV)')
+    g.add_argument('--cav-share', type=float, default=1.0, metavar='S',
+                   help='the CAVs\' share of the vehicles, in [0, 1]; the others are human '
+                   'drivers (IDM, MOBIL, on 3.4 m lanes) [%(default)s]')
+
+
+def traffic_of(args: argparse.Namespace) -> dict[str, Any]:
+    """The scenario field ``traffic`` of the parsed options, for ``Scenario.replace``."""
+    return {'traffic': {'cav_share': args.cav_share}}

@@ -26,7 +26,8 @@ from ..params import (SAFETY_MODES, Incident, Obstacle, ParameterError, Radio, R
 from ..radio.options import radio_of, radio_options
 from ..reference import published_fd
 from ..sim.engine import run
-from ..sim.options import incident_options, incidents_of
+from ..sim import humans
+from ..sim.options import incident_options, incidents_of, traffic_options
 from ..sim.placement import initial_state
 from . import engines, pages, scheduler
 from .fd_table import FD_COLUMNS, SUMMARY_COLUMNS, VERSUS_COLUMNS, read_rows, write_csv
@@ -59,12 +60,15 @@ class Point:
     radio: Radio = Radio()
     incidents: tuple[Incident, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
+    cav_share: float = 1.0
 
 
 # The columns a sweep on an imperfect radio adds to fd.csv.
 RADIO_COLUMNS = ('radio', 'fallbacks', 'blind_pairs')
 # The column a sweep with incidents or obstacles adds to fd.csv.
 INCIDENT_COLUMNS = ('incidents',)
+# The columns a sweep of mixed traffic (--cav-share below 1) adds to fd.csv.
+MIXED_COLUMNS = ('cav_share', 'humans', 'crashes_by_cav', 'crashes_by_human')
 
 
 def incident_label(incidents: tuple[Incident, ...], obstacles: tuple[Obstacle, ...],
@@ -100,10 +104,11 @@ def run_point(p: Point) -> dict:
                              strategy={'safety': p.safety},
                              measurement={'steps': p.steps, 'window': p.window},
                              radio=vars(p.radio), incidents=p.incidents,
-                             obstacles=p.obstacles)
+                             obstacles=p.obstacles, traffic={'cav_share': p.cav_share})
     r = run(scenario, p.n, p.seed)
     return {'radio': radio_label(p.radio), 'fallbacks': r.fallbacks,
-            'blind_pairs': r.blind_pairs,
+            'blind_pairs': r.blind_pairs, 'cav_share': p.cav_share, 'humans': r.humans,
+            'crashes_by_cav': r.crashes_by_cav, 'crashes_by_human': r.crashes_by_human,
             'incidents': incident_label(p.incidents, p.obstacles, scenario.road),
             'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
             'engine': 'batch', 'n': p.n, 'seed': p.seed, 'steps': p.steps,
@@ -117,11 +122,15 @@ def run_point(p: Point) -> dict:
 
 
 def fits(scenario: str, family: str, n: int, seed: int,
-         obstacles: tuple[Obstacle, ...] = ()) -> bool:
+         obstacles: tuple[Obstacle, ...] = (), cav_share: float = 1.0) -> bool:
     """Whether n vehicles can be placed on the scenario's road at t = 0 (seed's draw),
-    around the obstacles."""
+    around the obstacles, with the human drivers of ``cav_share`` on their lanes."""
     try:
-        initial_state(load_scenario(scenario, family, obstacles=obstacles), n, seed)
+        s = load_scenario(scenario, family, obstacles=obstacles,
+                          traffic={'cav_share': cav_share})
+        state = initial_state(s, n, seed)
+        if s.traffic.mixed:
+            humans.on_lanes(state, humans.human_mask(s, n, seed), s)
     except ParameterError:
         return False
     return True
@@ -164,7 +173,7 @@ class Sweep:
     def submit(self, scenario: str, n: int) -> None:
         a = self.args
         if (scenario, n) in self.count or not fits(scenario, a.family, n, a.seeds[0],
-                                                   a.obstacles):
+                                                   a.obstacles, a.cav_share):
             return
         self.count[(scenario, n)] = len(a.seeds)
         meas = load_scenario(scenario, a.family).measurement
@@ -172,7 +181,7 @@ class Sweep:
         window = min(meas.window, steps) if a.window is None else a.window
         for seed in a.seeds:
             p = Point(scenario, a.family, a.safety, n, seed, steps, window,
-                      a.engine, a.radio, a.incidents, a.obstacles)
+                      a.engine, a.radio, a.incidents, a.obstacles, a.cav_share)
             self.runner.submit(run_point, p, self._finished, self.journal)
 
     def _finished(self, p: Point, row: dict) -> str:
@@ -335,6 +344,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          'beside it, the command, machine and date that made them)')
     radio_options(ap)
     incident_options(ap)
+    traffic_options(ap)
     args = ap.parse_args(argv)
     try:
         args.radio = radio_of(args)
@@ -367,6 +377,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if (args.incidents or args.obstacles) and args.engine != engines.BATCH:
         ap.error('--incident and --lane-drop need --engine batch (a distributed run with '
                  'them: scripts/launch_ring.sh --incident ...)')
+    try:
+        load_scenario(args.scenarios[0], args.family, radio=vars(args.radio),
+                      incidents=args.incidents, obstacles=args.obstacles,
+                      traffic={'cav_share': args.cav_share})
+    except ParameterError as exc:
+        ap.error(str(exc))
+    if args.cav_share < 1.0 and args.engine != engines.BATCH:
+        ap.error('--cav-share below 1 needs --engine batch (human drivers are not in the '
+                 'ROS 2 runtime or SUMO yet)')
     if args.steps is not None and args.steps <= 0:
         ap.error(f'--steps={args.steps} is invalid: accepted range is an integer > 0')
     steps = args.steps or min(load_scenario(s, args.family).measurement.steps
@@ -472,7 +491,8 @@ def report(args: argparse.Namespace, rows: list[dict], command: str,
     versus_csv = os.path.join(args.out, 'fd_vs_published.csv')
     if not table_only:
         write_csv(fd_csv, FD_COLUMNS + (RADIO_COLUMNS if args.radio != Radio() else ())
-                  + (INCIDENT_COLUMNS if args.incidents or args.obstacles else ()), rows)
+                  + (INCIDENT_COLUMNS if args.incidents or args.obstacles else ())
+                  + (MIXED_COLUMNS if args.cav_share < 1.0 else ()), rows)
         pages.record(args.out, command, wall)
     write_csv(summary_csv, SUMMARY_COLUMNS, summary)
     write_csv(versus_csv, VERSUS_COLUMNS, versus_published(rows, args.scenarios))
@@ -481,6 +501,8 @@ def report(args: argparse.Namespace, rows: list[dict], command: str,
     if args.incidents or args.obstacles:
         road = load_scenario(args.scenarios[0], args.family).road
         radio += f', incidents: {incident_label(args.incidents, args.obstacles, road)}'
+    if args.cav_share < 1.0:
+        radio += f', CAV share {args.cav_share:g}'
     title = args.title or (f'TrafficFluid FDs ({args.family} presets, {variant}{radio}, '
                            f'K={rows[0]["steps"]}, {len(args.seeds)} seed(s))')
     plot_fds(rows, args.scenarios, png, title)
