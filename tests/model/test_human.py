@@ -90,8 +90,9 @@ def _commands(x, y, vx, vd, lane, vy=0.0, width=1.8, humans=None, errors=0.0):
     fx, fy = np.zeros(n), np.zeros(n)
     who = np.arange(n, dtype=np.int64) if humans is None else np.asarray(humans, np.int64)
     order = np.argsort(rank)
+    limits = np.array([[4.5] * n, [2.0] * n])
     human.commands(seen, rank, vd[order], y, vx, vys, vd, who, lanes, err, err.copy(), P, L,
-                   10.2, REACH, -4.5, 2.0, 1.5, 0.3, 0.2, fx, fy)
+                   10.2, REACH, limits, 1.5, 0.3, 0.2, fx, fy)
     return fx, fy, lanes
 
 
@@ -197,3 +198,17 @@ def test_lane_changes_never_start_unsafe(seed, n):
         ends = x[ego] - x[f] - 4.5 - max(0.0, vx[f] - vx[ego]) * span_t
         assert ends >= s0
         assert human.idm(vx[f], vd[f], ends, vx[f] - vx[ego], P) >= -b_safe
+
+
+def test_a_change_that_loses_its_room_goes_back_or_holds():
+    """A human between lanes 1 and 2 (y 6.8) moving down towards lane 1 at 0.5 m/s, a car
+    alongside in lane 1: it goes back to lane 2; with a car alongside in lane 2 as well it
+    holds its lateral place (brakes its lateral speed), keeping its target."""
+    x, v = [100.0, 101.0, 99.0], [20.0, 20.0, 20.0]
+    _, fy, lanes = _commands(x[:2], [6.8, 5.1], v[:2], 30.0, [1, 1], vy=[-0.5, 0.0],
+                             humans=[0])
+    assert lanes[0] == 2 and fy[0] > 0.0
+    _, fy, lanes = _commands(x, [6.8, 5.1, 8.5], v, 30.0, [1, 1, 2], vy=[-0.5, 0.0, 0.0],
+                             humans=[0])
+    assert lanes[0] == 1
+    assert fy[0] == 1.5                       # -v_y / T = 2.5, at most u_y^b

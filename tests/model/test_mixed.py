@@ -15,7 +15,8 @@ from tf_core.model.kernel import accelerations_fn
 from tf_core.params import ParameterError, load_scenario
 from tf_core.road.neighbours import RingOrder, ring_offset
 from tf_core.safety.blame import CrashCauses, cause
-from tf_core.sim import engine, humans
+from tf_core.safety.monitor import overlapping_pairs
+from tf_core.sim import engine, humans, kinds
 from tf_core.sim.kinematics import advance
 
 from .helpers import make_state
@@ -32,23 +33,24 @@ def test_a_share_of_one_is_the_all_cav_run_bit_for_bit():
     assert b.humans == 0
 
 
-def test_an_all_cav_mask_is_the_kernel_without_one():
+def test_an_all_cav_mask_and_the_strategys_limits_are_the_kernel_without_them():
     rng = np.random.default_rng(5)
     state = engine.init(BASE, 80, 2)
     state = state.replace(vx=rng.uniform(0, 30, state.n), vy=rng.uniform(-0.5, 0.5, state.n))
     ego = np.arange(0, 80, 3)
     a = FN(state, ego=ego)
-    b = FN(state, ego=ego, cav=np.ones(state.n, dtype=bool))
+    limits = kinds.limits(BASE, np.zeros(state.n, dtype=bool))
+    b = FN(state, ego=ego, cav=np.ones(state.n, dtype=bool), limits=limits)
     assert a.fx.tobytes() == b.fx.tobytes() and a.fy.tobytes() == b.fy.tobytes()
     assert (a.changed == b.changed).all() and (a.unsafe_pairs == b.unsafe_pairs).all()
 
 
 def test_who_is_human_is_drawn_from_the_seed_on_its_own_stream():
     s = BASE.replace(traffic={'cav_share': 0.8})
-    m = humans.human_mask(s, 100, 4)
+    m = kinds.human_mask(s, 100, 4)
     assert m.sum() == 20
-    assert (m == humans.human_mask(s, 100, 4)).all()
-    assert not (m == humans.human_mask(s, 100, 5)).all()
+    assert (m == kinds.human_mask(s, 100, 4)).all()
+    assert not (m == kinds.human_mask(s, 100, 5)).all()
     # the placement of 4.G is the all-CAV one, the humans moved onto their lanes' centres
     state = humans.on_lanes(engine.init(s, 100, 4), m, s)
     cav = engine.init(BASE, 100, 4)
@@ -143,7 +145,7 @@ def test_cavs_among_adversarial_humans_cause_no_crash(seed, share, n):
     s = BASE.replace(traffic={'cav_share': share}, measurement={'steps': 300, 'window': 300})
     t = s.measurement.time_step
     state = engine.init(s, n, seed)
-    human = humans.human_mask(s, n, seed)
+    human = kinds.human_mask(s, n, seed)
     state = humans.on_lanes(state, human, s)
     cavs, human_idx = np.flatnonzero(~human), np.flatnonzero(human)
     rng = np.random.default_rng(seed)
@@ -168,3 +170,41 @@ def test_a_mixed_run_counts_its_crashes_by_cause(share):
     assert r.crashes == r.crashes_by_cav + r.crashes_by_human
     assert r.crashes_by_cav == 0
     assert r.flow_veh_h > 0
+
+
+def test_trucks_are_drawn_placed_and_capped():
+    s = BASE.replace(traffic={'truck_share': 0.1})
+    truck, length = kinds.trucks(s, 150, 3)
+    assert truck.sum() == 15
+    state = engine.init(s, 150, 3)
+    assert np.all((state.length[truck] >= 12.0) & (state.length[truck] <= 17.0))
+    assert np.all(state.width[truck] == 2.5)
+    assert np.all(state.desired_speed[truck] <= 25.0)
+    assert not overlapping_pairs(state, s.road.length)
+    car = engine.init(BASE, 150, 3)
+    assert (state.length[~truck] == car.length[~truck]).all()
+    # a truck keeps its own limits: braking at most 3.5, accelerating at most 1 m/s^2
+    lim = kinds.limits(s, truck)
+    assert set(lim[0]) == {3.5, 4.5} and set(lim[1]) == {1.0, 2.0}
+
+
+def test_a_truck_follower_brakes_earlier_and_within_its_limits():
+    """A follower at 20 m/s 60 m behind a vehicle at rest: a car (D(20) = 44 m at 4.5
+    m/s^2) need not brake; a truck, braking at most 3.5 m/s^2 (D = 57 m), must, and the
+    filter makes it; 50 m behind, each brakes at its own limit."""
+    def fx(gap, brake):
+        state = make_state([100.0, 104.5 + gap], [5.1, 5.1], vx=[20.0, 0.0], vd=30.0)
+        cmd = FN(state, ego=np.array([0]), limits=np.array([[brake, 4.5], [2.0, 2.0]]))
+        return cmd.fx[0], cmd.changed[0]
+    car, truck = fx(60.0, 4.5), fx(60.0, 3.5)
+    assert car[0] > 0.0 and not car[1]
+    assert -3.5 <= truck[0] < 0.0 and truck[1]
+    assert fx(50.0, 4.5)[0] == -4.5 and fx(50.0, 3.5)[0] == -3.5
+    free = make_state([100.0], [5.1], vx=10.0, vd=30.0)
+    assert FN(free, limits=np.array([[3.5], [1.0]])).fx[0] <= 1.0
+
+
+def test_a_mixed_run_with_trucks_has_no_crash_caused_by_a_cav():
+    s = BASE.replace(traffic={'cav_share': 0.8, 'truck_share': 0.1})
+    r = engine.run(s, 80, 4, steps=600)
+    assert r.crashes_by_cav == 0 and r.road_exits == 0

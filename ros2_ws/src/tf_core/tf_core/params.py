@@ -467,6 +467,16 @@ class Traffic:
         keep_right_bias: Delta a_bias, m/s^2, MOBIL's bias towards the right lane.
         lane_width: m, the virtual lanes' width (centres at lane_width (l + 1/2)).
         lateral_speed: m/s, the lateral speed of a lane change and of keeping the lane.
+        truck_share: the share of the vehicles that are trucks, in [0, 1), drawn from the
+            run's seed apart from who drives them (a CAV or a human).
+        truck_length_min, truck_length_max: m; a truck's length is uniform between them,
+            its width ``truck_width`` m: the authors' code's buses (12-17 m x 2.5 m,
+            its ``BUS_RATIO``).
+        truck_accel, truck_brake: m/s^2, a truck's acceleration and braking limits
+            (ours: a loaded truck's, below a car's u_x^b+ and -u_x^b-); the IDM's a and b
+            lie below them, so a human truck drives by the same IDM within them.
+        truck_speed: m/s, a truck's desired speed at most (90 km/h, the speed limiter of
+            heavy vehicles in the EU).
     """
 
     cav_share: float = 1.0
@@ -485,9 +495,23 @@ class Traffic:
     keep_right_bias: float = 0.3
     lane_width: float = 3.4
     lateral_speed: float = 1.0
+    truck_share: float = 0.0
+    truck_length_min: float = 12.0
+    truck_length_max: float = 17.0
+    truck_width: float = 2.5
+    truck_accel: float = 1.0
+    truck_brake: float = 3.5
+    truck_speed: float = 25.0
 
     def __post_init__(self) -> None:
         _unit_interval('traffic.cav_share', self.cav_share)
+        _require(math.isfinite(self.truck_share) and 0.0 <= self.truck_share < 1.0,
+                 'traffic.truck_share', self.truck_share, '[0, 1)')
+        for name in ('truck_length_min', 'truck_width', 'truck_accel', 'truck_brake',
+                     'truck_speed'):
+            _positive(f'traffic.{name}', getattr(self, name))
+        _require(self.truck_length_max >= self.truck_length_min, 'traffic.truck_length_max',
+                 self.truck_length_max, f'>= truck_length_min ({self.truck_length_min} m)')
         for name in ('idm_accel', 'idm_decel', 'idm_time_gap', 'idm_delta', 'error_time',
                      'safe_decel', 'lane_width', 'lateral_speed'):
             _positive(f'traffic.{name}', getattr(self, name))
@@ -498,8 +522,8 @@ class Traffic:
 
     @property
     def mixed(self) -> bool:
-        """Some vehicles are human-driven."""
-        return self.cav_share < 1.0
+        """Some vehicles are human-driven or trucks."""
+        return self.cav_share < 1.0 or self.truck_share > 0.0
 
 
 # Table 1 of the paper: (length, width) in m of the six dimension classes.
@@ -758,13 +782,21 @@ class Scenario:
         _require(widest < self.road.width, 'road.width', self.road.width,
                  f'> the widest vehicle class ({widest} m)')
         if self.traffic.mixed:
+            t = self.traffic
+            name, value = (('traffic.cav_share', t.cav_share) if t.cav_share < 1.0
+                           else ('traffic.truck_share', t.truck_share))
             _require(self.road.kind == 'ring' and self.radio.perfect(self.strategy)
-                     and not self.incidents and not self.obstacles, 'traffic.cav_share',
-                     self.traffic.cav_share, '[0, 1] on a ring with the perfect radio and '
-                     'no incidents or obstacles, 1 elsewhere (human drivers are not on open '
-                     'roads, imperfect radios or incidents yet)')
-            _require(self.traffic.lane_width >= widest, 'traffic.lane_width',
-                     self.traffic.lane_width, f'>= the widest vehicle class ({widest} m)')
+                     and not self.incidents and not self.obstacles
+                     and self.strategy.safety != 'layer', name, value,
+                     'its default except on a ring with the perfect radio, no incidents or '
+                     'obstacles and safety none or filter (human drivers and trucks are not '
+                     'on open roads, imperfect radios, incidents or the safety layer yet)')
+            _require(t.lane_width >= max(widest, t.truck_width), 'traffic.lane_width',
+                     t.lane_width, f'>= the widest vehicle ({max(widest, t.truck_width)} m)')
+            _require(t.truck_brake <= -self.strategy.ux_min and t.truck_accel
+                     <= self.strategy.ux_max, 'traffic.truck_brake', t.truck_brake,
+                     f'<= -u_x^b- ({-self.strategy.ux_min}), with truck_accel <= u_x^b+ '
+                     f'({self.strategy.ux_max})')
 
     def _check_open(self) -> None:
         """The conditions of an open road (docs/roads.md)."""

@@ -108,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
           f'pairs {r.unsafe_pairs}, filter changed {100 * r.filter_changed_share:.1f} % of '
           f'commands, froze {r.fallbacks} times ({r.wall_time_s:.1f} s)', file=sys.stderr)
     if scenario.traffic.mixed:
-        print(f'[run] mixed traffic: {r.n - r.humans} CAVs, {r.humans} human drivers; '
+        print(f'[run] mixed traffic: {r.n - r.humans} CAVs, {r.humans} human drivers '
+              f'(truck share {scenario.traffic.truck_share:g}); '
               f'crashes caused by a CAV {r.crashes_by_cav}, by a human {r.crashes_by_human}',
               file=sys.stderr)
     print(f'flow_veh_h={r.flow_veh_h}')

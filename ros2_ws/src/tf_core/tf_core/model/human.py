@@ -225,7 +225,7 @@ def lateral_speed(y, y_to, p, t):
 
 @numba.njit(**JIT)
 def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_r, p,
-             road_length, road_width, reach, ux_min, ux_max, uy_max, beta, t, fx, fy):
+             road_length, road_width, reach, limits, uy_max, beta, t, fx, fy):
     """The humans' commands from what they saw (their reaction time ago).
 
     Args:
@@ -240,7 +240,8 @@ def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_
             taken only by a human on its lane).
         err_s, err_r: (n,) the humans' estimation errors now (HDM's w_s, w_r).
         p: :data:`FLOATS`' vector; road_length, road_width: m; reach: m, how far a human
-            looks; ux_min, ux_max, uy_max: the bounds of 4.F, m/s^2; beta: eq. (14)'s; t: T,
+            looks; limits: (2, n) each vehicle's braking and acceleration limits (m/s^2:
+            :func:`tf_core.sim.kinds.limits`); uy_max: u_y^b, m/s^2; beta: eq. (14)'s; t: T,
             s.
         fx, fy: (n,) out: the humans' commands (m/s^2), at their positions.
     """
@@ -251,6 +252,7 @@ def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_
         p0 = rank_seen[i]
         x_e, y_e, v, l_e, w_e = xs[p0], ys[p0], vxs[p0], ls[p0], ws[p0]
         centre = lane_centre(lane[i], p[LANE_W])
+        hold = False
         if abs(y[i] - centre) < ON_LANE:
             lane[i] = _mobil(p0, xs, ys, vxs, vys, ls, ws, vds_seen, vd[i], lane[i], lanes,
                              road_length, reach, err_s[i], err_r[i], beta, p)
@@ -260,19 +262,25 @@ def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_
         acc = _follow(v, vd[i], gap, vxs[lead] if lead >= 0 else 0.0, lead, err_s[i],
                       err_r[i], p)
         if abs(y[i] - centre) >= ON_LANE:
-            # changing lanes: it goes back where the move lost its room, and the leader
-            # where it moves to counts too
-            back = lane[i] + (1 if y[i] > centre else -1)
-            if 0 <= back < lanes and not _room(p0, xs, ys, vxs, vys, ls, ws, vds_seen,
-                                               centre, road_length, reach, beta, p)[0]:
-                lane[i], centre = back, lane_centre(back, p[LANE_W])
+            # changing lanes: where the move lost its room it goes back if the lane it
+            # came from has room, else it holds its lateral place; the leader where it
+            # moves to counts too
+            if not _room(p0, xs, ys, vxs, vys, ls, ws, vds_seen, centre, road_length,
+                         reach, beta, p)[0]:
+                back = lane[i] + (1 if y[i] > centre else -1)
+                if 0 <= back < lanes and _room(p0, xs, ys, vxs, vys, ls, ws, vds_seen,
+                                               lane_centre(back, p[LANE_W]), road_length,
+                                               reach, beta, p)[0]:
+                    lane[i], centre = back, lane_centre(back, p[LANE_W])
+                else:
+                    hold = True
             n_lead, n_gap, _, _ = neighbours(p0, xs, ys, vys, ls, ws, x_e, centre, l_e,
                                              w_e, road_length, reach)
             acc = min(acc, _follow(v, vd[i], n_gap, vxs[n_lead] if n_lead >= 0 else 0.0,
                                    n_lead, err_s[i], err_r[i], p))
-        ux = min(max(acc, ux_min), ux_max)
-        fx[i] = max(ux, max(ux_min, -vx[i] / t))                         # no reversing
-        uy = (lateral_speed(y[i], centre, p, t) - vy[i]) / t
+        ux = min(max(acc, -limits[0, i]), limits[1, i])
+        fx[i] = max(ux, max(-limits[0, i], -vx[i] / t))                  # no reversing
+        uy = ((0.0 if hold else lateral_speed(y[i], centre, p, t)) - vy[i]) / t
         uy = min(max(uy, -uy_max), uy_max)
         cap = beta * vx[i]                                               # eq. (14)
         fy[i] = min(max(uy, -(cap + vy[i]) / t), (cap - vy[i]) / t)

@@ -395,16 +395,18 @@ def _extremes(vx, length):
 
 # The edges of a ring (constant): an empty profile (tf_core.road.profile.Profile).
 NO_EDGES = np.empty(0)
-# the kernel's ``cav`` when every vehicle is a CAV
+# the kernel's ``cav`` when every vehicle is a CAV, and its ``limits`` when every vehicle has
+# the strategy's
 EVERY_ONE = np.empty(0, np.bool_)
+STRATEGY_LIMITS = np.empty((2, 0))
 
 
 @numba.njit(**JIT)
-def strategy_kernel(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego,
+def strategy_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego,
                     every, f, o, road_length, road_width, t):
     """Commands, m/s^2, of the ego vehicles on the ring (constant edges): see
     :func:`road_kernel`."""
-    return road_kernel(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego,
+    return road_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego,
                        every, f, o, road_length, road_width, NO_EDGES, NO_EDGES, NO_EDGES, t)
 
 
@@ -429,12 +431,15 @@ def kernel_work(n, e_n, f, o, road_width):
 
 
 @numba.njit(**JIT)
-def road_kernel(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego, every,
+def road_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego, every,
                 f, o, road_length, road_width, px, pr, pl, t):
     """Commands, m/s^2, of the ego vehicles: eqs. (1)-(2) + 4.F, then the safety filter.
 
     Args:
         x, y, vx, vy, length, width, vd, vid: (n,) the state's arrays (m, m/s, ids).
+        limits: (2, n) each vehicle's braking limit b_j > 0 and acceleration limit (m/s^2;
+            a truck's are lower, docs/mixed_traffic.md), or (2, 0) (:data:`STRATEGY_LIMITS`):
+            the strategy's, -u_x^b- and u_x^b+, for all.
         cav: (n,) bool, which vehicles are CAVs, or empty (:data:`EVERY_ONE`): all are. A
             human driver (docs/mixed_traffic.md) does not nudge, and the filter takes it
             at its reasonable worst case: it may go on for ``filter_human_reaction`` s at
@@ -457,13 +462,13 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego,
     Returns:
         (fx, fy, changed, unsafe_pairs), each (E,): as :class:`tf_core.state.Commands`.
     """
-    return road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
+    return road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx,
                             ego, every, f, o, road_length, road_width, px, pr, pl, t,
                             kernel_work(x.size, ego.size, f, o, road_width))
 
 
 @numba.njit(inline='always', **JIT)
-def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx, ego,
+def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego,
                      every, f, o, road_length, road_width, px, pr, pl, t, work):
     """:func:`road_kernel` into ``work`` (:func:`kernel_work` for at least n vehicles and
     exactly E egos); the arrays it returns are views of ``work``."""
@@ -495,45 +500,51 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
         else passing_ring.reshape((5, 0))
     # the safety filter's interval of each ego: [lo_fx, hi_fx] x [flt_lo, flt_hi]
     hi_fx, flt_hi, flt_lo = floats[2], floats[3], floats[4]
+    own = limits.shape[1] > 0
     for a in range(ego.size):
-        hi_fx[a], flt_hi[a], flt_lo[a] = ux_max, u, -u
+        hi_fx[a], flt_hi[a], flt_lo[a] = limits[1, ego[a]] if own else ux_max, u, -u
     if filt:
         stop_x, stop_left, stop_right = per_vehicle[0], per_vehicle[1], per_vehicle[2]
         free_budget, stop_follow, reach_follow = per_vehicle[3], per_vehicle[4], per_vehicle[5]
-        a_free = max(f[LONG_FREE], ux_max)
         tr = f[HUMAN_REACTION]
+        b_low, a_top = b, ux_max
         for j in range(n):
+            # as a leader j may brake at b (a truck's lower limit only lengthens its stop);
+            # as a follower it brakes at its own brake_j and accelerates at up to its own accel_j
+            brake_j, accel_j = (limits[0, j], limits[1, j]) if own else (b, ux_max)
+            b_low, a_top = min(b_low, brake_j), max(a_top, accel_j)
             stop_x[j] = _stopping_distance(vx[j], b, t)
             stop_left[j] = _stopping_distance(vy[j], u, t)
             stop_right[j] = _stopping_distance(-vy[j], u, t)
             # what the follower covers this step at full acceleration, then braking
-            v_free = vx[j] + a_free * t
-            free_budget[j] = (0.5 * t * (vx[j] + v_free) + _stopping_distance(v_free, b, t)
+            v_free = vx[j] + max(f[LONG_FREE], accel_j) * t
+            free_budget[j] = (0.5 * t * (vx[j] + v_free) + _stopping_distance(v_free, brake_j, t)
                               + FREE_MARGIN)
             # j as a follower: D(v_x), and how far ahead a leader can bound it
-            stop_follow[j] = stop_x[j]
-            reach_follow[j] = _filter_reach(vx[j], length[j], l_max, b, ux_max, t)
+            stop_follow[j] = _stopping_distance(vx[j], brake_j, t)
+            reach_follow[j] = _filter_reach(vx[j], length[j], l_max, brake_j, accel_j, t)
             if cav.size > 0 and not cav[j]:
                 # a human at its reasonable worst case (docs/mixed_traffic.md)
-                stop_follow[j] = _human_stop(vx[j], ux_max, b, tr, t)
+                stop_follow[j] = _human_stop(vx[j], accel_j, brake_j, tr, t)
                 free_budget[j] = (0.5 * t * (vx[j] + v_free)
-                                  + _human_stop(v_free, ux_max, b, tr, t) + FREE_MARGIN)
-                reach_follow[j] = (vx[j] * t + 0.5 * ux_max * t * t
-                                   + _human_stop(vx[j] + ux_max * t, ux_max, b, tr, t)
+                                  + _human_stop(v_free, accel_j, brake_j, tr, t) + FREE_MARGIN)
+                reach_follow[j] = (vx[j] * t + 0.5 * accel_j * t * t
+                                   + _human_stop(vx[j] + accel_j * t, accel_j, brake_j, tr, t)
                                    + 0.5 * (length[j] + l_max) + EDGE_MARGIN)
                 stop_left[j] = max(vy[j], 0.0) * tr + stop_left[j]
                 stop_right[j] = max(-vy[j], 0.0) * tr + stop_right[j]
         # the farthest any follower can be bound (the fastest, longest one), plus 1 m for
         # rounding: the scan back only bounds the search, each follower's window decides
-        flt_back = _filter_reach(vx_max, l_max, l_max, b, ux_max, t) + REACH_MARGIN
+        flt_back = _filter_reach(vx_max, l_max, l_max, b_low, a_top, t) + REACH_MARGIN
         if cav.size > 0:
-            flt_back = max(flt_back, vx_max * t + 0.5 * ux_max * t * t
-                           + _human_stop(vx_max + ux_max * t, ux_max, b, tr, t) + l_max
+            flt_back = max(flt_back, vx_max * t + 0.5 * a_top * t * t
+                           + _human_stop(vx_max + a_top * t, a_top, b_low, tr, t) + l_max
                            + EDGE_MARGIN + REACH_MARGIN)
     for a in range(ego.size):
         i = ego[a]
         x_e, y_e, vx_e, vy_e = x[i], y[i], vx[i], vy[i]
         l_e, w_e, vd_e = length[i], width[i], vd[i]
+        b_e, a_e = (limits[0, i], limits[1, i]) if own else (b, ux_max)
         p = rank[i]
         # the reaches of the reference's windows (neighbours.window: min(reach, Delta) + 1)
         rep_reach = (vx_e * f[TGX] + 0.5 * max(0.0, vx_e - f[OMEGA] * vx_min) ** 2 / f[C_X]
@@ -551,7 +562,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
             fwd_end = max(fwd_end, max(fwd_gap, fwd_lat))
         fwd_flt = bwd_flt = 0.0
         if filt:
-            fwd_flt = x_e + (min(_filter_reach(vx_e, l_e, l_max, b, ux_max, t), half_ring)
+            fwd_flt = x_e + (min(_filter_reach(vx_e, l_e, l_max, b_e, a_e, t), half_ring)
                              + REACH_MARGIN)
             fwd_end = max(fwd_end, fwd_flt)
         # downstream: repulsion (4.C, 4.E), the gap bound, the side bounds ahead
@@ -574,8 +585,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
             if (filt and ext <= fwd_flt and d <= half_ring
                     and not (gap >= 0.0 and gap + stop_x[j] >= free_budget[i])):
                 bound_x, limit, walls, wall, wall_j, left, bad = _filter_pair(
-                    gap, gap + stop_x[j], vx_e, stop_x[i], y[j] - y_e, w_e, width[j],
-                    stop_left[i], stop_right[i], stop_left[j], stop_right[j], b, u, t,
+                    gap, gap + stop_x[j], vx_e, stop_follow[i], y[j] - y_e, w_e, width[j],
+                    stop_left[i], stop_right[i], stop_left[j], stop_right[j], b_e, u, t,
                     f[LONG_FREE])
                 if bound_x:
                     hi_fx[a] = min(hi_fx[a], limit)
@@ -626,8 +637,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
             lam = abs(min(max(cx, -1.0), 1.0)) ** f[ETA]
             gap = d - 0.5 * (l_e + length[j])
             if o[SAFE_SPEED] != 0:
-                v_hat = _safe_speed(gap + _stopping_distance(vx[j], -f[UX_MIN], t),
-                                    -f[UX_MIN], t)
+                v_hat = _safe_speed(gap + _stopping_distance(vx[j], -f[UX_MIN], t), b_e, t)
             else:
                 v_hat = min(gap / f[EQ12], vx[j] - f[SPEED_MARGIN])              # eq. (12)
             zeta = (1.0 - lam) * (vd_e - vx_e) / t + lam * (v_hat - vx_e) / t     # eq. (11)
@@ -675,8 +685,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
                         <= x[j] + (min(reach_follow[j], half_ring) + REACH_MARGIN)):
                     _, _, walls, _, wall, left, bad = _filter_pair(
                         gap, gap + stop_x[i], vx[j], stop_follow[j], y_e - y[j], width[j], w_e,
-                        stop_left[j], stop_right[j], stop_left[i], stop_right[i], b, u, t,
-                        f[LONG_FREE])
+                        stop_left[j], stop_right[j], stop_left[i], stop_right[i],
+                        limits[0, j] if own else b, u, t, f[LONG_FREE])
                     if walls:
                         flt_lo[a], flt_hi[a] = _add_wall(wall, vy_e, not left, u, t,
                                                          flt_lo[a], flt_hi[a])
@@ -721,14 +731,14 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
         if layer:
             leader = min(leader, gap_limit)
         # the longitudinal bounds of 4.F (bounds.bound_longitudinal)
-        fx = min(max(fx, f[UX_MIN]), ux_max)
+        fx = min(max(fx, -b_e), a_e)
         fx = min(fx, leader)                                                    # (11)-(12)
         fx = min(fx, ((1.0 + f[ALPHA]) * vd_e - vx_e) / t)                      # (13)
-        fx = max(fx, max(f[UX_MIN], -vx_e / t))                                 # (13)
+        fx = max(fx, max(-b_e, -vx_e / t))                                      # (13)
         # the lateral bounds of 4.F (bounds.bound_lateral)
         half = 0.5 * w_e
         sf = f[SPEED_FACTOR]
-        right, left = edges_ahead(x_e, vx_e, l_e, road_width, px, pr, pl, b, t)
+        right, left = edges_ahead(x_e, vx_e, l_e, road_width, px, pr, pl, b_e, t)
         upper = _boundary_limit(left - (y_e + half) - EDGE_MARGIN, sf * vy_e, u, t)
         lower = -_boundary_limit(y_e - half - right - EDGE_MARGIN, -sf * vy_e, u, t)  # (10)
         cap_lo, cap_hi = -(f[BETA] * v_cap + vy_e) / t, (f[BETA] * v_cap - vy_e) / t  # (14)
@@ -750,12 +760,13 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, order, rank, sx,
         return fx_out, fy_out, changed, unsafe
     for a in range(ego.size):
         i = ego[a]
+        b_e, a_e = (limits[0, i], limits[1, i]) if own else (b, ux_max)
         room_left, room_right, hi_road = road_walls(x[i], y[i], vx[i], vy[i], length[i],
-                                                    width[i], road_width, px, pr, pl, b, u,
-                                                    ux_max, t)
+                                                    width[i], road_width, px, pr, pl, b_e, u,
+                                                    a_e, t)
         fx_out[a], fy_out[a], changed[a] = clip_walls(
             fx_out[a], fy_out[a], min(hi_fx[a], hi_road), flt_lo[a], flt_hi[a], room_left,
-            room_right, vx[i], vy[i], b, u, t)
+            room_right, vx[i], vy[i], b_e, u, t)
     return fx_out, fy_out, changed, unsafe
 
 
@@ -766,7 +777,8 @@ def accelerations_fn(strategy: Strategy, road: Road,
     ``ego``: (E,) positions in ``state`` of the vehicles to compute, None for all;
     ``ring``: the state's :class:`tf_core.road.neighbours.RingOrder` when the caller has it;
     ``cav``: (n,) bool, the vehicles that are CAVs (None: all; the others are human drivers,
-    docs/mixed_traffic.md). The
+    docs/mixed_traffic.md); ``limits``: (2, n) each vehicle's braking and acceleration
+    limits, m/s^2 (None: the strategy's). The
     safety filter (``safety='filter'``) is compiled in too. On the ring the kernel is
     :func:`strategy_kernel`; on an open road :func:`road_kernel` with the road's edges, on
     the ring it is simulated on (``Road.ring_length``).
@@ -775,21 +787,23 @@ def accelerations_fn(strategy: Strategy, road: Road,
     profile = Profile.of(road)
 
     def fn(state: VehicleState, ego: np.ndarray | None = None,
-           ring: RingOrder | None = None, cav: np.ndarray | None = None) -> Commands:
+           ring: RingOrder | None = None, cav: np.ndarray | None = None,
+           limits: np.ndarray | None = None) -> Commands:
         e = (np.arange(state.n, dtype=np.int64) if ego is None
              else np.asarray(ego, dtype=np.int64))
         who = EVERY_ONE if cav is None else np.asarray(cav, dtype=np.bool_)
+        lim = STRATEGY_LIMITS if limits is None else np.asarray(limits, dtype=np.float64)
         ring = RingOrder.of(state.x) if ring is None else ring
         if profile.constant:
             fx, fy, changed, unsafe = strategy_kernel(
                 state.x, state.y, state.vx, state.vy, state.length, state.width,
-                state.desired_speed, state.vehicle_id, who, ring.order, ring.rank,
+                state.desired_speed, state.vehicle_id, who, lim, ring.order, ring.rank,
                 ring.sorted_x, e, ego is None, floats, options, road.ring_length,
                 road.width, time_step)
         else:
             fx, fy, changed, unsafe = road_kernel(
                 state.x, state.y, state.vx, state.vy, state.length, state.width,
-                state.desired_speed, state.vehicle_id, who, ring.order, ring.rank,
+                state.desired_speed, state.vehicle_id, who, lim, ring.order, ring.rank,
                 ring.sorted_x, e, ego is None, floats, options, road.ring_length,
                 profile.widest, profile.x, profile.right, profile.left, time_step)
         return Commands(fx=fx, fy=fy, changed=changed, unsafe_pairs=unsafe)

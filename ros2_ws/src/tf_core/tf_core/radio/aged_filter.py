@@ -38,7 +38,7 @@ import numpy as np
 
 from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, NO_EDGES, \
     _add_wall, _filter_reach, _stopping_distance, _wall_limit, coefficients, filter_clip, \
-    EVERY_ONE, kernel_work, road_kernel_into
+    EVERY_ONE, STRATEGY_LIMITS, kernel_work, road_kernel_into
 from ..model.potential import aura_reach
 from ..params import Radio, Road, Strategy
 from ..road.neighbours import REACH_MARGIN, RingOrder, resort_ring_into, ring_offset, \
@@ -253,8 +253,9 @@ def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox
         fx, fy = nominal_x[r:r + 1], nominal_y[r:r + 1]
     else:
         fx, fy, _, _ = road_kernel_into(x_dr, y_dr, bvx, bvy, vl, vw, vvd, vvid, EVERY_ONE,
-                                        order, rank, sx, one, False, f, o, road_length,
-                                        road_width, NO_EDGES, NO_EDGES, NO_EDGES, t, work)
+                                        STRATEGY_LIMITS, order, rank, sx, one, False, f, o,
+                                        road_length, road_width, NO_EDGES, NO_EDGES, NO_EDGES,
+                                        t, work)
     if not filt:
         return fx[0], fy[0], False, 0
     return aged_filter(ox[r], oy[r], ovx[r], ovy[r], length[i], width[i], fx[0], fy[0], bx,

@@ -33,7 +33,7 @@ from ..road.neighbours import RingOrder
 from ..safety.blame import CrashCauses
 from ..safety.monitor import SafetyMonitor
 from ..state import Commands, VehicleState
-from . import humans, incidents
+from . import humans, incidents, kinds
 from .detector import FlowWindow
 from .kinematics import advance
 from .placement import initial_state
@@ -231,7 +231,7 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     state = init(scenario, n, seed)
     mixed = scenario.traffic.mixed
     if mixed:
-        human = humans.human_mask(scenario, n, seed)
+        human = kinds.human_mask(scenario, n, seed)
         state = humans.on_lanes(state, human, scenario)
     if evaluate is None:
         evaluate = (humans.MixedStrategy(scenario, human, seed) if mixed

@@ -1,11 +1,11 @@
-"""Mixed traffic on the ring (docs/mixed_traffic.md): which vehicles humans drive, their
-place on the lanes, and the strategy of a run with both.
+"""Mixed traffic on the ring (docs/mixed_traffic.md): the humans' place on their lanes,
+and the strategy of a run with human drivers and trucks.
 
-A run's humans are drawn from its seed on a stream of their own, so the placement of 4.G
-and everything else the seed draws stay what they are; with ``cav_share`` 1 a run is
-bit for bit the all-CAV run. Each step the CAVs compute their commands by the compiled
-kernel (:mod:`tf_core.model.kernel`: the humans do not nudge, and its safety filter takes
-them at their reasonable worst case), the humans theirs by
+Who is human and which are trucks are drawn from the run's seed on streams of their own
+(:mod:`tf_core.sim.kinds`); with the defaults a run is bit for bit the all-CAV run. Each
+step the CAVs compute their commands by the compiled kernel (:mod:`tf_core.model.kernel`:
+the humans do not nudge, its safety filter takes them at their reasonable worst case, and
+a truck brakes and accelerates within its own limits), the humans theirs by
 :func:`tf_core.model.human.commands` from the frame of their reaction time ago.
 """
 
@@ -21,18 +21,7 @@ from ..params import ParameterError, Scenario
 from ..road.neighbours import RingOrder
 from ..safety.monitor import overlapping_pairs
 from ..state import Commands, VehicleState
-
-# The stream (with the run's seed) that draws who is human and the humans' errors.
-STREAM = 21
-
-
-def human_mask(scenario: Scenario, n: int, seed: int) -> np.ndarray:
-    """(n,) bool: the vehicles humans drive, round((1 - cav_share) n) of them, drawn from
-    ``seed`` (their own stream)."""
-    count = int(round((1.0 - scenario.traffic.cav_share) * n))
-    mask = np.zeros(n, dtype=bool)
-    mask[np.random.default_rng([int(seed), STREAM]).permutation(n)[:count]] = True
-    return mask
+from .kinds import STREAM, limits, trucks
 
 
 def nearest_lanes(y: np.ndarray, lane_width: float, lanes: int) -> np.ndarray:
@@ -62,9 +51,9 @@ class MixedStrategy:
     lanes and their estimation errors).
 
     Args:
-        scenario: a ring with ``traffic.cav_share`` < 1.
-        human_of: (n,) bool, the human-driven vehicles (:func:`human_mask`).
-        seed: the run's seed (the errors' stream).
+        scenario: a ring with mixed traffic (``Traffic.mixed``).
+        human_of: (n,) bool, the human-driven vehicles (:func:`tf_core.sim.kinds.human_mask`).
+        seed: the run's seed (the errors' and the trucks' streams).
     """
 
     def __init__(self, scenario: Scenario, human_of: np.ndarray, seed: int) -> None:
@@ -86,7 +75,10 @@ class MixedStrategy:
         self.err_r = self.rng.standard_normal(n)
         self.error_time = t.error_time
         st = s.strategy
-        self.limits = (st.ux_min, st.ux_max, st.uy_max, st.beta)
+        truck, _ = trucks(s, n, seed)
+        self.limits = limits(s, truck)
+        self.kernel_limits = self.limits if truck.any() else None
+        self.lateral = (st.uy_max, st.beta)
         self.reach = st.interaction_range
         self.road = s.road
 
@@ -98,7 +90,8 @@ class MixedStrategy:
         changed = np.zeros(n, dtype=bool)
         unsafe = np.zeros(n, dtype=np.int64)
         if self.cavs.size:
-            cmd = self.kernel(state, ego=self.cavs, ring=ring, cav=self.cav)
+            cmd = self.kernel(state, ego=self.cavs, ring=ring, cav=self.cav,
+                              limits=self.kernel_limits)
             fx[self.cavs], fy[self.cavs] = cmd.fx, cmd.fy
             changed[self.cavs], unsafe[self.cavs] = cmd.changed, cmd.unsafe_pairs
         if self.lane is None:
@@ -108,10 +101,10 @@ class MixedStrategy:
         self.frames.append((seen, ring.rank.astype(np.int64),
                             state.desired_speed[ring.order]))
         old, rank, vds = self.frames[0]                       # the reaction time ago
-        ux_min, ux_max, uy_max, beta = self.limits
+        uy_max, beta = self.lateral
         human.commands(old, rank, vds, state.y, state.vx, state.vy, state.desired_speed,
                        self.humans, self.lane, self.err_s, self.err_r, self.p,
-                       self.road.ring_length, self.road.width, self.reach, ux_min, ux_max,
+                       self.road.ring_length, self.road.width, self.reach, self.limits,
                        uy_max, beta, self.time_step, fx, fy)
         human.advance_errors(self.err_s, self.err_r, self.rng, self.time_step,
                              self.error_time)

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..params import ParameterError, Scenario
 from ..state import VehicleState
+from .kinds import trucks, with_trucks
 
 # m: vehicles of a zone that could come closer than this to an obstacle laterally are placed
 # beside it only along the free arc (the safety filter needs a positive lateral gap for a
@@ -35,9 +36,12 @@ OBSTACLE_CLEARANCE = 0.1
 
 def zone_layout(scenario: Scenario, n: int) -> tuple[int, float]:
     """(number of zones, lateral jitter half-width in m) for n vehicles; see module doc."""
-    road, place = scenario.road, scenario.placement
+    road, place, traffic = scenario.road, scenario.placement, scenario.traffic
     longest = max(length for length, _ in place.classes)
     widest = max(width for _, width in place.classes)
+    if traffic.truck_share > 0.0:
+        longest = max(longest, traffic.truck_length_max)
+        widest = max(widest, traffic.truck_width)
     z_max = max(1, math.floor(road.width / widest))
     z = min(max(1, math.floor(road.width / place.zone_width + 1e-9)), z_max)
     while z < z_max and math.ceil(n / z) * (longest + place.min_gap) > road.length:
@@ -66,14 +70,14 @@ def initial_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError(f'seed={seed!r} is invalid: accepted range is an integer >= 0')
     if scenario.placement.layout == 'authors2019':
-        state = _authors2019_state(scenario, int(n), np.random.default_rng(int(seed)))
+        state = _authors2019_state(scenario, int(n), int(seed))
         return with_obstacles(scenario, state)
     road, place = scenario.road, scenario.placement
     z, jitter = zone_layout(scenario, int(n))
     rng = np.random.default_rng(int(seed))
     classes = np.asarray(place.classes, dtype=float)
     kind = rng.integers(0, classes.shape[0], size=n)                 # Table 1, uniform
-    length, width = classes[kind, 0], classes[kind, 1]
+    length, width = with_trucks(scenario, n, seed, classes[kind, 0], classes[kind, 1])
     zone = rng.permutation(n) % z                                    # equal division
     centre = road.width * (zone + 0.5) / z
     y = centre + rng.uniform(-jitter, jitter, size=n)                # y_l + phi
@@ -89,7 +93,7 @@ def initial_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
         else:
             x[members] = _place_on_arc(rng, length[members], *arc, road.length,
                                        place.min_gap)
-    vd = desired_speeds(scenario, y, zone, z, rng)
+    vd = truck_speeds(scenario, n, seed, desired_speeds(scenario, y, zone, z, rng))
     state = VehicleState(vehicle_id=np.arange(n, dtype=np.int64), x=x, y=y,
                          vx=np.zeros(n), vy=np.zeros(n), length=length, width=width,
                          desired_speed=vd)
@@ -166,6 +170,9 @@ def _place_on_ring(rng: np.random.Generator, lengths: np.ndarray, ring: float,
     if m == 0:
         return np.empty(0)
     free = ring - lengths.sum() - m * min_gap
+    if free < 0.0:
+        raise ParameterError(f'n={m} vehicles in one zone is invalid: their lengths and gaps '
+                             f'({ring - free:g} m) exceed the {ring:g} m ring')
     order = rng.permutation(m)
     cuts = np.sort(rng.uniform(0.0, free, size=m))
     extra = np.diff(np.concatenate([[0.0], cuts]))                  # gaps before each car
@@ -217,7 +224,7 @@ def _zones_hold(length: np.ndarray, z: int, min_gap: float, ring: float) -> bool
                for lane in range(z))
 
 
-def _authors2019_state(scenario: Scenario, n: int, rng: np.random.Generator) -> VehicleState:
+def _authors2019_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
     """The initial state as the authors' code draws it (``Placement.layout='authors2019'``).
 
     Vehicle i goes to zone l = i mod z (:func:`authors2019_zones`) at
@@ -228,9 +235,10 @@ def _authors2019_state(scenario: Scenario, n: int, rng: np.random.Generator) -> 
     own. Desired speeds follow ``Placement.desired_speed_rule``.
     """
     road, place = scenario.road, scenario.placement
+    rng = np.random.default_rng(seed)
     classes = np.asarray(place.classes, dtype=float)
     kind = rng.integers(0, classes.shape[0], size=n)
-    length, width = classes[kind, 0], classes[kind, 1]
+    length, width = with_trucks(scenario, n, seed, classes[kind, 0], classes[kind, 1])
     z, pitch = authors2019_zones(scenario, length)
     zone = np.arange(n) % z
     y = place.zone_edge_offset + pitch * zone + 0.5 * width
@@ -249,10 +257,19 @@ def _authors2019_state(scenario: Scenario, n: int, rng: np.random.Generator) -> 
                                  'cannot hold one zone of the authors\' layout')
         share = np.cumsum(weights / weights.sum()) * (span - front[-1])
         x[members] = np.mod(start + front - 0.5 * lengths + share, road.length)
-    vd = desired_speeds(scenario, y, zone, z, rng)
+    vd = truck_speeds(scenario, n, seed, desired_speeds(scenario, y, zone, z, rng))
     return VehicleState(vehicle_id=np.arange(n, dtype=np.int64), x=x, y=y,
                         vx=np.zeros(n), vy=np.zeros(n), length=length, width=width,
                         desired_speed=vd)
+
+
+def truck_speeds(scenario: Scenario, n: int, seed: int, vd: np.ndarray) -> np.ndarray:
+    """The desired speeds ``vd`` (m/s, (n,)) with the trucks' capped at ``truck_speed``
+    (the same array where there are none)."""
+    if scenario.traffic.truck_share == 0.0:
+        return vd
+    truck, _ = trucks(scenario, n, seed)
+    return np.where(truck, np.minimum(vd, scenario.traffic.truck_speed), vd)
 
 
 def desired_speeds(scenario: Scenario, y: np.ndarray, zone: np.ndarray, zones: int,

@@ -26,7 +26,7 @@ from ..params import (SAFETY_MODES, Incident, Obstacle, ParameterError, Radio, R
 from ..radio.options import radio_of, radio_options
 from ..reference import published_fd
 from ..sim.engine import run
-from ..sim import humans
+from ..sim import humans, kinds
 from ..sim.options import incident_options, incidents_of, traffic_options
 from ..sim.placement import initial_state
 from . import engines, pages, scheduler
@@ -61,14 +61,16 @@ class Point:
     incidents: tuple[Incident, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
     cav_share: float = 1.0
+    truck_share: float = 0.0
 
 
 # The columns a sweep on an imperfect radio adds to fd.csv.
 RADIO_COLUMNS = ('radio', 'fallbacks', 'blind_pairs')
 # The column a sweep with incidents or obstacles adds to fd.csv.
 INCIDENT_COLUMNS = ('incidents',)
-# The columns a sweep of mixed traffic (--cav-share below 1) adds to fd.csv.
-MIXED_COLUMNS = ('cav_share', 'humans', 'crashes_by_cav', 'crashes_by_human')
+# The columns a sweep of mixed traffic (--cav-share below 1, --truck-share above 0) adds to
+# fd.csv.
+MIXED_COLUMNS = ('cav_share', 'truck_share', 'humans', 'crashes_by_cav', 'crashes_by_human')
 
 
 def incident_label(incidents: tuple[Incident, ...], obstacles: tuple[Obstacle, ...],
@@ -104,10 +106,12 @@ def run_point(p: Point) -> dict:
                              strategy={'safety': p.safety},
                              measurement={'steps': p.steps, 'window': p.window},
                              radio=vars(p.radio), incidents=p.incidents,
-                             obstacles=p.obstacles, traffic={'cav_share': p.cav_share})
+                             obstacles=p.obstacles,
+                             traffic={'cav_share': p.cav_share, 'truck_share': p.truck_share})
     r = run(scenario, p.n, p.seed)
     return {'radio': radio_label(p.radio), 'fallbacks': r.fallbacks,
-            'blind_pairs': r.blind_pairs, 'cav_share': p.cav_share, 'humans': r.humans,
+            'blind_pairs': r.blind_pairs, 'cav_share': p.cav_share,
+            'truck_share': p.truck_share, 'humans': r.humans,
             'crashes_by_cav': r.crashes_by_cav, 'crashes_by_human': r.crashes_by_human,
             'incidents': incident_label(p.incidents, p.obstacles, scenario.road),
             'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
@@ -122,15 +126,17 @@ def run_point(p: Point) -> dict:
 
 
 def fits(scenario: str, family: str, n: int, seed: int,
-         obstacles: tuple[Obstacle, ...] = (), cav_share: float = 1.0) -> bool:
+         obstacles: tuple[Obstacle, ...] = (), cav_share: float = 1.0,
+         truck_share: float = 0.0) -> bool:
     """Whether n vehicles can be placed on the scenario's road at t = 0 (seed's draw),
-    around the obstacles, with the human drivers of ``cav_share`` on their lanes."""
+    around the obstacles, with the trucks of ``truck_share`` and the human drivers of
+    ``cav_share`` on their lanes."""
     try:
         s = load_scenario(scenario, family, obstacles=obstacles,
-                          traffic={'cav_share': cav_share})
+                          traffic={'cav_share': cav_share, 'truck_share': truck_share})
         state = initial_state(s, n, seed)
         if s.traffic.mixed:
-            humans.on_lanes(state, humans.human_mask(s, n, seed), s)
+            humans.on_lanes(state, kinds.human_mask(s, n, seed), s)
     except ParameterError:
         return False
     return True
@@ -173,7 +179,8 @@ class Sweep:
     def submit(self, scenario: str, n: int) -> None:
         a = self.args
         if (scenario, n) in self.count or not fits(scenario, a.family, n, a.seeds[0],
-                                                   a.obstacles, a.cav_share):
+                                                   a.obstacles, a.cav_share,
+                                                   a.truck_share):
             return
         self.count[(scenario, n)] = len(a.seeds)
         meas = load_scenario(scenario, a.family).measurement
@@ -181,7 +188,8 @@ class Sweep:
         window = min(meas.window, steps) if a.window is None else a.window
         for seed in a.seeds:
             p = Point(scenario, a.family, a.safety, n, seed, steps, window,
-                      a.engine, a.radio, a.incidents, a.obstacles, a.cav_share)
+                      a.engine, a.radio, a.incidents, a.obstacles, a.cav_share,
+                      a.truck_share)
             self.runner.submit(run_point, p, self._finished, self.journal)
 
     def _finished(self, p: Point, row: dict) -> str:
@@ -216,7 +224,7 @@ class Sweep:
             last = ns[-1]
             for extra in (last + a.grid_step, last + 2 * a.grid_step):
                 self.submit(scenario, extra)
-        elif a.refine:
+        elif a.refine and jam:
             below = jam[0] - a.grid_step // 2
             if below > peak:
                 self.submit(scenario, below)
@@ -380,12 +388,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     try:
         load_scenario(args.scenarios[0], args.family, radio=vars(args.radio),
                       incidents=args.incidents, obstacles=args.obstacles,
-                      traffic={'cav_share': args.cav_share})
+                      traffic={'cav_share': args.cav_share, 'truck_share': args.truck_share})
     except ParameterError as exc:
         ap.error(str(exc))
-    if args.cav_share < 1.0 and args.engine != engines.BATCH:
-        ap.error('--cav-share below 1 needs --engine batch (human drivers are not in the '
-                 'ROS 2 runtime or SUMO yet)')
+    args.mixed = args.cav_share < 1.0 or args.truck_share > 0.0
+    if args.mixed and args.engine != engines.BATCH:
+        ap.error('--cav-share below 1 and --truck-share need --engine batch (human drivers '
+                 'and trucks are not in the ROS 2 runtime or SUMO yet)')
     if args.steps is not None and args.steps <= 0:
         ap.error(f'--steps={args.steps} is invalid: accepted range is an integer > 0')
     steps = args.steps or min(load_scenario(s, args.family).measurement.steps
@@ -492,7 +501,7 @@ def report(args: argparse.Namespace, rows: list[dict], command: str,
     if not table_only:
         write_csv(fd_csv, FD_COLUMNS + (RADIO_COLUMNS if args.radio != Radio() else ())
                   + (INCIDENT_COLUMNS if args.incidents or args.obstacles else ())
-                  + (MIXED_COLUMNS if args.cav_share < 1.0 else ()), rows)
+                  + (MIXED_COLUMNS if args.mixed else ()), rows)
         pages.record(args.out, command, wall)
     write_csv(summary_csv, SUMMARY_COLUMNS, summary)
     write_csv(versus_csv, VERSUS_COLUMNS, versus_published(rows, args.scenarios))
@@ -501,8 +510,8 @@ def report(args: argparse.Namespace, rows: list[dict], command: str,
     if args.incidents or args.obstacles:
         road = load_scenario(args.scenarios[0], args.family).road
         radio += f', incidents: {incident_label(args.incidents, args.obstacles, road)}'
-    if args.cav_share < 1.0:
-        radio += f', CAV share {args.cav_share:g}'
+    if args.mixed:
+        radio += f', CAV share {args.cav_share:g}, truck share {args.truck_share:g}'
     title = args.title or (f'TrafficFluid FDs ({args.family} presets, {variant}{radio}, '
                            f'K={rows[0]["steps"]}, {len(args.seeds)} seed(s))')
     plot_fds(rows, args.scenarios, png, title)

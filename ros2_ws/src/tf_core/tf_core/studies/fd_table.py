@@ -31,7 +31,8 @@ INT_COLUMNS = ('n', 'seed', 'steps', 'detector_crossings', 'crashes', 'road_exit
                'late_commands', 'frame_resends', 'fallbacks', 'blind_pairs', 'humans',
                'crashes_by_cav', 'crashes_by_human')
 FLOAT_COLUMNS = ('density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
-                 'filter_changed_share', 'wall_time_s', 'steps_per_s', 'cav_share')
+                 'filter_changed_share', 'wall_time_s', 'steps_per_s', 'cav_share',
+                 'truck_share')
 BOOL_COLUMNS = ('complete',)
 
 

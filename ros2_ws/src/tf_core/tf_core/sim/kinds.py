@@ -1,0 +1,57 @@
+"""Who drives each vehicle and which are trucks (``Scenario.traffic``,
+docs/mixed_traffic.md), drawn from the run's seed on streams of their own: the placement
+of 4.G and everything else the seed draws stay what they are, and with the defaults (every
+vehicle a CAV car) nothing is drawn at all."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import Scenario
+
+# The stream (with the run's seed) of the mixed-traffic draws: [seed, STREAM, k] with k = 0
+# who is human, 1 the humans' estimation errors, 2 the trucks.
+STREAM = 21
+
+
+def human_mask(scenario: Scenario, n: int, seed: int) -> np.ndarray:
+    """(n,) bool: the vehicles humans drive, round((1 - cav_share) n) of them."""
+    count = int(round((1.0 - scenario.traffic.cav_share) * n))
+    mask = np.zeros(n, dtype=bool)
+    mask[np.random.default_rng([int(seed), STREAM]).permutation(n)[:count]] = True
+    return mask
+
+
+def trucks(scenario: Scenario, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """((n,) bool, the trucks, round(truck_share n) of them; (n,) their lengths in m,
+    uniform in [truck_length_min, truck_length_max], NaN for the others)."""
+    t = scenario.traffic
+    rng = np.random.default_rng([int(seed), STREAM, 2])
+    mask = np.zeros(n, dtype=bool)
+    mask[rng.permutation(n)[:int(round(t.truck_share * n))]] = True
+    length = np.full(n, np.nan)
+    length[mask] = rng.uniform(t.truck_length_min, t.truck_length_max, int(mask.sum()))
+    return mask, length
+
+
+def with_trucks(scenario: Scenario, n: int, seed: int, length: np.ndarray,
+                width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (length, width) arrays (m, (n,)) of the placement with the trucks' sizes in;
+    the same arrays where there are none."""
+    if scenario.traffic.truck_share == 0.0:
+        return length, width
+    mask, truck_length = trucks(scenario, n, seed)
+    length, width = length.copy(), width.copy()
+    length[mask] = truck_length[mask]
+    width[mask] = scenario.traffic.truck_width
+    return length, width
+
+
+def limits(scenario: Scenario, truck: np.ndarray) -> np.ndarray:
+    """(2, n) each vehicle's braking and acceleration limits, m/s^2: the strategy's
+    (-u_x^b-, u_x^b+), a truck's (truck_brake, truck_accel)."""
+    s, t = scenario.strategy, scenario.traffic
+    out = np.empty((2, truck.size))
+    out[0] = np.where(truck, t.truck_brake, -s.ux_min)
+    out[1] = np.where(truck, t.truck_accel, s.ux_max)
+    return out
