@@ -6,7 +6,7 @@ PY := python
 SEEDS ?= 1 2
 JOBS ?= $(shell nproc)
 
-.PHONY: setup run safety radio ablation baseline incidents bottleneck quick test bench help
+.PHONY: setup run safety radio ablation baseline incidents bottleneck mixed quick test bench help
 
 help:
 	@echo "make run      - the main job: the four FDs as the authors ran them, with the safety"
@@ -26,6 +26,8 @@ help:
 	@echo "                docs/incidents.md)"
 	@echo "make bottleneck - open motorways: on-ramp, local widening, lane drop, lane-free and in"
 	@echo "                SUMO's lanes, from demand ramps (results/bottleneck/; docs/roads.md)"
+	@echo "make mixed    - CAVs among human drivers: the nominal FD with the filter at CAV shares"
+	@echo "                0-100 %, two CAV families, 3 seeds (results/mixed/; docs/mixed_fd.md)"
 	@echo "make quick    - smoke run of the FD sweep (under a minute; results/quick/)"
 	@echo "make test     - the test suite (setup included)"
 	@echo "make bench    - benchmarks (batch engine speed, full sweep wall time)"
@@ -49,6 +51,13 @@ safety: setup
 radio: setup
 	@$(ENV) && $(PY) -m tf_core.studies.radio_study --seeds 1 --jobs $(JOBS) \
 		--out results/radio --doc docs/radio.md
+
+mixed: setup
+	@$(ENV) && $(PY) -m tf_core.baseline --models sumo_idm_human --seeds 1 2 3 \
+		--grid 20 30 40 50 60 70 80 100 --no-extend --jobs $(JOBS) \
+		--out results/mixed/sumo_idm_human
+	@$(ENV) && $(PY) -m tf_core.studies.mixed_study --jobs $(JOBS) --out results/mixed \
+		--sumo results/mixed/sumo_idm_human/fd.csv --doc docs/mixed_fd.md
 
 ablation: setup
 	@$(ENV) && $(PY) -m tf_core.studies.ablation --seeds 1 --jobs $(JOBS) \

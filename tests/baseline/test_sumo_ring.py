@@ -17,11 +17,12 @@ import pytest
 
 from tf_core.baseline import SumoMissing, require_sumo
 from tf_core.baseline.lateral import lateral_spread
-from tf_core.baseline.models import MODELS, ONE_LANE, RingNetwork, model_by_name
+from tf_core.baseline.models import CLAIM2, MODELS, ONE_LANE, RingNetwork, model_by_name
 from tf_core.baseline.network import EDGES, build_network, edge_offsets
 from tf_core.baseline.sumo_run import (EDGE_CLEARANCE, PLACEMENT_GAP, clear_edge_ends,
                                        collision_onsets, initial_vehicles, run_sumo)
 from tf_core.baseline.sweep import Plan, main, next_points
+from tf_core.params import Traffic
 
 try:
     SUMO, MISSING = require_sumo(), ''
@@ -152,11 +153,20 @@ def test_missing_sumo_is_one_clear_error(monkeypatch, capsys):
     assert 'SUMO is not installed' in capsys.readouterr().err
 
 
-def test_five_models_with_the_issue_names():
-    assert [m.name for m in MODELS] == ['sumo_krauss_tau1.0', 'sumo_krauss_tau0.65',
-                                        'sumo_idm_tau1.0', 'sumo_idm_tau0.65',
-                                        'sumo_sublane_tau0.65']
-    assert [m.sublane for m in MODELS] == [False] * 4 + [True]
+def test_five_models_with_the_issue_names_and_the_human_drivers_check():
+    assert list(CLAIM2) == ['sumo_krauss_tau1.0', 'sumo_krauss_tau0.65', 'sumo_idm_tau1.0',
+                            'sumo_idm_tau0.65', 'sumo_sublane_tau0.65']
+    assert [m.name for m in MODELS] == list(CLAIM2) + ['sumo_idm_human']
+    assert [m.sublane for m in MODELS] == [False] * 4 + [True, False]
+    # the human driver's IDM (params.Traffic), with the mixed-traffic study's vehicles
+    human = MODELS[-1]
+    t = Traffic()
+    assert (human.car_following, human.tau, human.accel, human.decel, human.min_gap,
+            human.family) == ('IDM', t.idm_time_gap, t.idm_accel, t.idm_decel,
+                              t.idm_jam_gap, 'authors2019')
+    from tf_core.baseline.sumo_run import routes_xml
+    assert 'minGap="2.0" accel="0.73" decel="1.67" tau="1.6"' in routes_xml(
+        human, initial_vehicles(human, 60, 1), 10, 0.2)
 
 
 @pytest.mark.parametrize('n', [60, 250, 380])

@@ -8,8 +8,8 @@ import json
 import os
 
 from tf_core.baseline import sweep as baseline
-from tf_core.studies import (ablation, experiment, incident_study, pages, radio_study,
-                             safety_table)
+from tf_core.studies import (ablation, experiment, incident_study, mixed_study, pages,
+                             radio_study, safety_table)
 from tf_core.studies.fd_table import FD_COLUMNS, SUMMARY_COLUMNS, write_csv
 
 PNG = b'\x89PNG\r\n\x1a\n'
@@ -137,6 +137,41 @@ def test_the_radio_page_counts_every_run(tmp_path):
         in text
     assert '18 runs: 0 crashes, 0 road exits, 0 unsafe pairs, 0 blind pairs.' in text
     assert text.count(': not recorded') == len(radio_study.SETTINGS)
+
+
+def test_the_mixed_traffic_page_from_its_sweeps_and_the_sumo_check(tmp_path):
+    """Synthetic sweeps: each share's flow 4000 + 10000 x share at n = 50 (the seeds add 1
+    and 2), a truck sweep 10 % lower, one crash a human caused in each run; SUMO's
+    all-human peak 4400."""
+    for family, trucks in (('authors2019+passing', 0.0), ('authors2019', 0.0),
+                           ('authors2019+passing', 0.1)):
+        for share in mixed_study.SHARES:
+            out = mixed_study.sweep_out(str(tmp_path), family, trucks, share)
+            os.makedirs(out)
+            flow = (4000.0 + 10000.0 * share) * (0.9 if trucks else 1.0)
+            rows = fd_rows(family, 'nominal_nudging', {50: flow, 100: 0.5 * flow},
+                           seeds=(1, 2), cav_share=share, truck_share=trucks, humans=0,
+                           crashes_by_cav=0, crashes_by_human=1)
+            write_csv(os.path.join(out, 'fd.csv'), FD_COLUMNS + experiment.MIXED_COLUMNS,
+                      rows)
+    sumo = tmp_path / 'sumo.csv'
+    write_csv(str(sumo), FD_COLUMNS, [dict(r, scenario='sumo_idm_human', engine='sumo-1')
+                                      for r in fd_rows('sumo', 'x', {50: 4398.5})])
+    doc = tmp_path / 'mixed_fd.md'
+    assert mixed_study.main(['--table-only', '--out', str(tmp_path), '--sumo', str(sumo),
+                             '--doc', str(doc)]) == 0
+    text = doc.read_text()
+    # 0 % CAVs: mean over seeds 4001.5, seeds' peaks 4001-4002; all-CAV 14001.5
+    assert '| authors2019+passing | 0 % | 0 % | 4002 | 4001-4002 | -71.4 % | 1.00 x |  | 50 |' \
+        in text
+    assert '| authors2019+passing | 10 % | 100 % | 12602 | 12601-12602 | +0.0 % | 3.50 x | ' \
+        '-10.0 % | 50 |' in text
+    assert '| SUMO sumo-1, IDM on three 3.4 m lanes (LC2013), 1 seed | 4400 | 50 | |' in text
+    assert ("| ours: IDM with the HDM's reaction time and errors, MOBIL, 2 seeds | 4002 | 50 "
+            '| -9.0 % |') in text
+    assert '96 runs: 0 crashes caused by a CAV, 96 by a human, 0 road exits.' in text
+    for png in ('mixed_capacity.png', 'mixed_fd.png'):
+        assert (tmp_path / png).read_bytes().startswith(PNG)
 
 
 def test_the_baseline_page_from_its_tables_without_sumo(tmp_path):

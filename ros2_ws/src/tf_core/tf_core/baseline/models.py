@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..params import Placement, Road, Strategy
+from ..params import Placement, Road, Strategy, Traffic
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,9 @@ class BaselineModel:
             lane-based model (LC2013).
         accel: largest acceleration in m/s^2 (our Strategy.ux_max).
         decel: comfortable deceleration in m/s^2 (our -Strategy.ux_min).
+        min_gap: standstill gap in m (SUMO's minGap; its default 2.5 m).
+        family: the preset family whose no-nudging scenario gives the vehicles (their
+            sizes and desired speeds; on the lanes of the uniform layout).
     """
 
     name: str
@@ -65,6 +68,8 @@ class BaselineModel:
     lateral_resolution: float | None = None
     accel: float = Strategy.ux_max
     decel: float = -Strategy.ux_min
+    min_gap: float = 2.5
+    family: str = 'paper'
 
     @property
     def sublane(self) -> bool:
@@ -85,7 +90,13 @@ MODELS: tuple[BaselineModel, ...] = (
     BaselineModel(f'sumo_idm_tau{SHORT_TAU}', 'IDM', SHORT_TAU),
     BaselineModel(f'sumo_sublane_tau{SHORT_TAU}', 'Krauss', SHORT_TAU, ring=ONE_LANE,
                   lateral_resolution=SUBLANE_RESOLUTION),
+    # our human driver's IDM (params.Traffic) with the vehicles of the mixed-traffic study
+    # (docs/mixed_traffic.md): the check of its all-human FD
+    BaselineModel('sumo_idm_human', 'IDM', Traffic.idm_time_gap, accel=Traffic.idm_accel,
+                  decel=Traffic.idm_decel, min_gap=Traffic.idm_jam_gap, family='authors2019'),
 )
+# The baselines of claim 2 (make baseline); the others are run by the study they serve.
+CLAIM2 = tuple(m.name for m in MODELS if m.name != 'sumo_idm_human')
 
 
 def model_names() -> list[str]:

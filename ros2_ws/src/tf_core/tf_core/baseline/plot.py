@@ -29,7 +29,7 @@ from .models import MODELS  # noqa: E402
 
 # (colour, line style) of the baselines, in the order of models.MODELS.
 LINES = (('0.15', '-'), ('0.15', '--'), ('tab:purple', '-'), ('tab:purple', '--'),
-         ('tab:brown', '-.'))
+         ('tab:brown', '-.'), ('tab:olive', ':'))
 SUMO_STYLE = {m.name: (colour, ls, f'SUMO {"sublane (1 lane of 10.2 m), " if m.sublane else ""}'
                                    f'{m.car_following}, tau {m.tau} s')
               for m, (colour, ls) in zip(MODELS, LINES)}

@@ -32,7 +32,7 @@ from . import require_sumo
 from .models import BaselineModel
 from .network import build_network, edge_offsets, edges
 
-# SUMO's default minGap (standstill gap, m) of every vehicle type used here.
+# SUMO's default minGap (standstill gap, m), the largest of the vehicle types used here.
 SUMO_MIN_GAP = 2.5
 # Initial bumper-to-bumper gap in m: SUMO refuses to insert a vehicle closer than minGap to
 # its leader, and the 0.1 m margin keeps the rounding of the XML positions from doing so.
@@ -89,12 +89,13 @@ def closure_obstacle(model: BaselineModel) -> tuple[Obstacle, ...]:
 
 
 def initial_vehicles(model: BaselineModel, n: int, seed: int) -> VehicleState:
-    """Our no-nudging initial state for (n, seed) with SUMO's gap, off a closed lane;
+    """Our no-nudging initial state (the model's family) for (n, seed) with SUMO's gap, off
+    a closed lane;
     ParameterError if the n vehicles do not fit in the ring's lanes (zones)."""
     ring = model.ring
-    scenario = load_scenario(SOURCE_SCENARIO, road={'length': ring.length,
-                                                    'width': ring.width},
-                             placement={'min_gap': PLACEMENT_GAP,
+    scenario = load_scenario(SOURCE_SCENARIO, model.family,
+                             road={'length': ring.length, 'width': ring.width},
+                             placement={'min_gap': PLACEMENT_GAP, 'layout': 'uniform',
                                         'zone_width': ring.width / 3},
                              obstacles=closure_obstacle(model))
     zones, _ = zone_layout(scenario, n)
@@ -167,7 +168,7 @@ def routes_xml(model: BaselineModel, state: VehicleState, steps: int,
     lateral = ' latAlignment="arbitrary"' if model.sublane else ''
     for k, (length, width) in enumerate(classes):
         lines.append(f'    <vType id="c{k}" length="{length}" width="{width}" '
-                     f'minGap="{SUMO_MIN_GAP}" accel="{model.accel}" decel="{model.decel}" '
+                     f'minGap="{model.min_gap}" accel="{model.accel}" decel="{model.decel}" '
                      f'tau="{model.tau}" maxSpeed="{ring.speed_limit}" '
                      f'carFollowModel="{model.car_following}"{lateral}/>')
     ids = edges(ring)

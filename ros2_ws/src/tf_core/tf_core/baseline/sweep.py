@@ -32,7 +32,7 @@ from ..studies.fd_table import FD_COLUMNS, SUMMARY_COLUMNS, read_rows, write_csv
 from ..studies.pages import command_line, record
 from . import SumoMissing, require_sumo
 from .lateral import lateral_spread
-from .models import BaselineModel, model_by_name, model_names
+from .models import CLAIM2, BaselineModel, model_by_name, model_names
 from .sumo_run import LATERAL_BIN, fits, run_sumo
 
 FAMILY = 'sumo_baseline'
@@ -196,9 +196,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                'libsumo, pinned in requirements/python.txt. The full sweep with 2 seeds and '
                '--jobs 2 took 47 min on a loaded 2-core machine, three quarters of it the '
                'sublane model; --quick takes under a minute.')
-    ap.add_argument('--models', nargs='+', default=model_names(), choices=model_names(),
+    ap.add_argument('--models', nargs='+', default=list(CLAIM2), choices=model_names(),
                     metavar='MODEL', help='baselines to run: ' + ', '.join(model_names())
-                    + ' [all]')
+                    + ' [claim 2\'s: all but sumo_idm_human, the mixed-traffic check]')
     ap.add_argument('--seeds', nargs='+', type=int, default=[1],
                     help='seeds per point (initial state and SUMO --seed) [%(default)s]')
     ap.add_argument('--steps', type=int, default=None,
