@@ -40,7 +40,7 @@ def test_an_all_cav_mask_and_the_strategys_limits_are_the_kernel_without_them():
     ego = np.arange(0, 80, 3)
     a = FN(state, ego=ego)
     limits = kinds.limits(BASE, np.zeros(state.n, dtype=bool))
-    b = FN(state, ego=ego, cav=np.ones(state.n, dtype=bool), limits=limits)
+    b = FN(state, ego=ego, kind=np.ones(state.n, dtype=np.uint8), limits=limits)
     assert a.fx.tobytes() == b.fx.tobytes() and a.fy.tobytes() == b.fy.tobytes()
     assert (a.changed == b.changed).all() and (a.unsafe_pairs == b.unsafe_pairs).all()
 
@@ -75,7 +75,7 @@ def test_a_human_does_not_nudge():
     alone = make_state([100.0], [5.3], vx=20.0, vd=30.0)
     one = FN(alone)
     nudged = FN(pair, ego=np.array([0]))
-    human_behind = FN(pair, ego=np.array([0]), cav=np.array([True, False]))
+    human_behind = FN(pair, ego=np.array([0]), kind=np.array([1, 0]))
     assert nudged.fx[0] > one.fx[0]
     assert human_behind.fx[0] == one.fx[0] and human_behind.fy[0] == one.fy[0]
 
@@ -88,7 +88,7 @@ def test_the_filter_takes_a_human_follower_at_its_worst_case():
     def command(gap, follower_is_cav):
         state = make_state([100.0, 100.0 + gap + 4.5], [1.7, 1.7 + 1.8 + 0.6], vx=25.0,
                            vy=[0.0, -1.4], vd=30.0)
-        return FN(state, ego=np.array([1]), cav=np.array([follower_is_cav, True]))
+        return FN(state, ego=np.array([1]), kind=np.array([int(follower_is_cav), 1]))
     behind_cav, behind_human = command(30.0, True), command(30.0, False)
     assert not behind_cav.changed[0] and behind_human.changed[0]
     assert behind_human.fy[0] > behind_cav.fy[0] + 0.3
@@ -145,14 +145,15 @@ def test_cavs_among_adversarial_humans_cause_no_crash(seed, share, n):
     s = BASE.replace(traffic={'cav_share': share}, measurement={'steps': 300, 'window': 300})
     t = s.measurement.time_step
     state = engine.init(s, n, seed)
-    human = kinds.human_mask(s, n, seed)
+    kind = kinds.kinds(s, n, seed)
+    human = kind == 0
     state = humans.on_lanes(state, human, s)
     cavs, human_idx = np.flatnonzero(~human), np.flatnonzero(human)
     rng = np.random.default_rng(seed)
     causes = CrashCauses(state, human, s.road.length, t)
     for k in range(1, 301):
         ring = RingOrder.of(state.x)
-        cmd = FN(state, ego=cavs, ring=ring, cav=~human)
+        cmd = FN(state, ego=cavs, ring=ring, kind=kind)
         fx, fy = np.zeros(n), np.zeros(n)
         fx[cavs], fy[cavs] = cmd.fx, cmd.fy
         fx[human_idx], fy[human_idx] = _human_commands(state, ring, human_idx, rng, s)
@@ -208,3 +209,38 @@ def test_a_mixed_run_with_trucks_has_no_crash_caused_by_a_cav():
     s = BASE.replace(traffic={'cav_share': 0.8, 'truck_share': 0.1})
     r = engine.run(s, 80, 4, steps=600)
     assert r.crashes_by_cav == 0 and r.road_exits == 0
+
+
+def test_emergency_vehicles_are_cav_cars_with_their_speed():
+    s = BASE.replace(traffic={'cav_share': 0.5, 'truck_share': 0.2, 'emergency': 3})
+    kind = kinds.kinds(s, 100, 2)
+    truck, _ = kinds.trucks(s, 100, 2)
+    ev = kind == kernel.EMERGENCY
+    assert ev.sum() == 3 and not truck[ev].any()
+    assert (kind == kernel.HUMAN).sum() == 50
+    state = humans.with_emergency(engine.init(s, 100, 2), kind, s)
+    assert np.all(state.desired_speed[ev] == 40.0)
+    with pytest.raises(ParameterError, match='traffic.emergency=80'):
+        kinds.kinds(BASE.replace(traffic={'cav_share': 0.5, 'emergency': 80}), 100, 2)
+
+
+def test_a_cav_ahead_of_an_emergency_vehicle_makes_way():
+    """A CAV 30 m ahead of an emergency vehicle in its band (0.2 m to its left) heads for the
+    nearer side of its band, to the left; with yield_range 0, or an ordinary CAV behind, or
+    the emergency vehicle 200 m behind, it does not."""
+    def fy(kind_behind, gap=30.0, strategy=BASE.strategy):
+        state = make_state([100.0, 100.0 + gap], [5.1, 5.3], vx=25.0, vd=[40.0, 30.0])
+        fn = accelerations_fn(strategy, BASE.road, 0.2)
+        return fn(state, ego=np.array([1]), kind=np.array([kind_behind, 1])).fy[0]
+    ordinary = fy(kernel.CAV)
+    assert fy(kernel.EMERGENCY) > ordinary + 0.5
+    assert fy(kernel.EMERGENCY, 200.0) == fy(kernel.CAV, 200.0)
+    no_yield = load_scenario('nominal_nudging', 'authors2019+no_yield').strategy
+    assert fy(kernel.EMERGENCY, strategy=no_yield) == ordinary
+
+
+def test_an_emergency_vehicle_run_measures_both_speeds():
+    s = load_scenario('nominal_nudging', 'authors2019+passing', traffic={'emergency': 1})
+    r = engine.run(s, 60, 1, steps=500)
+    assert r.emergency_speed_m_s > 0.0 and r.cav_speed_m_s > 0.0
+    assert r.crashes == 0

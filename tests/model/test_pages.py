@@ -154,6 +154,15 @@ def test_the_mixed_traffic_page_from_its_sweeps_and_the_sumo_check(tmp_path):
                            crashes_by_cav=0, crashes_by_human=1)
             write_csv(os.path.join(out, 'fd.csv'), FD_COLUMNS + experiment.MIXED_COLUMNS,
                       rows)
+    for family, share in (('authors2019+passing', 1.0), ('authors2019+passing', 0.8),
+                          ('authors2019+passing+no_yield', 1.0),
+                          ('authors2019+passing+no_yield', 0.8)):
+        out = mixed_study.emergency_out(str(tmp_path), family, share)
+        os.makedirs(out)
+        rows = fd_rows(family, 'nominal_nudging', {100: 9000.0}, cav_share=share,
+                       truck_share=0.0, emergency=1, humans=0, crashes_by_cav=0,
+                       crashes_by_human=0, emergency_speed_m_s=25.0, cav_speed_m_s=20.0)
+        write_csv(os.path.join(out, 'fd.csv'), FD_COLUMNS + experiment.MIXED_COLUMNS, rows)
     sumo = tmp_path / 'sumo.csv'
     write_csv(str(sumo), FD_COLUMNS, [dict(r, scenario='sumo_idm_human', engine='sumo-1')
                                       for r in fd_rows('sumo', 'x', {50: 4398.5})])
@@ -170,6 +179,9 @@ def test_the_mixed_traffic_page_from_its_sweeps_and_the_sumo_check(tmp_path):
     assert ("| ours: IDM with the HDM's reaction time and errors, MOBIL, 2 seeds | 4002 | 50 "
             '| -9.0 % |') in text
     assert '96 runs: 0 crashes caused by a CAV, 96 by a human, 0 road exits.' in text
+    # the emergency vehicle at 25 m/s, the others at 20: 40 s/km against 50
+    assert '| authors2019+passing+no_yield | 80 % | 100 | 1 | 40.0 | 50.0 | -20.0 % | 0 | 0 |' \
+        in text
     for png in ('mixed_capacity.png', 'mixed_fd.png'):
         assert (tmp_path / png).read_bytes().startswith(PNG)
 

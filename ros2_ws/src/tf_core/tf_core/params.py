@@ -254,6 +254,10 @@ class Strategy:
             the margin.
         passing_path: m, the stretch of the lateral way ahead that must be free before
             the vehicle moves on.
+        yield_range: m; a CAV up to this far ahead of an emergency vehicle whose band
+            its own overlaps (with ``passing_clearance``) makes way: it heads for the
+            nearer side of that band, as passing heads for its target (docs/mixed_traffic.md;
+            ours; 0: no CAV makes way).
     """
 
     c_x_ca: float = 5.0
@@ -298,6 +302,7 @@ class Strategy:
     passing_creep: float = 1.0
     passing_commit: float = 0.2
     passing_path: float = 0.5
+    yield_range: float = 150.0
 
     def __post_init__(self) -> None:
         _positive('strategy.c_x_ca', self.c_x_ca)
@@ -343,7 +348,7 @@ class Strategy:
                      'passing_lateral_speed', 'passing_lateral_accel', 'passing_path'):
             _positive(f'strategy.{name}', getattr(self, name))
         for name in ('passing_clearance', 'passing_margin', 'passing_lateral_cost',
-                     'passing_creep', 'passing_commit'):
+                     'passing_creep', 'passing_commit', 'yield_range'):
             _non_negative(f'strategy.{name}', getattr(self, name))
 
     @property
@@ -477,6 +482,9 @@ class Traffic:
             lie below them, so a human truck drives by the same IDM within them.
         truck_speed: m/s, a truck's desired speed at most (90 km/h, the speed limiter of
             heavy vehicles in the EU).
+        emergency: how many of the CAV cars are emergency vehicles (an integer >= 0): a
+            desired speed of ``emergency_speed`` m/s (ours: 144 km/h), and the CAVs ahead
+            of one make way (``Strategy.yield_range``).
     """
 
     cav_share: float = 1.0
@@ -502,6 +510,8 @@ class Traffic:
     truck_accel: float = 1.0
     truck_brake: float = 3.5
     truck_speed: float = 25.0
+    emergency: int = 0
+    emergency_speed: float = 40.0
 
     def __post_init__(self) -> None:
         _unit_interval('traffic.cav_share', self.cav_share)
@@ -510,6 +520,10 @@ class Traffic:
         for name in ('truck_length_min', 'truck_width', 'truck_accel', 'truck_brake',
                      'truck_speed'):
             _positive(f'traffic.{name}', getattr(self, name))
+        _require(isinstance(self.emergency, int) and not isinstance(self.emergency, bool)
+                 and self.emergency >= 0, 'traffic.emergency', self.emergency,
+                 'an integer >= 0')
+        _positive('traffic.emergency_speed', self.emergency_speed)
         _require(self.truck_length_max >= self.truck_length_min, 'traffic.truck_length_max',
                  self.truck_length_max, f'>= truck_length_min ({self.truck_length_min} m)')
         for name in ('idm_accel', 'idm_decel', 'idm_time_gap', 'idm_delta', 'error_time',
@@ -522,8 +536,8 @@ class Traffic:
 
     @property
     def mixed(self) -> bool:
-        """Some vehicles are human-driven or trucks."""
-        return self.cav_share < 1.0 or self.truck_share > 0.0
+        """Some vehicles are human-driven, trucks or emergency vehicles."""
+        return self.cav_share < 1.0 or self.truck_share > 0.0 or self.emergency > 0
 
 
 # Table 1 of the paper: (length, width) in m of the six dimension classes.
@@ -784,7 +798,8 @@ class Scenario:
         if self.traffic.mixed:
             t = self.traffic
             name, value = (('traffic.cav_share', t.cav_share) if t.cav_share < 1.0
-                           else ('traffic.truck_share', t.truck_share))
+                           else ('traffic.truck_share', t.truck_share) if t.truck_share
+                           else ('traffic.emergency', t.emergency))
             _require(self.road.kind == 'ring' and self.radio.perfect(self.strategy)
                      and not self.incidents and not self.obstacles
                      and self.strategy.safety != 'layer', name, value,

@@ -110,8 +110,10 @@ def main(argv: list[str] | None = None) -> int:
     if scenario.traffic.mixed:
         print(f'[run] mixed traffic: {r.n - r.humans} CAVs, {r.humans} human drivers '
               f'(truck share {scenario.traffic.truck_share:g}); '
-              f'crashes caused by a CAV {r.crashes_by_cav}, by a human {r.crashes_by_human}',
-              file=sys.stderr)
+              f'crashes caused by a CAV {r.crashes_by_cav}, by a human {r.crashes_by_human}'
+              + (f'; the emergency vehicles\' mean speed {r.emergency_speed_m_s:.2f} m/s, the '
+                 f'other CAV cars\' {r.cav_speed_m_s:.2f}' if scenario.traffic.emergency
+                 else ''), file=sys.stderr)
     print(f'flow_veh_h={r.flow_veh_h}')
     return 0
 

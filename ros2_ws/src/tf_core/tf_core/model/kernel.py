@@ -45,11 +45,11 @@ _FLOATS = ('c_x_ca', 'c_y_ca', 'gamma_x', 'gamma_y', 'time_gap_x', 'time_gap_y',
            'eta', 'alpha', 'beta', 'ux_min', 'ux_max', 'uy_max', 'interaction_range',
            'guard_horizon', 'aura_margin_x', 'aura_margin_y', 'aura_ramp_margin_y',
            'eq12_time_gap', 'leader_speed_margin', 'speed_factor',
-           'long_accel_threshold', 'filter_human_reaction') + pas.FLOATS
+           'long_accel_threshold', 'filter_human_reaction', 'yield_range') + pas.FLOATS
 (C_X, C_Y, GAMMA_X, GAMMA_Y, TGX, TGY, OMEGA, ETA, ALPHA, BETA, UX_MIN, UX_MAX, UY_MAX,
  RANGE, HORIZON, MX, MY, RMY, EQ12, SPEED_MARGIN, SPEED_FACTOR,
- LONG_FREE, HUMAN_REACTION) = range(len(_FLOATS) - len(pas.FLOATS))
-PASSING_FIRST = HUMAN_REACTION + 1  # the passing coefficients are f[PASSING_FIRST:]
+ LONG_FREE, HUMAN_REACTION, YIELD_RANGE) = range(len(_FLOATS) - len(pas.FLOATS))
+PASSING_FIRST = YIELD_RANGE + 1     # the passing coefficients are f[PASSING_FIRST:]
 # m: a follower whose budget (gap + the leader's D) exceeds that of full acceleration by
 # this much is free (L, and its bound above u_x^b+ and the filter's threshold): its pair
 # changes no bound, so the kernel skips it. 1e-6 m is ~1e-7 m/s of speed, far above the
@@ -208,6 +208,36 @@ def _filter_pair(gap, budget, vx_f, stop_f, dy, w_f, w_l, left_f, right_f, left_
     unsafe = not long_ok and not lat_ok
     return ((not keep_lat and long_ok) or unsafe, long_limit, keep_lat or unsafe, wall_f,
             room - wall_f, left, unsafe)
+
+
+@numba.njit(**JIT)
+def _yield_target(p, x, y, width, kind, order, road_length, road_width, reach, clear):
+    """The lateral position (m) a CAV at ring place p heads for to make way for the nearest
+    emergency vehicle behind it within ``reach`` m whose band its own overlaps (with
+    ``clear`` m): the nearer side of that band that keeps it on the road; NaN where there is
+    none to make way for or no room beside it."""
+    n = x.size
+    i = order[p]
+    for k in range(1, n):
+        pos = p - k
+        if pos < 0:
+            pos += n
+        j = order[pos]
+        d = ring_offset(x[i] - x[j], road_length)
+        if d > reach or d > 0.5 * road_length:
+            break
+        band = 0.5 * (width[i] + width[j]) + clear
+        if kind[j] != EMERGENCY or abs(y[i] - y[j]) >= band:
+            continue
+        low, high = y[j] - band, y[j] + band
+        half = 0.5 * width[i] + EDGE_MARGIN
+        best = np.nan
+        if low >= half:
+            best = low
+        if high <= road_width - half and not abs(high - y[i]) >= abs(best - y[i]):
+            best = high
+        return best
+    return np.nan
 
 
 @numba.njit(**JIT)
@@ -395,18 +425,19 @@ def _extremes(vx, length):
 
 # The edges of a ring (constant): an empty profile (tf_core.road.profile.Profile).
 NO_EDGES = np.empty(0)
-# the kernel's ``cav`` when every vehicle is a CAV, and its ``limits`` when every vehicle has
-# the strategy's
-EVERY_ONE = np.empty(0, np.bool_)
+# The kernel's vehicle kinds (docs/mixed_traffic.md); its ``kind`` when every vehicle is a
+# CAV, and its ``limits`` when every vehicle has the strategy's
+HUMAN, CAV, EMERGENCY = 0, 1, 2
+EVERY_ONE = np.empty(0, np.uint8)
 STRATEGY_LIMITS = np.empty((2, 0))
 
 
 @numba.njit(**JIT)
-def strategy_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego,
+def strategy_kernel(x, y, vx, vy, length, width, vd, vid, kind, limits, order, rank, sx, ego,
                     every, f, o, road_length, road_width, t):
     """Commands, m/s^2, of the ego vehicles on the ring (constant edges): see
     :func:`road_kernel`."""
-    return road_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego,
+    return road_kernel(x, y, vx, vy, length, width, vd, vid, kind, limits, order, rank, sx, ego,
                        every, f, o, road_length, road_width, NO_EDGES, NO_EDGES, NO_EDGES, t)
 
 
@@ -431,7 +462,7 @@ def kernel_work(n, e_n, f, o, road_width):
 
 
 @numba.njit(**JIT)
-def road_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego, every,
+def road_kernel(x, y, vx, vy, length, width, vd, vid, kind, limits, order, rank, sx, ego, every,
                 f, o, road_length, road_width, px, pr, pl, t):
     """Commands, m/s^2, of the ego vehicles: eqs. (1)-(2) + 4.F, then the safety filter.
 
@@ -440,11 +471,13 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, 
         limits: (2, n) each vehicle's braking limit b_j > 0 and acceleration limit (m/s^2;
             a truck's are lower, docs/mixed_traffic.md), or (2, 0) (:data:`STRATEGY_LIMITS`):
             the strategy's, -u_x^b- and u_x^b+, for all.
-        cav: (n,) bool, which vehicles are CAVs, or empty (:data:`EVERY_ONE`): all are. A
-            human driver (docs/mixed_traffic.md) does not nudge, and the filter takes it
-            at its reasonable worst case: it may go on for ``filter_human_reaction`` s at
-            u_x^b+ and at its lateral speed before it brakes as a CAV's backup does
-            (:func:`_human_stop`).
+        kind: (n,) uint8, each vehicle's kind (:data:`HUMAN`, :data:`CAV`,
+            :data:`EMERGENCY`), or empty (:data:`EVERY_ONE`): all are CAVs. A human driver
+            (docs/mixed_traffic.md) does not nudge, and the filter takes it at its
+            reasonable worst case: it may go on for ``filter_human_reaction`` s at u_x^b+
+            and at its lateral speed before it brakes as a CAV's backup does
+            (:func:`_human_stop`). A CAV up to ``yield_range`` m ahead of an emergency
+            vehicle whose band its own overlaps makes way (:func:`_yield_target`).
         order, rank, sx: (n,) the state's :class:`tf_core.road.neighbours.RingOrder`.
         ego: (E,) positions of the ego vehicles.
         every: ``ego`` is arange(n): the safety filter then decides each pair once, as its
@@ -462,13 +495,13 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, 
     Returns:
         (fx, fy, changed, unsafe_pairs), each (E,): as :class:`tf_core.state.Commands`.
     """
-    return road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx,
+    return road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, rank, sx,
                             ego, every, f, o, road_length, road_width, px, pr, pl, t,
                             kernel_work(x.size, ego.size, f, o, road_width))
 
 
 @numba.njit(inline='always', **JIT)
-def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, rank, sx, ego,
+def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, rank, sx, ego,
                      every, f, o, road_length, road_width, px, pr, pl, t, work):
     """:func:`road_kernel` into ``work`` (:func:`kernel_work` for at least n vehicles and
     exactly E egos); the arrays it returns are views of ``work``."""
@@ -495,6 +528,10 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, r
         unsafe[a] = 0
     passing = o[PASSING] != 0
     pf = f[PASSING_FIRST:]
+    has_ev = False
+    if f[YIELD_RANGE] > 0.0:
+        for j in range(kind.size):
+            has_ev = has_ev or kind[j] == EMERGENCY
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
     ring = pas.ring_arrays(x, y, vx, length, width, order, passing_ring) if passing \
         else passing_ring.reshape((5, 0))
@@ -523,7 +560,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, r
             # j as a follower: D(v_x), and how far ahead a leader can bound it
             stop_follow[j] = _stopping_distance(vx[j], brake_j, t)
             reach_follow[j] = _filter_reach(vx[j], length[j], l_max, brake_j, accel_j, t)
-            if cav.size > 0 and not cav[j]:
+            if kind.size > 0 and kind[j] == HUMAN:
                 # a human at its reasonable worst case (docs/mixed_traffic.md)
                 stop_follow[j] = _human_stop(vx[j], accel_j, brake_j, tr, t)
                 free_budget[j] = (0.5 * t * (vx[j] + v_free)
@@ -536,7 +573,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, r
         # the farthest any follower can be bound (the fastest, longest one), plus 1 m for
         # rounding: the scan back only bounds the search, each follower's window decides
         flt_back = _filter_reach(vx_max, l_max, l_max, b_low, a_top, t) + REACH_MARGIN
-        if cav.size > 0:
+        if kind.size > 0:
             flt_back = max(flt_back, vx_max * t + 0.5 * a_top * t * t
                            + _human_stop(vx_max + a_top * t, a_top, b_low, tr, t) + l_max
                            + EDGE_MARGIN + REACH_MARGIN)
@@ -704,7 +741,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, r
                     else:
                         mag = _aura(-d, -dy, vx[j], vx_e, vy[j], vy_e, length[j], l_e,
                                     width[j], w_e, f)
-                    if mag > 0.0 and (cav.size == 0 or cav[j]):
+                    if mag > 0.0 and (kind.size == 0 or kind[j] != HUMAN):
                         count = _keep_strongest(mag, vid[j], j, d, dy, count, n_ng, b_mag,
                                                 b_id, b_j, b_dist, b_dy)
                 if layer and ext >= bwd_lat:
@@ -725,6 +762,14 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, cav, limits, order, r
                                       pl, l_max, vx_max, rng, slow[i], b, pf, fwd)
             if y_to != y_e:
                 # eq. (4) with a lateral target speed, and the creep of eq. (14)
+                fy = (-math.erf(vy_e - pas.lateral_speed(y_e, y_to, pf))
+                      + f[C_Y] * (frp_y + f[GAMMA_Y] * fng_y))
+                v_cap = max(vx_e, pf[pas.CREEP])
+        if has_ev and kind[i] == CAV:
+            y_to = _yield_target(p, x, y, width, kind, order, road_length, road_width,
+                                 f[YIELD_RANGE], pf[pas.CLEARANCE])
+            if y_to == y_to:
+                # eq. (4) with a lateral target speed away from the emergency vehicle
                 fy = (-math.erf(vy_e - pas.lateral_speed(y_e, y_to, pf))
                       + f[C_Y] * (frp_y + f[GAMMA_Y] * fng_y))
                 v_cap = max(vx_e, pf[pas.CREEP])
@@ -776,10 +821,10 @@ def accelerations_fn(strategy: Strategy, road: Road,
 
     ``ego``: (E,) positions in ``state`` of the vehicles to compute, None for all;
     ``ring``: the state's :class:`tf_core.road.neighbours.RingOrder` when the caller has it;
-    ``cav``: (n,) bool, the vehicles that are CAVs (None: all; the others are human drivers,
-    docs/mixed_traffic.md); ``limits``: (2, n) each vehicle's braking and acceleration
-    limits, m/s^2 (None: the strategy's). The
-    safety filter (``safety='filter'``) is compiled in too. On the ring the kernel is
+    ``kind``: (n,) each vehicle's kind, :data:`HUMAN`, :data:`CAV` or :data:`EMERGENCY`
+    (None: all CAVs; docs/mixed_traffic.md); ``limits``: (2, n) each vehicle's braking and
+    acceleration limits, m/s^2 (None: the strategy's). The safety filter
+    (``safety='filter'``) is compiled in too. On the ring the kernel is
     :func:`strategy_kernel`; on an open road :func:`road_kernel` with the road's edges, on
     the ring it is simulated on (``Road.ring_length``).
     """
@@ -787,11 +832,11 @@ def accelerations_fn(strategy: Strategy, road: Road,
     profile = Profile.of(road)
 
     def fn(state: VehicleState, ego: np.ndarray | None = None,
-           ring: RingOrder | None = None, cav: np.ndarray | None = None,
+           ring: RingOrder | None = None, kind: np.ndarray | None = None,
            limits: np.ndarray | None = None) -> Commands:
         e = (np.arange(state.n, dtype=np.int64) if ego is None
              else np.asarray(ego, dtype=np.int64))
-        who = EVERY_ONE if cav is None else np.asarray(cav, dtype=np.bool_)
+        who = EVERY_ONE if kind is None else np.asarray(kind, dtype=np.uint8)
         lim = STRATEGY_LIMITS if limits is None else np.asarray(limits, dtype=np.float64)
         ring = RingOrder.of(state.x) if ring is None else ring
         if profile.constant:

@@ -89,6 +89,10 @@ modifiers:
   # ahead, repulsion along x only within a vehicle's band, the creep of eq. (14).
   passing:
     '*': {strategy: {passing: true}}
+  # No CAV makes way for an emergency vehicle (docs/mixed_traffic.md): its travel time with
+  # nudging alone.
+  no_yield:
+    '*': {strategy: {yield_range: 0.0}}
 
 # Open motorways (docs/roads.md): each takes the strategy and the vehicles (class mix and
 # desired speeds of 4.G) of the ring scenario `strategy_of` of a family (`family` unless

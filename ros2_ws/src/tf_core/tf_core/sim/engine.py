@@ -25,7 +25,7 @@ from typing import Callable, Iterable, Protocol
 
 import numpy as np
 
-from ..model.kernel import accelerations_fn
+from ..model.kernel import HUMAN, accelerations_fn
 from ..params import Scenario
 from ..radio.aged_filter import Receivers, blind_pairs
 from ..radio.channel import Channel, Memory, horizon
@@ -55,7 +55,9 @@ class RunResult:
     valid beacon of the other (assumption H failed: :func:`tf_core.radio.aged_filter.blind_pairs`).
     In mixed traffic (``Scenario.traffic``) ``humans`` is the number of human-driven
     vehicles and ``crashes_by_cav``, ``crashes_by_human`` split the crashes by the kind of
-    the vehicle that caused each (:mod:`tf_core.safety.blame`).
+    the vehicle that caused each (:mod:`tf_core.safety.blame`); ``emergency_speed_m_s`` and
+    ``cav_speed_m_s`` are the mean speeds over the flow window of the emergency vehicles and
+    of the other CAV cars (:class:`tf_core.sim.humans.Travel`).
     """
 
     scenario: str
@@ -78,6 +80,8 @@ class RunResult:
     crashes_by_cav: int = 0
     crashes_by_human: int = 0
     humans: int = 0
+    emergency_speed_m_s: float = 0.0
+    cav_speed_m_s: float = 0.0
     trajectory: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
@@ -231,10 +235,11 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     state = init(scenario, n, seed)
     mixed = scenario.traffic.mixed
     if mixed:
-        human = kinds.human_mask(scenario, n, seed)
-        state = humans.on_lanes(state, human, scenario)
+        kind = kinds.kinds(scenario, n, seed)
+        human = kind == HUMAN
+        state = humans.with_emergency(humans.on_lanes(state, human, scenario), kind, scenario)
     if evaluate is None:
-        evaluate = (humans.MixedStrategy(scenario, human, seed) if mixed
+        evaluate = (humans.MixedStrategy(scenario, kind, seed) if mixed
                     else accelerations_fn(scenario.strategy, road, meas.time_step)
                     if scenario.radio.perfect(scenario.strategy)
                     else AgedStrategy(scenario, state.n, seed))
@@ -248,7 +253,10 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     counts = _Counts()
     recorder = Recorder(state, k_steps) if record else None
     causes = CrashCauses(state, human, road.length, meas.time_step) if mixed else None
-    observers = [flow, monitor, counts] + [o for o in (recorder, causes) if o is not None]
+    travel = (humans.Travel(kind, kinds.trucks(scenario, n, seed)[0], k_steps,
+                            min(meas.window, k_steps)) if mixed else None)
+    observers = [flow, monitor, counts] + [o for o in (recorder, causes, travel)
+                                           if o is not None]
     for k in range(1, k_steps + 1):
         cmd = evaluate(state, ring=ring)
         if stops:
@@ -273,6 +281,8 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
         crashes_by_cav=causes.by_cav if causes else 0,
         crashes_by_human=causes.by_human if causes else 0,
         humans=int(human.sum()) if mixed else 0,
+        emergency_speed_m_s=travel.speeds[0] if mixed else 0.0,
+        cav_speed_m_s=travel.speeds[1] if mixed else 0.0,
         trajectory=None if recorder is None else recorder.arrays)
 
 

@@ -16,12 +16,45 @@ from collections import deque
 import numpy as np
 
 from ..model import human
-from ..model.kernel import accelerations_fn
+from ..model.kernel import EMERGENCY, HUMAN, accelerations_fn
 from ..params import ParameterError, Scenario
 from ..road.neighbours import RingOrder
 from ..safety.monitor import overlapping_pairs
 from ..state import Commands, VehicleState
 from .kinds import STREAM, limits, trucks
+
+
+def with_emergency(state: VehicleState, kind: np.ndarray, scenario: Scenario) -> VehicleState:
+    """The state with the emergency vehicles' desired speed ``Traffic.emergency_speed``."""
+    vd = np.where(kind == EMERGENCY, scenario.traffic.emergency_speed, state.desired_speed)
+    return state.replace(desired_speed=vd)
+
+
+class Travel:
+    """Observer: over the flow window (the last ``window`` of ``steps`` steps), the mean
+    speed (m/s) of the emergency vehicles and of the other CAV cars (not trucks), whose
+    travel times per km (1000 / speed, s) the mixed-traffic study compares."""
+
+    def __init__(self, kind: np.ndarray, truck: np.ndarray, steps: int, window: int) -> None:
+        self.emergency = kind == EMERGENCY
+        self.others = (kind != EMERGENCY) & (kind != HUMAN) & ~truck
+        self.first = steps - window + 1
+        self.sums = [0.0, 0.0]
+        self.count = 0
+
+    def on_step(self, k: int, old: VehicleState, commands: Commands, new: VehicleState,
+                ring: RingOrder) -> None:
+        if k < self.first:
+            return
+        self.count += 1
+        for m, mask in enumerate((self.emergency, self.others)):
+            if mask.any():
+                self.sums[m] += float(new.vx[mask].mean())
+
+    @property
+    def speeds(self) -> tuple[float, float]:
+        """(the emergency vehicles' mean speed, the other CAV cars'), m/s (0: none)."""
+        return (self.sums[0] / max(self.count, 1), self.sums[1] / max(self.count, 1))
 
 
 def nearest_lanes(y: np.ndarray, lane_width: float, lanes: int) -> np.ndarray:
@@ -52,17 +85,17 @@ class MixedStrategy:
 
     Args:
         scenario: a ring with mixed traffic (``Traffic.mixed``).
-        human_of: (n,) bool, the human-driven vehicles (:func:`tf_core.sim.kinds.human_mask`).
+        kind: (n,) each vehicle's kind (:func:`tf_core.sim.kinds.kinds`).
         seed: the run's seed (the errors' and the trucks' streams).
     """
 
-    def __init__(self, scenario: Scenario, human_of: np.ndarray, seed: int) -> None:
+    def __init__(self, scenario: Scenario, kind: np.ndarray, seed: int) -> None:
         s, t = scenario, scenario.traffic
         self.time_step = s.measurement.time_step
-        self.human = np.asarray(human_of, dtype=bool)
+        self.kind = np.asarray(kind, dtype=np.uint8)
+        self.human = self.kind == HUMAN
         self.humans = np.flatnonzero(self.human)
         self.cavs = np.flatnonzero(~self.human)
-        self.cav = ~self.human
         self.kernel = accelerations_fn(s.strategy, s.road, self.time_step)
         self.p = human.coefficients(t)
         self.lanes = human.lane_count(s.road.width, t.lane_width)
@@ -90,7 +123,7 @@ class MixedStrategy:
         changed = np.zeros(n, dtype=bool)
         unsafe = np.zeros(n, dtype=np.int64)
         if self.cavs.size:
-            cmd = self.kernel(state, ego=self.cavs, ring=ring, cav=self.cav,
+            cmd = self.kernel(state, ego=self.cavs, ring=ring, kind=self.kind,
                               limits=self.kernel_limits)
             fx[self.cavs], fy[self.cavs] = cmd.fx, cmd.fy
             changed[self.cavs], unsafe[self.cavs] = cmd.changed, cmd.unsafe_pairs

@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Scenario
+from ..model.kernel import CAV, EMERGENCY, HUMAN
+from ..params import ParameterError, Scenario
 
 # The stream (with the run's seed) of the mixed-traffic draws: [seed, STREAM, k] with k = 0
-# who is human, 1 the humans' estimation errors, 2 the trucks.
+# who is human, 1 the humans' estimation errors, 2 the trucks, 3 the emergency vehicles.
 STREAM = 21
 
 
@@ -45,6 +46,25 @@ def with_trucks(scenario: Scenario, n: int, seed: int, length: np.ndarray,
     length[mask] = truck_length[mask]
     width[mask] = scenario.traffic.truck_width
     return length, width
+
+
+def kinds(scenario: Scenario, n: int, seed: int) -> np.ndarray:
+    """(n,) uint8 each vehicle's kind for the kernel (:data:`tf_core.model.kernel.HUMAN`,
+    ``CAV``, ``EMERGENCY``): the humans of :func:`human_mask`, and ``Traffic.emergency`` of
+    the CAV cars (not trucks) drawn as emergency vehicles; ParameterError where there are
+    not that many."""
+    human = human_mask(scenario, n, seed)
+    truck, _ = trucks(scenario, n, seed)
+    out = np.where(human, HUMAN, CAV).astype(np.uint8)
+    count = scenario.traffic.emergency
+    if count:
+        cars = np.flatnonzero(~human & ~truck)
+        if cars.size < count:
+            raise ParameterError(f'traffic.emergency={count} is invalid with n={n}: '
+                                 f'accepted range is [0, {cars.size}] (the CAV cars)')
+        rng = np.random.default_rng([int(seed), STREAM, 3])
+        out[rng.choice(cars, size=count, replace=False)] = EMERGENCY
+    return out
 
 
 def limits(scenario: Scenario, truck: np.ndarray) -> np.ndarray:

@@ -52,7 +52,7 @@ def demand_of(upstream: str | None, ramps: list[str]) -> dict[str, Any]:
 
 
 def traffic_options(ap: argparse.ArgumentParser) -> None:
-    """``--cav-share`` and ``--truck-share``, in a group of their own."""
+    """``--cav-share``, ``--truck-share`` and ``--emergency``, in a group of their own."""
     g = ap.add_argument_group('mixed traffic (docs/mixed_traffic.md; default: every '
                               'vehicle a CAV car)')
     g.add_argument('--cav-share', type=float, default=1.0, metavar='S',
@@ -61,8 +61,12 @@ def traffic_options(ap: argparse.ArgumentParser) -> None:
     g.add_argument('--truck-share', type=float, default=0.0, metavar='S',
                    help='the share of the vehicles that are trucks (12-17 m x 2.5 m, lower '
                    'limits), CAVs and humans alike, in [0, 1) [%(default)s]')
+    g.add_argument('--emergency', type=int, default=0, metavar='N',
+                   help='how many CAV cars are emergency vehicles (desired speed 40 m/s; '
+                   'the CAVs ahead make way unless the family has +no_yield) [%(default)s]')
 
 
 def traffic_of(args: argparse.Namespace) -> dict[str, Any]:
     """The scenario field ``traffic`` of the parsed options, for ``Scenario.replace``."""
-    return {'traffic': {'cav_share': args.cav_share, 'truck_share': args.truck_share}}
+    return {'traffic': {'cav_share': args.cav_share, 'truck_share': args.truck_share,
+                        'emergency': args.emergency}}

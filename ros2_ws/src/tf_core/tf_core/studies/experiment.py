@@ -26,6 +26,7 @@ from ..params import (SAFETY_MODES, Incident, Obstacle, ParameterError, Radio, R
 from ..radio.options import radio_of, radio_options
 from ..reference import published_fd
 from ..sim.engine import run
+from ..model.kernel import HUMAN
 from ..sim import humans, kinds
 from ..sim.options import incident_options, incidents_of, traffic_options
 from ..sim.placement import initial_state
@@ -62,15 +63,17 @@ class Point:
     obstacles: tuple[Obstacle, ...] = ()
     cav_share: float = 1.0
     truck_share: float = 0.0
+    emergency: int = 0
 
 
 # The columns a sweep on an imperfect radio adds to fd.csv.
 RADIO_COLUMNS = ('radio', 'fallbacks', 'blind_pairs')
 # The column a sweep with incidents or obstacles adds to fd.csv.
 INCIDENT_COLUMNS = ('incidents',)
-# The columns a sweep of mixed traffic (--cav-share below 1, --truck-share above 0) adds to
-# fd.csv.
-MIXED_COLUMNS = ('cav_share', 'truck_share', 'humans', 'crashes_by_cav', 'crashes_by_human')
+# The columns a sweep of mixed traffic (--cav-share below 1, --truck-share or --emergency
+# above 0) adds to fd.csv.
+MIXED_COLUMNS = ('cav_share', 'truck_share', 'emergency', 'humans', 'crashes_by_cav',
+                 'crashes_by_human', 'emergency_speed_m_s', 'cav_speed_m_s')
 
 
 def incident_label(incidents: tuple[Incident, ...], obstacles: tuple[Obstacle, ...],
@@ -107,11 +110,13 @@ def run_point(p: Point) -> dict:
                              measurement={'steps': p.steps, 'window': p.window},
                              radio=vars(p.radio), incidents=p.incidents,
                              obstacles=p.obstacles,
-                             traffic={'cav_share': p.cav_share, 'truck_share': p.truck_share})
+                             traffic={'cav_share': p.cav_share, 'truck_share': p.truck_share,
+                                      'emergency': p.emergency})
     r = run(scenario, p.n, p.seed)
     return {'radio': radio_label(p.radio), 'fallbacks': r.fallbacks,
             'blind_pairs': r.blind_pairs, 'cav_share': p.cav_share,
-            'truck_share': p.truck_share, 'humans': r.humans,
+            'truck_share': p.truck_share, 'emergency': p.emergency, 'humans': r.humans,
+            'emergency_speed_m_s': r.emergency_speed_m_s, 'cav_speed_m_s': r.cav_speed_m_s,
             'crashes_by_cav': r.crashes_by_cav, 'crashes_by_human': r.crashes_by_human,
             'incidents': incident_label(p.incidents, p.obstacles, scenario.road),
             'scenario': p.scenario, 'family': p.family, 'safety': p.safety,
@@ -127,16 +132,17 @@ def run_point(p: Point) -> dict:
 
 def fits(scenario: str, family: str, n: int, seed: int,
          obstacles: tuple[Obstacle, ...] = (), cav_share: float = 1.0,
-         truck_share: float = 0.0) -> bool:
+         truck_share: float = 0.0, emergency: int = 0) -> bool:
     """Whether n vehicles can be placed on the scenario's road at t = 0 (seed's draw),
-    around the obstacles, with the trucks of ``truck_share`` and the human drivers of
-    ``cav_share`` on their lanes."""
+    around the obstacles, with the trucks of ``truck_share``, the human drivers of
+    ``cav_share`` on their lanes and ``emergency`` emergency vehicles among the CAV cars."""
     try:
         s = load_scenario(scenario, family, obstacles=obstacles,
-                          traffic={'cav_share': cav_share, 'truck_share': truck_share})
+                          traffic={'cav_share': cav_share, 'truck_share': truck_share,
+                                   'emergency': emergency})
         state = initial_state(s, n, seed)
         if s.traffic.mixed:
-            humans.on_lanes(state, kinds.human_mask(s, n, seed), s)
+            humans.on_lanes(state, kinds.kinds(s, n, seed) == HUMAN, s)
     except ParameterError:
         return False
     return True
@@ -180,7 +186,7 @@ class Sweep:
         a = self.args
         if (scenario, n) in self.count or not fits(scenario, a.family, n, a.seeds[0],
                                                    a.obstacles, a.cav_share,
-                                                   a.truck_share):
+                                                   a.truck_share, a.emergency):
             return
         self.count[(scenario, n)] = len(a.seeds)
         meas = load_scenario(scenario, a.family).measurement
@@ -189,7 +195,7 @@ class Sweep:
         for seed in a.seeds:
             p = Point(scenario, a.family, a.safety, n, seed, steps, window,
                       a.engine, a.radio, a.incidents, a.obstacles, a.cav_share,
-                      a.truck_share)
+                      a.truck_share, a.emergency)
             self.runner.submit(run_point, p, self._finished, self.journal)
 
     def _finished(self, p: Point, row: dict) -> str:
@@ -388,13 +394,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     try:
         load_scenario(args.scenarios[0], args.family, radio=vars(args.radio),
                       incidents=args.incidents, obstacles=args.obstacles,
-                      traffic={'cav_share': args.cav_share, 'truck_share': args.truck_share})
+                      traffic={'cav_share': args.cav_share, 'truck_share': args.truck_share,
+                               'emergency': args.emergency})
     except ParameterError as exc:
         ap.error(str(exc))
-    args.mixed = args.cav_share < 1.0 or args.truck_share > 0.0
+    args.mixed = args.cav_share < 1.0 or args.truck_share > 0.0 or args.emergency > 0
     if args.mixed and args.engine != engines.BATCH:
-        ap.error('--cav-share below 1 and --truck-share need --engine batch (human drivers '
-                 'and trucks are not in the ROS 2 runtime or SUMO yet)')
+        ap.error('--cav-share below 1, --truck-share and --emergency need --engine batch '
+                 '(human drivers, trucks and emergency vehicles are not in the ROS 2 runtime '
+                 'or SUMO yet)')
     if args.steps is not None and args.steps <= 0:
         ap.error(f'--steps={args.steps} is invalid: accepted range is an integer > 0')
     steps = args.steps or min(load_scenario(s, args.family).measurement.steps
@@ -511,7 +519,8 @@ def report(args: argparse.Namespace, rows: list[dict], command: str,
         road = load_scenario(args.scenarios[0], args.family).road
         radio += f', incidents: {incident_label(args.incidents, args.obstacles, road)}'
     if args.mixed:
-        radio += f', CAV share {args.cav_share:g}, truck share {args.truck_share:g}'
+        radio += (f', CAV share {args.cav_share:g}, truck share {args.truck_share:g}, '
+                  f'{args.emergency} emergency')
     title = args.title or (f'TrafficFluid FDs ({args.family} presets, {variant}{radio}, '
                            f'K={rows[0]["steps"]}, {len(args.seeds)} seed(s))')
     plot_fds(rows, args.scenarios, png, title)

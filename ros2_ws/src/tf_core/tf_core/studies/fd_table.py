@@ -29,10 +29,10 @@ VERSUS_COLUMNS = ('scenario', 'density_veh_km', 'flow_veh_h', 'flow_min_veh_h',
 INT_COLUMNS = ('n', 'seed', 'steps', 'detector_crossings', 'crashes', 'road_exits',
                'unsafe_pairs', 'gap_steps', 'fallback_commands', 'rejected_commands',
                'late_commands', 'frame_resends', 'fallbacks', 'blind_pairs', 'humans',
-               'crashes_by_cav', 'crashes_by_human')
+               'crashes_by_cav', 'crashes_by_human', 'emergency')
 FLOAT_COLUMNS = ('density_veh_km', 'flow_veh_h', 'space_mean_flow_veh_h', 'mean_speed_m_s',
                  'filter_changed_share', 'wall_time_s', 'steps_per_s', 'cav_share',
-                 'truck_share')
+                 'truck_share', 'emergency_speed_m_s', 'cav_speed_m_s')
 BOOL_COLUMNS = ('complete',)
 
 

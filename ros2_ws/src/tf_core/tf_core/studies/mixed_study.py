@@ -17,6 +17,9 @@ the same settings, unless ``--rerun``; every sweep at once on one runner:
   figures of the lane-free microscopic study the issue names (5 % humans: -16 %; 20 %:
   about half; lane-free beats all-human traffic only from about 60 % CAVs);
 * ``mixed_fd.png``: the FDs, one panel per family, one curve per share;
+* ``emergency.csv`` / ``emergency.md``: one emergency vehicle among the first family's CAVs
+  (all CAVs, and 80 % CAVs among humans) at :data:`EMERGENCY_GRID`, with the CAVs making
+  way and without (``+no_yield``): its travel time per km against the other CAV cars';
 * with ``--sumo FD_CSV`` (``python -m tf_core.baseline --models sumo_idm_human``: SUMO's IDM
   on three lanes with the human driver's parameters), ``sumo_check.md``: the all-human
   capacity beside SUMO's.
@@ -43,6 +46,12 @@ GRID = (20, 30, 40, 50, 60, 70, 80, 100, 125, 150, 200, 250, 300, 350, 400, 450)
 # all-human traffic. Its words: 5 % humans cut capacity by 16 %, 20 % "nearly halve" it.
 LITERATURE = ((0.95, 0.84), (0.8, 0.5))
 LITERATURE_BREAK_EVEN = 0.6
+# The emergency vehicle's runs: densities (veh/km) and CAV shares.
+EMERGENCY_GRID = (50, 100, 150, 200)
+EMERGENCY_SHARES = (1.0, 0.8)
+EMERGENCY_COLUMNS = ('family', 'cav_share', 'density_veh_km', 'runs',
+                     'emergency_travel_s_km', 'cav_travel_s_km', 'emergency_vs_cav_pct',
+                     'crashes_by_cav', 'crashes_by_human')
 COLUMNS = ('family', 'truck_share', 'cav_share', 'capacity_veh_h', 'seed_capacity_min_veh_h',
            'seed_capacity_max_veh_h', 'capacity_vs_all_cav_pct', 'capacity_vs_all_human',
            'capacity_vs_no_trucks_pct', 'critical_density_veh_km', 'runs', 'seeds',
@@ -65,16 +74,65 @@ def settings(args: argparse.Namespace) -> list[tuple[str, float]]:
             + ([(args.families[0], args.trucks)] if args.trucks else []))
 
 
+def emergency_settings(args: argparse.Namespace) -> list[tuple[str, float]]:
+    """The (family, CAV share) pairs of the emergency vehicle's runs: the first family with
+    the CAVs making way and without."""
+    return [(family, share) for family in (args.families[0], args.families[0] + '+no_yield')
+            for share in EMERGENCY_SHARES]
+
+
+def emergency_out(out: str, family: str, share: float) -> str:
+    """The folder of one of the emergency vehicle's sweeps."""
+    return os.path.join(out, 'emergency', family, slug(share))
+
+
 def run_sweeps(args: argparse.Namespace) -> None:
     """Every sweep not already complete, all at once on the backend."""
+    steps = ['--steps', str(args.steps)] if args.steps else []
+    common = ['--scenarios', SCENARIO, '--safety', 'filter', '--seeds', *map(str, args.seeds),
+              '--no-extend']
     plans = [(f'{family} trucks {trucks:g} CAV share {share:g}',
-              ['--family', family, '--scenarios', SCENARIO, '--safety', 'filter',
-               '--seeds', *map(str, args.seeds), '--grid', *map(str, GRID), '--no-extend',
+              ['--family', family, *common, '--grid', *map(str, GRID),
                '--out', sweep_out(args.out, family, trucks, share), '--cav-share',
-               f'{share:g}'] + (['--truck-share', f'{trucks:g}'] if trucks else [])
-              + (['--steps', str(args.steps)] if args.steps else []))
+               f'{share:g}'] + (['--truck-share', f'{trucks:g}'] if trucks else []) + steps)
              for family, trucks in settings(args) for share in SHARES]
+    plans += [(f'{family} emergency CAV share {share:g}',
+               ['--family', family, *common, '--grid', *map(str, EMERGENCY_GRID),
+                '--out', emergency_out(args.out, family, share), '--cav-share', f'{share:g}',
+                '--emergency', '1'] + steps)
+              for family, share in emergency_settings(args)]
     experiment.run_kept(plans, args.rerun, args.backend, 'mixed_study')
+
+
+def emergency_table(out: str, pairs: list[tuple[str, float]]) -> list[dict]:
+    """Per (family, share, density): the emergency vehicle's and the other CAV cars' mean
+    travel times per km over the seeds (1000 / their mean speed over the flow window)."""
+    table = []
+    for family, share in pairs:
+        rows = read_rows(os.path.join(emergency_out(out, family, share), 'fd.csv'))
+        for density in sorted({r['density_veh_km'] for r in rows}):
+            mine = [r for r in rows if r['density_veh_km'] == density]
+            ev = sum(1000.0 / r['emergency_speed_m_s'] for r in mine) / len(mine)
+            cav = sum(1000.0 / r['cav_speed_m_s'] for r in mine) / len(mine)
+            table.append({'family': family, 'cav_share': share, 'density_veh_km': density,
+                          'runs': len(mine), 'emergency_travel_s_km': round(ev, 1),
+                          'cav_travel_s_km': round(cav, 1),
+                          'emergency_vs_cav_pct': round(100.0 * (ev / cav - 1.0), 1),
+                          'crashes_by_cav': sum(r['crashes_by_cav'] for r in mine),
+                          'crashes_by_human': sum(r['crashes_by_human'] for r in mine)})
+    return table
+
+
+def emergency_markdown(table: list[dict]) -> str:
+    """The emergency vehicle's table as Markdown."""
+    head = ('| CAVs\' family | CAV share | density (veh/km) | runs | emergency vehicle (s/km) '
+            '| other CAV cars (s/km) | emergency vs others | crashes: by a CAV | by a human |\n'
+            '|---|---:|---:|---:|---:|---:|---:|---:|---:|\n')
+    return head + '\n'.join(
+        f'| {r["family"]} | {100 * r["cav_share"]:.0f} % | {r["density_veh_km"]:.0f} | '
+        f'{r["runs"]} | {r["emergency_travel_s_km"]} | {r["cav_travel_s_km"]} | '
+        f'{r["emergency_vs_cav_pct"]:+.1f} % | {r["crashes_by_cav"]} | '
+        f'{r["crashes_by_human"]} |' for r in table) + '\n'
 
 
 def _flows(rows: list[dict]) -> dict[float, float]:
@@ -243,6 +301,14 @@ INTRO = ('The FD of the ring scenario `nominal_nudging` with the safety filter, 
          'case allows, which no CAV can prevent.')
 
 
+EMERGENCY_INTRO = ('One of the CAV cars an emergency vehicle: desired speed 40 m/s, and the '
+                   'CAVs up to 150 m ahead of it whose band overlaps its own head for the '
+                   'nearer side of its band (`Strategy.yield_range`; `+no_yield`: none does, '
+                   'it has its nudging alone). Its travel time per km, 1000 s over its mean '
+                   'speed over the flow window, against the mean of the other CAV cars\'; '
+                   'the mean over the seeds.')
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog='python -m tf_core.studies.mixed_study',
                                  description=__doc__,
@@ -285,6 +351,7 @@ def main(argv: list[str] | None = None) -> int:
         run_sweeps(args)
     try:
         table, fds = summary(args.out, settings(args))
+        ev_table = emergency_table(args.out, emergency_settings(args))
     except FileNotFoundError as err:
         print(f'mixed_study: error: a sweep is missing ({err}); run without --table-only',
               file=sys.stderr)
@@ -297,15 +364,20 @@ def main(argv: list[str] | None = None) -> int:
     fd_png = os.path.join(args.out, 'mixed_fd.png')
     plot_capacity(table, cap_png)
     plot_fds(fds, settings(args), fd_png)
+    write_csv(os.path.join(args.out, 'emergency.csv'), EMERGENCY_COLUMNS, ev_table)
+    ev_text = emergency_markdown(ev_table)
+    with open(os.path.join(args.out, 'emergency.md'), 'w') as fh:
+        fh.write(ev_text)
     check = ''
     if args.sumo:
         check = sumo_check(table, args.sumo)
         with open(os.path.join(args.out, 'sumo_check.md'), 'w') as fh:
             fh.write(check)
-    print('\n' + text + ('\n' + check if check else ''))
-    print(f'wrote {args.out}/mixed.csv, mixed.md, mixed_capacity.png, mixed_fd.png'
-          + (', sumo_check.md' if check else ''))
-    by_cav = sum(r['crashes_by_cav'] for r in table)
+    print('\n' + text + '\n' + ev_text + ('\n' + check if check else ''))
+    print(f'wrote {args.out}/mixed.csv, mixed.md, emergency.csv, emergency.md, '
+          'mixed_capacity.png, mixed_fd.png' + (', sumo_check.md' if check else ''))
+    by_cav = (sum(r['crashes_by_cav'] for r in table)
+              + sum(r['crashes_by_cav'] for r in ev_table))
     if args.doc:
         counts = (f'{sum(r["runs"] for r in table)} runs: {by_cav} crashes caused by a CAV, '
                   f'{sum(r["crashes_by_human"] for r in table)} by a human, '
@@ -315,9 +387,12 @@ def main(argv: list[str] | None = None) -> int:
                          [(cap_png, 'mixed_capacity.png'), (fd_png, 'mixed_fd.png')],
                          text + '\n' + counts + '\n'
                          + ('\n## All-human traffic against SUMO\n\n' + check if check
-                            else ''),
+                            else '')
+                         + '\n## An emergency vehicle\n\n' + EMERGENCY_INTRO + '\n\n'
+                         + ev_text,
                          [sweep_out(args.out, f, t, s) for f, t in settings(args)
-                          for s in SHARES])
+                          for s in SHARES]
+                         + [emergency_out(args.out, f, s) for f, s in emergency_settings(args)])
         print(f'wrote {args.doc}')
     if by_cav or sum(r['road_exits'] for r in table):
         print(f'WARNING: {by_cav} crashes caused by a CAV, '
