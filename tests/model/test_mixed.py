@@ -14,7 +14,7 @@ from tf_core.model import kernel
 from tf_core.model.kernel import accelerations_fn
 from tf_core.params import ParameterError, load_scenario
 from tf_core.road.neighbours import RingOrder, ring_offset
-from tf_core.safety.blame import CrashCauses, cause
+from tf_core.safety.blame import CrashCauses, Limits, cause
 from tf_core.safety.monitor import overlapping_pairs
 from tf_core.sim import engine, humans, kinds
 from tf_core.sim.kinematics import advance
@@ -108,6 +108,24 @@ def test_a_crash_is_caused_by_who_moved_into_the_band_or_else_the_follower():
     assert cause(states([1.8, 1.8], [1.7, 1.7], xs=(104.0, 100.0)), 0, 1, 1000.0) == 1
 
 
+def test_a_human_that_swerves_towards_a_cav_beside_it_caused_the_crash():
+    """A human (a, at 1.7) side by side with a CAV (b, at 3.8): the human starts moving
+    towards it, then the CAV too, faster, and they touch: the human caused it (its lateral
+    speed towards the CAV grew where they relied on their lateral gap); a CAV alone moving
+    in is the cause."""
+    lim = Limits(4.5, 1.0, 2.0, 0.2)
+    def states(ys_a, vys_a, ys_b, vys_b):
+        return [make_state([100.0, 101.0], [ya, yb], vx=20.0, vy=[va, vb], width=1.8)
+                for ya, va, yb, vb in zip(ys_a, vys_a, ys_b, vys_b)]
+    human = np.array([True, False])
+    swerve = states([1.7, 1.7, 1.75, 1.8], [0.0, 0.0, 0.25, 0.25],
+                    [3.8, 3.8, 3.7, 3.5], [0.0, 0.0, -0.5, -1.0])
+    assert cause(swerve, 0, 1, 1000.0, human, lim) == 0
+    assert cause(swerve, 0, 1, 1000.0) == 1                  # by the band rule alone
+    steady = states([1.7] * 4, [0.0] * 4, [3.8, 3.8, 3.7, 3.5], [0.0, 0.0, -0.5, -1.0])
+    assert cause(steady, 0, 1, 1000.0, human, lim) == 1
+
+
 def _human_commands(state, ring, human_idx, rng, s):
     """Adversarial humans within their bounds, holding their lane: a random u_x, mostly
     in [-1, u_x^b+] up to the desired speed, and for one human in twenty each step full
@@ -150,7 +168,7 @@ def test_cavs_among_adversarial_humans_cause_no_crash(seed, share, n):
     state = humans.on_lanes(state, human, s)
     cavs, human_idx = np.flatnonzero(~human), np.flatnonzero(human)
     rng = np.random.default_rng(seed)
-    causes = CrashCauses(state, human, s.road.length, t)
+    causes = CrashCauses(state, human, s.road.length, Limits(4.5, 1.0, 2.0, t))
     for k in range(1, 301):
         ring = RingOrder.of(state.x)
         cmd = FN(state, ego=cavs, ring=ring, kind=kind)

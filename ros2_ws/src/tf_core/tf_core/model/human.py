@@ -55,6 +55,9 @@ MIN_GAP = 1e-3
 # speed over this time (what its indicator and its drift show): it neither changes into a
 # lane another vehicle is changing into nor ignores a vehicle cutting in ahead.
 SWEEP = 2.0
+# m: the lateral clearance a human wants from a vehicle beside the place it moves to (what it
+# saw is its reaction time old: a vehicle beside it may have come closer since).
+ROOM_MARGIN = 0.5
 # m/s and s: the lateral speed below which a lane change is taken to last MAX_CHANGE_S.
 MIN_LATERAL = 0.1
 MAX_CHANGE_S = 10.0
@@ -142,14 +145,16 @@ def _room(p0, xs, ys, vxs, vys, ls, ws, vds, y_c, road_length, reach, beta, p):
     moving to) the lateral position y_c (m), with (leader, gap, follower, gap, the
     follower's gap at the move's end) there.
 
-    A move is not instantaneous (it goes sideways at most at ``lateral_speed`` and eq.
-    (14)'s beta v_x): its gaps are taken as they will be at its end at today's speeds,
+    The vehicles that count are those that cover its band there widened by
+    :data:`ROOM_MARGIN` on each side. A move is not instantaneous (it goes sideways at most
+    at ``lateral_speed`` and eq. (14)'s beta v_x): its gaps are taken as they will be at its
+    end at today's speeds,
     each must keep s_0 (the IDM's jam gap), and the new follower must not need to brake
     harder than b_safe there (MOBIL's safety criterion).
     """
     x_e, y_e, v, l_e, w_e = xs[p0], ys[p0], vxs[p0], ls[p0], ws[p0]
-    n_lead, n_gap, n_foll, n_gap_f = neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e, w_e,
-                                                road_length, reach)
+    n_lead, n_gap, n_foll, n_gap_f = neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e,
+                                                w_e + 2.0 * ROOM_MARGIN, road_length, reach)
     lat = max(min(p[LAT_SPEED], beta * v), MIN_LATERAL)
     span_t = min(abs(y_c - y_e) / lat, MAX_CHANGE_S)
     ends = np.inf

@@ -4,31 +4,89 @@ A crash is a pair that overlaps at step k and did not at k - 1 (the events the
 :class:`tf_core.safety.monitor.SafetyMonitor` counts). Its cause, from the last
 ``LOOK_BACK_S`` seconds of states:
 
-* the two came into each other's band (their lateral extents overlapping) within that
-  time: the one that moved sideways towards the other more in the step they did (it cut
-  in, or side-swiped);
-* they shared a band all that time: the follower, which did not keep its distance (a
+* a human of the pair whose lateral speed towards the other grew in that time, in a step
+  where the two were not longitudinally safe (they relied on their lateral gap): it left
+  the worst case the CAVs' filter takes it at (docs/safety.md, "Human drivers", the
+  premise of Lemma 7);
+* else, the two came into each other's band (their lateral extents overlapping) within
+  that time: the one that moved sideways towards the other more in the step they did (it
+  cut in, or side-swiped);
+* else they shared a band all that time: the follower, which did not keep its distance (a
   rear-end crash).
 """
 
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..road.neighbours import RingOrder, ring_offset
 from ..safety.monitor import overlapping_pairs
+from ..safety.stopping import stopping_distance
 from ..state import Commands, VehicleState
 
 # s: how long ago a move into the other's band still makes the mover the cause.
 LOOK_BACK_S = 3.0
+# m/s: the least growth of a lateral speed that counts (far above rounding).
+SPEED_TOL = 1e-6
 
 
-def cause(history: list[VehicleState], a: int, b: int, road_length: float) -> int:
+@dataclass(frozen=True)
+class Limits:
+    """What the longitudinal safety of a pair takes (docs/safety.md): b, m/s^2 (-u_x^b-),
+    a human follower's reaction time (s) and acceleration during it (m/s^2, u_x^b+), and
+    the time step T, s."""
+
+    brake: float
+    reaction: float
+    accel: float
+    time_step: float
+
+
+def _long_safe(state: VehicleState, a: int, b: int, road_length: float, human: np.ndarray,
+               lim: Limits) -> bool:
+    """Whether the pair is longitudinally safe: the follower (a human at its worst case)
+    can stop behind the leader, both braking as the backup does."""
+    d = ring_offset(state.x[b] - state.x[a], road_length)
+    f, lead = (a, b) if d < 0.5 * road_length else (b, a)
+    d = min(d, road_length - d)
+    gap = d - 0.5 * (state.length[a] + state.length[b])
+    if gap < 0.0:
+        return False
+    t, v = lim.time_step, float(state.vx[f])
+    if human[f]:
+        reach = v * lim.reaction + 0.5 * lim.accel * lim.reaction ** 2
+        need = reach + float(stopping_distance(v + lim.accel * lim.reaction, lim.brake, t))
+    else:
+        need = float(stopping_distance(v, lim.brake, t))
+    return need <= gap + float(stopping_distance(float(state.vx[lead]), lim.brake, t))
+
+
+def _swerved(history: list[VehicleState], h: int, o: int, road_length: float,
+             human: np.ndarray, lim: Limits) -> bool:
+    """Whether human h's lateral speed towards o grew in a step of ``history`` in which the
+    two were not longitudinally safe."""
+    for before, after in zip(history, history[1:]):
+        side = np.sign(before.y[o] - before.y[h])
+        if (side * after.vy[h] > max(side * before.vy[h], 0.0) + SPEED_TOL
+                and not _long_safe(before, h, o, road_length, human, lim)):
+            return True
+    return False
+
+
+def cause(history: list[VehicleState], a: int, b: int, road_length: float,
+          human: np.ndarray | None = None, lim: Limits | None = None) -> int:
     """The position (a or b) of the vehicle that caused the crash of a and b at the last
     state of ``history`` (oldest first; one state per step, positions stable: on the ring a
-    vehicle's id is its position)."""
+    vehicle's id is its position); ``human``: (n,) bool, the human drivers, and ``lim`` the
+    limits of their worst case (None: no humans)."""
+    if human is not None and lim is not None:
+        for h, o in ((a, b), (b, a)):
+            if human[h] and not human[o] and _swerved(history, h, o, road_length, human,
+                                                      lim):
+                return h
     band = 0.5 * (history[-1].width[a] + history[-1].width[b])
     for m in range(len(history) - 2, -1, -1):
         before, after = history[m], history[m + 1]
@@ -50,12 +108,14 @@ class CrashCauses:
         first: the state at step 0.
         human: (n,) bool, the human-driven vehicles (positions of the states).
         road_length: L, m.
-        time_step: T, s.
+        lim: the limits of the humans' worst case (:class:`Limits`).
     """
 
     def __init__(self, first: VehicleState, human: np.ndarray, road_length: float,
-                 time_step: float) -> None:
+                 lim: Limits) -> None:
         self.human = np.asarray(human, dtype=bool)
+        self.lim = lim
+        time_step = lim.time_step
         self.road_length = road_length
         self.history: deque = deque([first],
                                     maxlen=int(round(LOOK_BACK_S / time_step)) + 2)
@@ -68,7 +128,7 @@ class CrashCauses:
         self.history.append(new)
         pairs = overlapping_pairs(new, self.road_length, ring)
         for a, b in sorted(pairs - self.pairs):
-            who = cause(list(self.history), a, b, self.road_length)
+            who = cause(list(self.history), a, b, self.road_length, self.human, self.lim)
             if self.human[who]:
                 self.by_human += 1
             else:

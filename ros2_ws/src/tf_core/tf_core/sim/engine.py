@@ -30,7 +30,7 @@ from ..params import Scenario
 from ..radio.aged_filter import Receivers, blind_pairs
 from ..radio.channel import Channel, Memory, horizon
 from ..road.neighbours import RingOrder
-from ..safety.blame import CrashCauses
+from ..safety.blame import CrashCauses, Limits
 from ..safety.monitor import SafetyMonitor
 from ..state import Commands, VehicleState
 from . import humans, incidents, kinds
@@ -252,7 +252,10 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     monitor.observe(state, ring)
     counts = _Counts()
     recorder = Recorder(state, k_steps) if record else None
-    causes = CrashCauses(state, human, road.length, meas.time_step) if mixed else None
+    st = scenario.strategy
+    causes = (CrashCauses(state, human, road.length,
+                          Limits(-st.ux_min, st.filter_human_reaction, st.ux_max,
+                                 meas.time_step)) if mixed else None)
     travel = (humans.Travel(kind, kinds.trucks(scenario, n, seed)[0], k_steps,
                             min(meas.window, k_steps)) if mixed else None)
     observers = [flow, monitor, counts] + [o for o in (recorder, causes, travel)
