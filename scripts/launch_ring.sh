@@ -153,6 +153,9 @@ while [ $# -gt 0 ]; do
     --profile) PROFILE=true; shift; continue ;;
     --no-markers) MARKERS=0; shift; continue ;;
     --lane-drop) LANE_DROP=true; shift; continue ;;
+    --cav-share|--cav-share=*|--truck-share|--truck-share=*|--emergency|--emergency=*)
+      die_usage "${opt%%=*}: human drivers, trucks and emergency vehicles are not in the" \
+        "ROS 2 runtime yet; python -m tf_core.run takes it (docs/mixed_traffic.md)" ;;
   esac
   case "${opt%%=*}" in
     --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\

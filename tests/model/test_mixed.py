@@ -124,6 +124,12 @@ def test_a_human_that_swerves_towards_a_cav_beside_it_caused_the_crash():
     assert cause(swerve, 0, 1, 1000.0) == 1                  # by the band rule alone
     steady = states([1.7] * 4, [0.0] * 4, [3.8, 3.8, 3.7, 3.5], [0.0, 0.0, -0.5, -1.0])
     assert cause(steady, 0, 1, 1000.0, human, lim) == 1
+    # a CAV (b) moving into a human's (a) band 40 m ahead of it, both at 10 m/s: no cut-in
+    # (the human could stop), so the crash later is the follower's
+    roomy = [make_state([100.0, 144.5], [1.7, yb], vx=10.0, width=1.8)
+             for yb in (3.8, 3.0, 2.5, 2.0)]
+    assert cause(roomy, 0, 1, 1000.0, human, lim) == 0
+    assert cause(roomy, 0, 1, 1000.0) == 1                   # the band rule alone
 
 
 def _human_commands(state, ring, human_idx, rng, s):

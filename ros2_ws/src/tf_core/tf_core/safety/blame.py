@@ -9,10 +9,11 @@ A crash is a pair that overlaps at step k and did not at k - 1 (the events the
   the worst case the CAVs' filter takes it at (docs/safety.md, "Human drivers", the
   premise of Lemma 7);
 * else, the two came into each other's band (their lateral extents overlapping) within
-  that time: the one that moved sideways towards the other more in the step they did (it
-  cut in, or side-swiped);
-* else they shared a band all that time: the follower, which did not keep its distance (a
-  rear-end crash).
+  that time while the follower could not stop behind the leader (the pair not
+  longitudinally safe): the one that moved sideways towards the other more in the step
+  they did (it cut in, or side-swiped);
+* else (they shared a band all that time, or came into it with room to stop): the
+  follower, which did not keep its distance (a rear-end crash).
 """
 
 from __future__ import annotations
@@ -27,8 +28,11 @@ from ..safety.monitor import overlapping_pairs
 from ..safety.stopping import stopping_distance
 from ..state import Commands, VehicleState
 
-# s: how long ago a move into the other's band still makes the mover the cause.
-LOOK_BACK_S = 3.0
+# s: how long ago a move into the other's band still makes the mover the cause: longer
+# than any vehicle brakes for (from 40 m/s, the emergency vehicles' desired speed, at a
+# truck's 3.5 m/s^2: 11.4 s), so that a crash at the end of the braking a cut-in forced is
+# still the cut-in's.
+LOOK_BACK_S = 12.0
 # m/s: the least growth of a lateral speed that counts (far above rounding).
 SPEED_TOL = 1e-6
 
@@ -81,7 +85,7 @@ def cause(history: list[VehicleState], a: int, b: int, road_length: float,
     """The position (a or b) of the vehicle that caused the crash of a and b at the last
     state of ``history`` (oldest first; one state per step, positions stable: on the ring a
     vehicle's id is its position); ``human``: (n,) bool, the human drivers, and ``lim`` the
-    limits of their worst case (None: no humans)."""
+    limits of their worst case (None: the band rule alone, any entry a cut-in)."""
     if human is not None and lim is not None:
         for h, o in ((a, b), (b, a)):
             if human[h] and not human[o] and _swerved(history, h, o, road_length, human,
@@ -91,7 +95,10 @@ def cause(history: list[VehicleState], a: int, b: int, road_length: float,
     for m in range(len(history) - 2, -1, -1):
         before, after = history[m], history[m + 1]
         if abs(before.y[a] - before.y[b]) >= band:
-            # they came into each other's band from m to m + 1: who moved towards the other
+            # they came into each other's band from m to m + 1; where the follower could
+            # still stop behind the leader then, that was no cut-in: the follower's crash
+            if (lim is not None and _long_safe(after, a, b, road_length, human, lim)):
+                break
             side = np.sign(before.y[b] - before.y[a])
             move_a = side * (after.y[a] - before.y[a])
             move_b = -side * (after.y[b] - before.y[b])

@@ -295,7 +295,7 @@ INTRO = ('The FD of the ring scenario `nominal_nudging` with the safety filter, 
          'the peak of the FD of the mean flow over the seeds, "seeds\' peaks" the range of '
          'each seed\'s own; "crashes by a CAV / by a human" split the overlap onsets by the '
          'vehicle that caused each (tf_core/safety/blame.py: who moved into the other\'s '
-         'band within 3 s, else the follower); "unsafe pairs" are (CAV, step) pairs the '
+         'band within 12 s, else the follower); "unsafe pairs" are (CAV, step) pairs the '
          'filter found neither longitudinally nor laterally safe, with a human taken at its '
          'reasonable worst case: most are humans following a CAV closer than that worst '
          'case allows, which no CAV can prevent.')
