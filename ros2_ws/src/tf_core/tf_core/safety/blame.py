@@ -96,8 +96,9 @@ def cause(history: list[VehicleState], a: int, b: int, road_length: float,
         before, after = history[m], history[m + 1]
         if abs(before.y[a] - before.y[b]) >= band:
             # they came into each other's band from m to m + 1; where the follower could
-            # still stop behind the leader then, that was no cut-in: the follower's crash
-            if (lim is not None and _long_safe(after, a, b, road_length, human, lim)):
+            # still stop behind the leader at m, when the move was decided (Lemma 6's
+            # condition), that was no cut-in: the follower's crash
+            if (lim is not None and _long_safe(before, a, b, road_length, human, lim)):
                 break
             side = np.sign(before.y[b] - before.y[a])
             move_a = side * (after.y[a] - before.y[a])
