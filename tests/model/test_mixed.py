@@ -16,6 +16,7 @@ from tf_core.params import ParameterError, load_scenario
 from tf_core.road.neighbours import RingOrder, ring_offset
 from tf_core.safety.blame import CrashCauses, Limits, cause
 from tf_core.safety.monitor import overlapping_pairs
+from tf_core.safety.stopping import human_stopping_distance
 from tf_core.sim import engine, humans, kinds
 from tf_core.sim.kinematics import advance
 
@@ -96,6 +97,9 @@ def test_the_filter_takes_a_human_follower_at_its_worst_case():
     # the worst case's distance: 25 m/s x 1 s + 2 m/s^2 x 1 s^2 / 2, then braking at 4.5
     assert kernel._human_stop(25.0, 2.0, 4.5, 1.0, 0.2) == pytest.approx(
         25.0 + 1.0 + kernel._stopping_distance(27.0, 4.5, 0.2))
+    for v in (0.0, 3.7, 25.0, 38.2):          # the numpy form the blame module takes
+        assert human_stopping_distance(v, 2.0, 3.5, 1.0, 0.2) == pytest.approx(
+            kernel._human_stop(v, 2.0, 3.5, 1.0, 0.2), rel=1e-12)
 
 
 def test_a_crash_is_caused_by_who_moved_into_the_band_or_else_the_follower():

@@ -68,8 +68,10 @@ def coefficients(traffic) -> np.ndarray:
     return np.array([getattr(traffic, name) for name in FLOATS], dtype=np.float64)
 
 
-def lane_count(road_width: float, lane_width: float) -> int:
-    """The virtual lanes on a road ``road_width`` m wide (at least one)."""
+@numba.njit(**JIT)
+def lane_count(road_width, lane_width):
+    """The virtual lanes on a road ``road_width`` m wide of ``lane_width`` m (at least
+    one)."""
     return max(1, int(math.floor(road_width / lane_width + 1e-9)))
 
 
@@ -251,7 +253,7 @@ def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_
         fx, fy: (n,) out: the humans' commands (m/s^2), at their positions.
     """
     xs, ys, vxs, vys, ls, ws = seen[0], seen[1], seen[2], seen[3], seen[4], seen[5]
-    lanes = max(1, int(math.floor(road_width / p[LANE_W] + 1e-9)))
+    lanes = lane_count(road_width, p[LANE_W])
     for h in range(humans.size):
         i = humans[h]
         p0 = rank_seen[i]

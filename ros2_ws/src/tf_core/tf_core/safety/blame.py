@@ -25,7 +25,7 @@ import numpy as np
 
 from ..road.neighbours import RingOrder, ring_offset
 from ..safety.monitor import overlapping_pairs
-from ..safety.stopping import stopping_distance
+from ..safety.stopping import human_stopping_distance, stopping_distance
 from ..state import Commands, VehicleState
 
 # s: how long ago a move into the other's band still makes the mover the cause: longer
@@ -61,8 +61,7 @@ def _long_safe(state: VehicleState, a: int, b: int, road_length: float, human: n
         return False
     t, v = lim.time_step, float(state.vx[f])
     if human[f]:
-        reach = v * lim.reaction + 0.5 * lim.accel * lim.reaction ** 2
-        need = reach + float(stopping_distance(v + lim.accel * lim.reaction, lim.brake, t))
+        need = float(human_stopping_distance(v, lim.accel, lim.brake, lim.reaction, t))
     else:
         need = float(stopping_distance(v, lim.brake, t))
     return need <= gap + float(stopping_distance(float(state.vx[lead]), lim.brake, t))

@@ -28,6 +28,15 @@ def stopping_distance(v: np.ndarray, decel: float, time_step: float) -> np.ndarr
     return 0.5 * k * k * bt * time_step + (k + 0.5) * time_step * (v - k * bt)
 
 
+def human_stopping_distance(v: np.ndarray, accel: float, decel: float, reaction: float,
+                            time_step: float) -> np.ndarray:
+    """D_h(v), m: how far a human driver at v m/s goes at its reasonable worst case
+    (docs/safety.md, "Human drivers"): ``reaction`` s more at ``accel`` m/s^2, then the
+    backup's braking at ``decel``; the numpy form of ``tf_core.model.kernel._human_stop``."""
+    return (v * reaction + 0.5 * accel * reaction * reaction
+            + stopping_distance(v + accel * reaction, decel, time_step))
+
+
 def max_next_speed(budget: np.ndarray, decel: float, time_step: float) -> np.ndarray:
     """Largest next speed v' (m/s) with T v' / 2 + D(v') <= budget (m).
 

@@ -236,10 +236,11 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     mixed = scenario.traffic.mixed
     if mixed:
         kind = kinds.kinds(scenario, n, seed)
+        truck, _ = kinds.trucks(scenario, n, seed)
         human = kind == HUMAN
         state = humans.with_emergency(humans.on_lanes(state, human, scenario), kind, scenario)
     if evaluate is None:
-        evaluate = (humans.MixedStrategy(scenario, kind, seed) if mixed
+        evaluate = (humans.MixedStrategy(scenario, kind, truck, seed) if mixed
                     else accelerations_fn(scenario.strategy, road, meas.time_step)
                     if scenario.radio.perfect(scenario.strategy)
                     else AgedStrategy(scenario, state.n, seed))
@@ -256,8 +257,8 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     causes = (CrashCauses(state, human, road.length,
                           Limits(-st.ux_min, st.filter_human_reaction, st.ux_max,
                                  meas.time_step)) if mixed else None)
-    travel = (humans.Travel(kind, kinds.trucks(scenario, n, seed)[0], k_steps,
-                            min(meas.window, k_steps)) if mixed else None)
+    travel = (humans.Travel(kind, truck, k_steps, min(meas.window, k_steps)) if mixed
+              else None)
     observers = [flow, monitor, counts] + [o for o in (recorder, causes, travel)
                                            if o is not None]
     for k in range(1, k_steps + 1):

@@ -21,7 +21,7 @@ from ..params import ParameterError, Scenario
 from ..road.neighbours import RingOrder
 from ..safety.monitor import overlapping_pairs
 from ..state import Commands, VehicleState
-from .kinds import STREAM, limits, trucks
+from .kinds import STREAM, limits
 
 
 def with_emergency(state: VehicleState, kind: np.ndarray, scenario: Scenario) -> VehicleState:
@@ -86,10 +86,12 @@ class MixedStrategy:
     Args:
         scenario: a ring with mixed traffic (``Traffic.mixed``).
         kind: (n,) each vehicle's kind (:func:`tf_core.sim.kinds.kinds`).
-        seed: the run's seed (the errors' and the trucks' streams).
+        truck: (n,) bool, the trucks (:func:`tf_core.sim.kinds.trucks`).
+        seed: the run's seed (the errors' stream).
     """
 
-    def __init__(self, scenario: Scenario, kind: np.ndarray, seed: int) -> None:
+    def __init__(self, scenario: Scenario, kind: np.ndarray, truck: np.ndarray,
+                 seed: int) -> None:
         s, t = scenario, scenario.traffic
         self.time_step = s.measurement.time_step
         self.kind = np.asarray(kind, dtype=np.uint8)
@@ -108,7 +110,6 @@ class MixedStrategy:
         self.err_r = self.rng.standard_normal(n)
         self.error_time = t.error_time
         st = s.strategy
-        truck, _ = trucks(s, n, seed)
         self.limits = limits(s, truck)
         self.kernel_limits = self.limits if truck.any() else None
         self.lateral = (st.uy_max, st.beta)

@@ -36,16 +36,16 @@ def trucks(scenario: Scenario, n: int, seed: int) -> tuple[np.ndarray, np.ndarra
 
 
 def with_trucks(scenario: Scenario, n: int, seed: int, length: np.ndarray,
-                width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The (length, width) arrays (m, (n,)) of the placement with the trucks' sizes in;
-    the same arrays where there are none."""
+                width: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (length, width) arrays (m, (n,)) of the placement with the trucks' sizes in
+    (the same arrays where there are none), and the trucks' (n,) mask."""
     if scenario.traffic.truck_share == 0.0:
-        return length, width
+        return length, width, np.zeros(n, dtype=bool)
     mask, truck_length = trucks(scenario, n, seed)
     length, width = length.copy(), width.copy()
     length[mask] = truck_length[mask]
     width[mask] = scenario.traffic.truck_width
-    return length, width
+    return length, width, mask
 
 
 def kinds(scenario: Scenario, n: int, seed: int) -> np.ndarray:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..params import ParameterError, Scenario
 from ..state import VehicleState
-from .kinds import trucks, with_trucks
+from .kinds import with_trucks
 
 # m: vehicles of a zone that could come closer than this to an obstacle laterally are placed
 # beside it only along the free arc (the safety filter needs a positive lateral gap for a
@@ -77,7 +77,8 @@ def initial_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
     rng = np.random.default_rng(int(seed))
     classes = np.asarray(place.classes, dtype=float)
     kind = rng.integers(0, classes.shape[0], size=n)                 # Table 1, uniform
-    length, width = with_trucks(scenario, n, seed, classes[kind, 0], classes[kind, 1])
+    length, width, truck = with_trucks(scenario, n, seed, classes[kind, 0],
+                                       classes[kind, 1])
     zone = rng.permutation(n) % z                                    # equal division
     centre = road.width * (zone + 0.5) / z
     y = centre + rng.uniform(-jitter, jitter, size=n)                # y_l + phi
@@ -93,7 +94,7 @@ def initial_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
         else:
             x[members] = _place_on_arc(rng, length[members], *arc, road.length,
                                        place.min_gap)
-    vd = truck_speeds(scenario, n, seed, desired_speeds(scenario, y, zone, z, rng))
+    vd = truck_speeds(scenario, truck, desired_speeds(scenario, y, zone, z, rng))
     state = VehicleState(vehicle_id=np.arange(n, dtype=np.int64), x=x, y=y,
                          vx=np.zeros(n), vy=np.zeros(n), length=length, width=width,
                          desired_speed=vd)
@@ -238,7 +239,8 @@ def _authors2019_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
     rng = np.random.default_rng(seed)
     classes = np.asarray(place.classes, dtype=float)
     kind = rng.integers(0, classes.shape[0], size=n)
-    length, width = with_trucks(scenario, n, seed, classes[kind, 0], classes[kind, 1])
+    length, width, truck = with_trucks(scenario, n, seed, classes[kind, 0],
+                                       classes[kind, 1])
     z, pitch = authors2019_zones(scenario, length)
     zone = np.arange(n) % z
     y = place.zone_edge_offset + pitch * zone + 0.5 * width
@@ -257,18 +259,17 @@ def _authors2019_state(scenario: Scenario, n: int, seed: int) -> VehicleState:
                                  'cannot hold one zone of the authors\' layout')
         share = np.cumsum(weights / weights.sum()) * (span - front[-1])
         x[members] = np.mod(start + front - 0.5 * lengths + share, road.length)
-    vd = truck_speeds(scenario, n, seed, desired_speeds(scenario, y, zone, z, rng))
+    vd = truck_speeds(scenario, truck, desired_speeds(scenario, y, zone, z, rng))
     return VehicleState(vehicle_id=np.arange(n, dtype=np.int64), x=x, y=y,
                         vx=np.zeros(n), vy=np.zeros(n), length=length, width=width,
                         desired_speed=vd)
 
 
-def truck_speeds(scenario: Scenario, n: int, seed: int, vd: np.ndarray) -> np.ndarray:
-    """The desired speeds ``vd`` (m/s, (n,)) with the trucks' capped at ``truck_speed``
-    (the same array where there are none)."""
-    if scenario.traffic.truck_share == 0.0:
+def truck_speeds(scenario: Scenario, truck: np.ndarray, vd: np.ndarray) -> np.ndarray:
+    """The desired speeds ``vd`` (m/s, (n,)) with the trucks' (``truck``, (n,) bool)
+    capped at ``truck_speed`` (the same array where there are none)."""
+    if not truck.any():
         return vd
-    truck, _ = trucks(scenario, n, seed)
     return np.where(truck, np.minimum(vd, scenario.traffic.truck_speed), vd)
 
 

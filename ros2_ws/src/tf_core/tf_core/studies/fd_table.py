@@ -65,3 +65,11 @@ def write_csv(path: str, columns: tuple[str, ...], rows: list[dict]) -> None:
         w.writeheader()
         w.writerows(rows)
     os.replace(tmp, path)
+
+
+def mean_flows(rows: list[dict]) -> dict[float, float]:
+    """Mean flow over seeds (veh/h) per density (veh/km), densities in order."""
+    by: dict[float, list[float]] = {}
+    for r in rows:
+        by.setdefault(r['density_veh_km'], []).append(r['flow_veh_h'])
+    return {d: sum(v) / len(v) for d, v in sorted(by.items())}

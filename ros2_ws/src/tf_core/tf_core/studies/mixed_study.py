@@ -32,7 +32,7 @@ import os
 import sys
 
 from . import experiment, pages, scheduler
-from .fd_table import read_rows, write_csv
+from .fd_table import mean_flows, read_rows, write_csv
 
 SCENARIO = 'nominal_nudging'
 FAMILIES = ('authors2019+passing', 'authors2019')
@@ -135,14 +135,6 @@ def emergency_markdown(table: list[dict]) -> str:
         f'{r["crashes_by_human"]} |' for r in table) + '\n'
 
 
-def _flows(rows: list[dict]) -> dict[float, float]:
-    """Mean flow over seeds per density (veh/km -> veh/h)."""
-    by: dict[float, list[float]] = {}
-    for r in rows:
-        by.setdefault(r['density_veh_km'], []).append(r['flow_veh_h'])
-    return {d: sum(v) / len(v) for d, v in sorted(by.items())}
-
-
 def _seed_peaks(rows: list[dict]) -> list[float]:
     """Each seed's own FD peak (veh/h)."""
     peaks: dict[int, float] = {}
@@ -155,12 +147,13 @@ def summary(out: str, pairs: list[tuple[str, float]]) -> tuple[list[dict], dict]
     """(the table's rows, each (family, trucks, share)'s FD rows)."""
     fds = {(f, t, s): read_rows(os.path.join(sweep_out(out, f, t, s), 'fd.csv'))
            for f, t in pairs for s in SHARES}
-    capacity = {key: max(_flows(rows).values()) for key, rows in fds.items()}
+    fd_flows = {key: mean_flows(rows) for key, rows in fds.items()}
+    capacity = {key: max(flows.values()) for key, flows in fd_flows.items()}
     table = []
     for family, trucks in pairs:
         for share in SHARES:
             rows = fds[(family, trucks, share)]
-            flows = _flows(rows)
+            flows = fd_flows[(family, trucks, share)]
             peaks = _seed_peaks(rows)
             cap = capacity[(family, trucks, share)]
             plain = capacity.get((family, 0.0, share)) if trucks else None
@@ -209,8 +202,9 @@ def sumo_check(table: list[dict], sumo_csv: str) -> str:
     sumo = [r for r in read_rows(sumo_csv) if r['scenario'] == 'sumo_idm_human']
     if not sumo:
         raise ValueError(f'{sumo_csv} holds no sumo_idm_human rows')
-    sumo_cap = max(_flows(sumo).values())
-    peak = max(_flows(sumo).items(), key=lambda kv: kv[1])[0]
+    flows = mean_flows(sumo)
+    peak = max(flows, key=flows.get)
+    sumo_cap = flows[peak]
     seeds = len({r['seed'] for r in sumo})
     # with no CAV the family does not matter: its first all-human sweep
     ours = next(r for r in table if r['cav_share'] == 0.0 and not r['truck_share'])
@@ -273,7 +267,7 @@ def plot_fds(fds: dict, pairs: list[tuple[str, float]], path: str) -> None:
     cmap = plt.get_cmap('viridis')
     for ax, (family, trucks) in zip(axes[0], pairs):
         for k, share in enumerate(SHARES):
-            flows = _flows(fds[(family, trucks, share)])
+            flows = mean_flows(fds[(family, trucks, share)])
             ax.plot(list(flows), list(flows.values()), marker='o', ms=3,
                     color=cmap(k / (len(SHARES) - 1)), label=f'{100 * share:.0f} % CAVs')
         ax.set_title(_label(family, trucks))

@@ -26,7 +26,7 @@ import sys
 from ..params import Radio, load_scenario
 from ..reference import published_fd
 from . import experiment, pages, scheduler
-from .fd_table import read_rows, write_csv
+from .fd_table import mean_flows, read_rows, write_csv
 
 FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
 # (slug, panel, radio): one factor at a time around the perfect radio, then the worst.
@@ -75,26 +75,18 @@ def run_sweeps(args: argparse.Namespace) -> None:
     experiment.run_kept(plans, args.rerun, args.backend, 'radio_study')
 
 
-def _flows(rows: list[dict]) -> dict[float, float]:
-    """Mean flow over seeds per density."""
-    by: dict[float, list[float]] = {}
-    for r in rows:
-        by.setdefault(r['density_veh_km'], []).append(r['flow_veh_h'])
-    return {d: sum(v) / len(v) for d, v in sorted(by.items())}
-
-
 def summary(out: str) -> tuple[list[dict], dict[str, list[dict]]]:
     """(the table's rows, each setting's FD rows)."""
     ref = published_fd().get(SCENARIO, [])
     published = max(f for _, f in ref) if ref else None
     strategy = load_scenario(SCENARIO, FAMILY).strategy
     fds = {slug: read_rows(os.path.join(out, slug, 'fd.csv')) for slug, _, _ in SETTINGS}
-    base = _flows(fds['perfect'])
+    base = mean_flows(fds['perfect'])
     perfect = max(base.values())
     table = []
     for slug, _, radio in SETTINGS:
         rows = fds[slug]
-        flows = _flows(rows)
+        flows = mean_flows(rows)
         cap = max(flows.values())
         common = [d for d in flows if d in base]
         whole = sum(flows[d] for d in common) / sum(base[d] for d in common)
@@ -147,7 +139,7 @@ def plot(fds: dict[str, list[dict]], path: str) -> None:
         for slug, where, _ in SETTINGS:
             if where not in (panel, 'all'):
                 continue
-            flows = _flows(fds[slug])
+            flows = mean_flows(fds[slug])
             style = dict(color='k', lw=2.2) if slug == 'perfect' else dict(lw=1.5, marker='o',
                                                                           ms=3.5)
             if slug == 'worst':
