@@ -157,10 +157,10 @@ def test_the_errors_are_unit_variance_wiener_processes():
 @given(seed=st.integers(0, 2 ** 32 - 1), n=st.integers(2, 14))
 def test_lane_changes_never_start_unsafe(seed, n):
     """Random frames of vehicles on the three lanes (and between them): whenever a human
-    on its lane starts a change, the target lane holds, by a brute-force look at the
-    frame, no vehicle within s0 of its body ahead or behind, and the new follower's IDM
-    (without errors) at the gap it will have at the change's end brakes at most at
-    b_safe."""
+    on its lane starts a change, the target band (its body there, ROOM_MARGIN wider on
+    each side) holds, by a brute-force look at the frame, no vehicle within s0 of its body
+    ahead or behind, and the new follower's IDM (without errors) at the gap it will have
+    at the change's end brakes at most at b_safe."""
     rng = np.random.default_rng(seed)
     x = np.sort(rng.uniform(0.0, 160.0, n))
     lane = rng.integers(0, 3, n)
@@ -181,18 +181,18 @@ def test_lane_changes_never_start_unsafe(seed, n):
     y_c = 3.4 * (lanes[ego] + 0.5)
     s0, b_safe = P[human.JAM_GAP], P[human.SAFE]
     span_t = min(abs(y_c - y[ego]) / max(min(1.0, 0.3 * vx[ego]), 0.1), 10.0)
+    # the target band: the ego's body there with ROOM_MARGIN on each side (what a human
+    # takes into account before it moves; docs/mixed_traffic.md)
+    half = 0.9 + human.ROOM_MARGIN
+
+    def in_band(j):
+        return (min(y[j], y[j] + 2.0 * vy[j]) - 0.9 < y_c + half
+                and max(y[j], y[j] + 2.0 * vy[j]) + 0.9 > y_c - half)
     for j in range(n):
-        if j == ego:
-            continue
-        lo = min(y[j], y[j] + 2.0 * vy[j]) - 0.9
-        hi = max(y[j], y[j] + 2.0 * vy[j]) + 0.9
-        if not (lo < y_c + 0.9 and hi > y_c - 0.9):
-            continue
-        assert abs(x[j] - x[ego]) - 4.5 >= P[human.JAM_GAP]
+        if j != ego and in_band(j):
+            assert abs(x[j] - x[ego]) - 4.5 >= P[human.JAM_GAP]
     # the nearest vehicle behind in the target band: its gap at the change's end
-    behind = [j for j in range(n) if j != ego and x[j] < x[ego]
-              and min(y[j], y[j] + 2 * vy[j]) - 0.9 < y_c + 0.9
-              and max(y[j], y[j] + 2 * vy[j]) + 0.9 > y_c - 0.9]
+    behind = [j for j in range(n) if j != ego and x[j] < x[ego] and in_band(j)]
     if behind:
         f = max(behind, key=lambda j: x[j])
         ends = x[ego] - x[f] - 4.5 - max(0.0, vx[f] - vx[ego]) * span_t
