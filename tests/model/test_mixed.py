@@ -84,8 +84,10 @@ def test_a_human_does_not_nudge():
 def test_the_filter_takes_a_human_follower_at_its_worst_case():
     """A CAV 30 m ahead of a vehicle in the lane to its right, moving towards it at 1.4
     m/s with 0.6 m between them. Behind it a CAV could stop (L holds: no bound on the
-    CAV's side); a human, who may go on 1 s at u_x^b+ before braking, could not: the pair
-    keeps Y and the CAV's lateral command is clipped to its wall; 80 m ahead it is free."""
+    CAV's side); a human, who may go on at u_x^b+ for its 1 s and for as long as the CAV
+    may still take to enter its band (1.4 / u_y^b + 2 T), could not: the pair keeps Y and
+    the CAV's lateral command is clipped to its wall. 80 m ahead that still holds (a human
+    merely reacting late could stop there); 100 m ahead it is free."""
     def command(gap, follower_is_cav):
         state = make_state([100.0, 100.0 + gap + 4.5], [1.7, 1.7 + 1.8 + 0.6], vx=25.0,
                            vy=[0.0, -1.4], vd=30.0)
@@ -93,7 +95,12 @@ def test_the_filter_takes_a_human_follower_at_its_worst_case():
     behind_cav, behind_human = command(30.0, True), command(30.0, False)
     assert not behind_cav.changed[0] and behind_human.changed[0]
     assert behind_human.fy[0] > behind_cav.fy[0] + 0.3
-    assert not command(80.0, False).changed[0]
+    assert command(80.0, False).changed[0] and not command(100.0, False).changed[0]
+    u, t = BASE.strategy.uy_max, 0.2
+    assert kernel._human_follow(25.0, 2.0, 4.5, 1.0, 1.4, u, t) == pytest.approx(
+        kernel._human_stop(25.0, 2.0, 4.5, 1.0 + 1.4 / u + 2 * t, t))
+    assert kernel._human_stop(25.0, 2.0, 4.5, 1.0, t) < 80.0 + kernel._stopping_distance(
+        25.0, 4.5, t) < kernel._human_follow(25.0, 2.0, 4.5, 1.0, 1.4, u, t)
     # the worst case's distance: 25 m/s x 1 s + 2 m/s^2 x 1 s^2 / 2, then braking at 4.5
     assert kernel._human_stop(25.0, 2.0, 4.5, 1.0, 0.2) == pytest.approx(
         25.0 + 1.0 + kernel._stopping_distance(27.0, 4.5, 0.2))

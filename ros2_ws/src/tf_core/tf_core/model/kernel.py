@@ -248,6 +248,16 @@ def _human_stop(v, a, b, tr, t):
 
 
 @numba.njit(**JIT)
+def _human_follow(v, a, b, tr, c, u, t):
+    """m: D_h of a human follower at v m/s whose leader moves sideways towards it at c m/s.
+
+    Its worst case lasts its reaction ``tr`` s plus the time the leader may still take to
+    enter its band once committed: this step at up to u m/s^2 sideways, then its lateral
+    stop, (max(c, 0) + u T) / u + T s in all (docs/safety.md, Lemma 6)."""
+    return _human_stop(v, a, b, tr + max(c, 0.0) / u + 2.0 * t, t)
+
+
+@numba.njit(**JIT)
 def _filter_reach(vx, length, l_max, b, a, t):
     """safety.filter.forward_reach, m: no leader farther ahead bounds a follower at vx."""
     return (vx * t + 0.5 * a * t * t + _stopping_distance(vx + a * t, b, t)
@@ -545,6 +555,10 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
         free_budget, stop_follow, reach_follow = per_vehicle[3], per_vehicle[4], per_vehicle[5]
         tr = f[HUMAN_REACTION]
         b_low, a_top = b, ux_max
+        # a human's longest worst case: its leader the fastest one sideways (_human_follow)
+        tr_top = tr
+        if kind.size > 0:
+            tr_top = tr + np.max(np.abs(vy)) / u + 2.0 * t
         for j in range(n):
             # as a leader j may brake at b (a truck's lower limit only lengthens its stop);
             # as a follower it brakes at its own brake_j and accelerates at up to its own accel_j
@@ -561,12 +575,14 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             stop_follow[j] = _stopping_distance(vx[j], brake_j, t)
             reach_follow[j] = _filter_reach(vx[j], length[j], l_max, brake_j, accel_j, t)
             if kind.size > 0 and kind[j] == HUMAN:
-                # a human at its reasonable worst case (docs/mixed_traffic.md)
-                stop_follow[j] = _human_stop(vx[j], accel_j, brake_j, tr, t)
+                # a human at its reasonable worst case (docs/mixed_traffic.md); as a follower
+                # its D_h is the pair's (_human_follow), bounded here by the longest
                 free_budget[j] = (0.5 * t * (vx[j] + v_free)
-                                  + _human_stop(v_free, accel_j, brake_j, tr, t) + FREE_MARGIN)
+                                  + _human_stop(v_free, accel_j, brake_j, tr_top, t)
+                                  + FREE_MARGIN)
                 reach_follow[j] = (vx[j] * t + 0.5 * accel_j * t * t
-                                   + _human_stop(vx[j] + accel_j * t, accel_j, brake_j, tr, t)
+                                   + _human_stop(vx[j] + accel_j * t, accel_j, brake_j, tr_top,
+                                                 t)
                                    + 0.5 * (length[j] + l_max) + EDGE_MARGIN)
                 stop_left[j] = max(vy[j], 0.0) * tr + stop_left[j]
                 stop_right[j] = max(-vy[j], 0.0) * tr + stop_right[j]
@@ -575,7 +591,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
         flt_back = _filter_reach(vx_max, l_max, l_max, b_low, a_top, t) + REACH_MARGIN
         if kind.size > 0:
             flt_back = max(flt_back, vx_max * t + 0.5 * a_top * t * t
-                           + _human_stop(vx_max + a_top * t, a_top, b_low, tr, t) + l_max
+                           + _human_stop(vx_max + a_top * t, a_top, b_low, tr_top, t) + l_max
                            + EDGE_MARGIN + REACH_MARGIN)
     for a in range(ego.size):
         i = ego[a]
@@ -621,8 +637,12 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             gap = d - 0.5 * (l_e + length[j]) - EDGE_MARGIN
             if (filt and ext <= fwd_flt and d <= half_ring
                     and not (gap >= 0.0 and gap + stop_x[j] >= free_budget[i])):
+                stop_e = stop_follow[i]
+                if kind.size > 0 and kind[i] == HUMAN:
+                    stop_e = _human_follow(vx_e, a_e, b_e, tr,
+                                           vy[j] if y[j] < y_e else -vy[j], u, t)
                 bound_x, limit, walls, wall, wall_j, left, bad = _filter_pair(
-                    gap, gap + stop_x[j], vx_e, stop_follow[i], y[j] - y_e, w_e, width[j],
+                    gap, gap + stop_x[j], vx_e, stop_e, y[j] - y_e, w_e, width[j],
                     stop_left[i], stop_right[i], stop_left[j], stop_right[j], b_e, u, t,
                     f[LONG_FREE])
                 if bound_x:
@@ -720,8 +740,13 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
                         and not (gap >= 0.0 and gap + stop_x[i] >= free_budget[j])
                         and (x_e + road_length if wrapped else x_e)
                         <= x[j] + (min(reach_follow[j], half_ring) + REACH_MARGIN)):
+                    stop_j = stop_follow[j]
+                    if kind.size > 0 and kind[j] == HUMAN:
+                        stop_j = _human_follow(vx[j], limits[1, j] if own else ux_max,
+                                               limits[0, j] if own else b, tr,
+                                               vy_e if y_e < y[j] else -vy_e, u, t)
                     _, _, walls, _, wall, left, bad = _filter_pair(
-                        gap, gap + stop_x[i], vx[j], stop_follow[j], y_e - y[j], width[j], w_e,
+                        gap, gap + stop_x[i], vx[j], stop_j, y_e - y[j], width[j], w_e,
                         stop_left[j], stop_right[j], stop_left[i], stop_right[i],
                         limits[0, j] if own else b, u, t, f[LONG_FREE])
                     if walls:
