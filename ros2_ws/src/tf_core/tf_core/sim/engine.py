@@ -33,7 +33,7 @@ from ..road.neighbours import RingOrder
 from ..safety.blame import CrashCauses, Limits
 from ..safety.monitor import SafetyMonitor
 from ..state import Commands, VehicleState
-from . import humans, incidents, kinds
+from . import humans, incidents
 from .detector import FlowWindow
 from .kinematics import advance
 from .placement import initial_state
@@ -235,10 +235,8 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     state = init(scenario, n, seed)
     mixed = scenario.traffic.mixed
     if mixed:
-        kind = kinds.kinds(scenario, n, seed)
-        truck, _ = kinds.trucks(scenario, n, seed)
+        state, kind, truck = humans.start(state, scenario, n, seed)
         human = kind == HUMAN
-        state = humans.with_emergency(humans.on_lanes(state, human, scenario), kind, scenario)
     if evaluate is None:
         evaluate = (humans.MixedStrategy(scenario, kind, truck, seed) if mixed
                     else accelerations_fn(scenario.strategy, road, meas.time_step)

@@ -21,7 +21,7 @@ from ..params import ParameterError, Scenario
 from ..road.neighbours import RingOrder
 from ..safety.monitor import overlapping_pairs
 from ..state import Commands, VehicleState
-from .kinds import STREAM, limits
+from .kinds import STREAM, kinds, limits, trucks
 
 
 def with_emergency(state: VehicleState, kind: np.ndarray, scenario: Scenario) -> VehicleState:
@@ -78,10 +78,24 @@ def on_lanes(state: VehicleState, mask: np.ndarray, scenario: Scenario) -> Vehic
     return out
 
 
-class MixedStrategy:
-    """The strategy of every vehicle of a mixed run: ``evaluate(state, ring=ring)``, called
-    once per step in order from k = 0 (the humans keep their reaction time's frames, their
-    lanes and their estimation errors).
+def start(state: VehicleState, scenario: Scenario, n: int, seed: int
+          ) -> tuple[VehicleState, np.ndarray, np.ndarray]:
+    """The first state of a mixed run from the placement's (``state``, of n vehicles from
+    ``seed``), with each vehicle's kind and the trucks: the humans on their lanes'
+    centres, the emergency vehicles at their desired speed (:func:`on_lanes`,
+    :func:`with_emergency`). The batch engine and the ROS 2 world start from it.
+
+    Returns (state, kind (n,) uint8, truck (n,) bool)."""
+    kind = kinds(scenario, n, seed)
+    truck, _ = trucks(scenario, n, seed)
+    state = with_emergency(on_lanes(state, kind == HUMAN, scenario), kind, scenario)
+    return state, kind, truck
+
+
+class HumanDrivers:
+    """The human drivers of a mixed run: ``drive(state, ring, fx, fy)`` writes their
+    commands (m/s^2) into fx and fy, called once per step in order from k = 0 (they keep
+    their reaction time's frames, their lanes and their estimation errors).
 
     Args:
         scenario: a ring with mixed traffic (``Traffic.mixed``).
@@ -94,40 +108,26 @@ class MixedStrategy:
                  seed: int) -> None:
         s, t = scenario, scenario.traffic
         self.time_step = s.measurement.time_step
-        self.kind = np.asarray(kind, dtype=np.uint8)
-        self.human = self.kind == HUMAN
-        self.humans = np.flatnonzero(self.human)
-        self.cavs = np.flatnonzero(~self.human)
-        self.kernel = accelerations_fn(s.strategy, s.road, self.time_step)
+        self.humans = np.flatnonzero(np.asarray(kind) == HUMAN)
         self.p = human.coefficients(t)
         self.lanes = human.lane_count(s.road.width, t.lane_width)
         self.delay = int(round(t.reaction_time / self.time_step))
         self.frames: deque = deque(maxlen=self.delay + 1)
         self.lane: np.ndarray | None = None
         self.rng = np.random.default_rng([int(seed), STREAM, 1])
-        n = self.human.size
+        n = truck.size
         self.err_s = self.rng.standard_normal(n)            # stationary: unit variance
         self.err_r = self.rng.standard_normal(n)
         self.error_time = t.error_time
         st = s.strategy
         self.limits = limits(s, truck)
-        self.kernel_limits = self.limits if truck.any() else None
         self.lateral = (st.uy_max, st.beta)
         self.reach = st.interaction_range
         self.road = s.road
 
-    def __call__(self, state: VehicleState, ego: np.ndarray | None = None,
-                 ring: RingOrder | None = None) -> Commands:
-        ring = RingOrder.of(state.x) if ring is None else ring
-        n = state.n
-        fx, fy = np.zeros(n), np.zeros(n)
-        changed = np.zeros(n, dtype=bool)
-        unsafe = np.zeros(n, dtype=np.int64)
-        if self.cavs.size:
-            cmd = self.kernel(state, ego=self.cavs, ring=ring, kind=self.kind,
-                              limits=self.kernel_limits)
-            fx[self.cavs], fy[self.cavs] = cmd.fx, cmd.fy
-            changed[self.cavs], unsafe[self.cavs] = cmd.changed, cmd.unsafe_pairs
+    def drive(self, state: VehicleState, ring: RingOrder, fx: np.ndarray,
+              fy: np.ndarray) -> None:
+        """The humans' commands of this step into fx, fy ((n,), at their positions)."""
         if self.lane is None:
             self.lane = nearest_lanes(state.y, self.p[human.LANE_W], self.lanes)
         seen = human.frame(state.x, state.y, state.vx, state.vy, state.length, state.width,
@@ -142,4 +142,46 @@ class MixedStrategy:
                        uy_max, beta, self.time_step, fx, fy)
         human.advance_errors(self.err_s, self.err_r, self.rng, self.time_step,
                              self.error_time)
+
+
+def cav_limits(scenario: Scenario, truck: np.ndarray) -> np.ndarray | None:
+    """The ``limits`` the CAVs' kernel takes: each vehicle's (:func:`limits`) where there are
+    trucks, else None (the strategy's, the all-car kernel's path)."""
+    return limits(scenario, truck) if truck.any() else None
+
+
+class MixedStrategy:
+    """The strategy of every vehicle of a mixed run: ``evaluate(state, ring=ring)``, called
+    once per step in order from k = 0: the CAVs by the compiled kernel, the humans by
+    :class:`HumanDrivers`.
+
+    Args:
+        scenario: a ring with mixed traffic (``Traffic.mixed``).
+        kind: (n,) each vehicle's kind (:func:`tf_core.sim.kinds.kinds`).
+        truck: (n,) bool, the trucks (:func:`tf_core.sim.kinds.trucks`).
+        seed: the run's seed (the errors' stream).
+    """
+
+    def __init__(self, scenario: Scenario, kind: np.ndarray, truck: np.ndarray,
+                 seed: int) -> None:
+        self.kind = np.asarray(kind, dtype=np.uint8)
+        self.cavs = np.flatnonzero(self.kind != HUMAN)
+        self.kernel = accelerations_fn(scenario.strategy, scenario.road,
+                                       scenario.measurement.time_step)
+        self.kernel_limits = cav_limits(scenario, truck)
+        self.humans = HumanDrivers(scenario, kind, truck, seed)
+
+    def __call__(self, state: VehicleState, ego: np.ndarray | None = None,
+                 ring: RingOrder | None = None) -> Commands:
+        ring = RingOrder.of(state.x) if ring is None else ring
+        n = state.n
+        fx, fy = np.zeros(n), np.zeros(n)
+        changed = np.zeros(n, dtype=bool)
+        unsafe = np.zeros(n, dtype=np.int64)
+        if self.cavs.size:
+            cmd = self.kernel(state, ego=self.cavs, ring=ring, kind=self.kind,
+                              limits=self.kernel_limits)
+            fx[self.cavs], fy[self.cavs] = cmd.fx, cmd.fy
+            changed[self.cavs], unsafe[self.cavs] = cmd.changed, cmd.unsafe_pairs
+        self.humans.drive(state, ring, fx, fy)
         return Commands(fx=fx, fy=fy, changed=changed, unsafe_pairs=unsafe)
