@@ -96,6 +96,12 @@ the last line is what python -m tf_core.run prints for the same options.
   --v2v-hold H          assumption H of docs/safety.md: a sender in range for H sending
                         steps is heard at least once [1 without loss, else from a
                         $(hold_risk) risk]
+  Mixed traffic (docs/mixed_traffic.md; default: every vehicle a CAV car; the options of
+  python -m tf_core.run, given to the world and every vehicle):
+  --cav-share S         the CAVs' share, the rest human drivers, whom the world drives
+                        (the hosts drive the CAVs only) [1]
+  --truck-share S       the trucks' share, 12-17 m, lower braking and acceleration [0]
+  --emergency N         this many of the CAV cars are emergency vehicles [0]
   Incidents (default: none; the options of python -m tf_core.run, given to the world):
   --incident STEP:ID[,ID...]
                         vehicles ID... break down at step STEP: the world gives them the
@@ -142,7 +148,7 @@ DOMAIN_ID="${ROS_DOMAIN_ID:-0}" RESULT="" LOG_DIR="" DUMP_NPZ="" SAFETY=filter Q
 RECORD="" STORAGE=mcap MARKERS=1 MARKERS_RATE=5
 V2V=best_effort EXECUTOR=events SHARED=true STARTUP_TIMEOUT=60 PROFILE=false
 EXTRA_VEHICLES=() WORLD_PARAMS=() STATE_READERS=(metrics) RADIO=() INCIDENTS=() LANE_DROP=false
-UPSTREAM="" RAMPS=() POOL="" ROAD_LENGTH="" GIVEN=()
+UPSTREAM="" RAMPS=() POOL="" ROAD_LENGTH="" GIVEN=() CAV_SHARE=1 TRUCK_SHARE=0 EMERGENCY=0
 while [ $# -gt 0 ]; do
   opt=$1
   case "$opt" in
@@ -153,16 +159,14 @@ while [ $# -gt 0 ]; do
     --profile) PROFILE=true; shift; continue ;;
     --no-markers) MARKERS=0; shift; continue ;;
     --lane-drop) LANE_DROP=true; shift; continue ;;
-    --cav-share|--cav-share=*|--truck-share|--truck-share=*|--emergency|--emergency=*)
-      die_usage "${opt%%=*}: human drivers, trucks and emergency vehicles are not in the" \
-        "ROS 2 runtime yet; python -m tf_core.run takes it (docs/mixed_traffic.md)" ;;
   esac
   case "${opt%%=*}" in
     --vehicles|--scenario|--family|--steps|--window|--seed|--processes|--domain-id|\
     --result|--log-dir|--dump-npz|--safety|--v2v-reliability|--executor|--extra-vehicle|\
     --world-param|--startup-timeout|--record|--storage|--markers-rate|--state-reader|\
     --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold|\
-    --incident|--upstream|--ramp|--pool|--road-length) ;;
+    --incident|--upstream|--ramp|--pool|--road-length|--cav-share|--truck-share|\
+    --emergency) ;;
     *) die_usage "unknown option '${opt%%=*}'" ;;
   esac
   val=""
@@ -199,6 +203,10 @@ while [ $# -gt 0 ]; do
     --ramp) RAMPS+=("\"$val\"") ;;
     --pool) POOL=$val ;;
     --road-length) ROAD_LENGTH=$val ;;
+    # mixed traffic: node parameters of the world and every vehicle, checked by the nodes
+    --cav-share) CAV_SHARE=$val ;;
+    --truck-share) TRUCK_SHARE=$val ;;
+    --emergency) EMERGENCY=$val ;;
     # the radio: node parameters v2v_*, checked by the nodes (one-line error, exit 2)
     --v2v-range|--v2v-loss|--v2v-latency|--v2v-loss-model|--v2v-burst|--v2v-hold)
       [ -n "$val" ] || die_usage "$opt needs a value"
@@ -472,6 +480,39 @@ FRAME_TIMEOUT=$((STARTUP_TIMEOUT + 60))
 COMMON=(-p "scenario:=$SCENARIO" -p "family:=$FAMILY" -p "safety:=$SAFETY"
         -p "v2v_reliability:=$V2V" -p "executor:=$EXECUTOR" "${RADIO[@]}")
 [ -n "$ROAD_LENGTH" ] && COMMON+=(-p "road_length:=$ROAD_LENGTH")
+MIXED=0
+if [ "$CAV_SHARE" != 1 ] || [ "$TRUCK_SHARE" != 0 ] || [ "$EMERGENCY" != 0 ]; then
+  MIXED=1
+  COMMON+=(-p "cav_share:=$CAV_SHARE" -p "truck_share:=$TRUCK_SHARE"
+           -p "emergency:=$EMERGENCY")
+fi
+if [ "$MIXED" = 1 ] && [ "$OPEN" = 0 ]; then
+  # the CAVs' ids (the world drives the humans), split over the hosts
+  CAV_IDS=$(python - "$SCENARIO" "$FAMILY" "$SAFETY" "$VEHICLES" "$SEED" "$CAV_SHARE" \
+    "$TRUCK_SHARE" "$EMERGENCY" <<'EOF'
+import sys
+from tf_core.model.kernel import HUMAN
+from tf_core.params import ParameterError, load_scenario
+from tf_core.sim import kinds
+name, family, safety, n, seed, cav, truck, emergency = sys.argv[1:]
+try:
+    s = load_scenario(name, family, strategy={'safety': safety},
+                      traffic={'cav_share': float(cav), 'truck_share': float(truck),
+                               'emergency': int(emergency)})
+    kind = kinds.kinds(s, int(n), int(seed))
+except (ParameterError, ValueError) as err:
+    sys.exit(f'launch_ring: --cav-share/--truck-share/--emergency: {err}')
+print(' '.join(str(i) for i in (kind != HUMAN).nonzero()[0]))
+EOF
+  ) || exit 2
+  read -r -a CAV_LIST <<< "$CAV_IDS"
+  if [ "${#CAV_LIST[@]}" -lt "$PROCESSES" ]; then
+    log "only ${#CAV_LIST[@]} CAV(s) among the $VEHICLES vehicles: that many vehicle hosts"
+    PROCESSES=${#CAV_LIST[@]}
+  fi
+  log "mixed traffic: ${#CAV_LIST[@]} CAVs, $((VEHICLES - ${#CAV_LIST[@]})) human drivers" \
+      "(driven by the world), truck share $TRUCK_SHARE, $EMERGENCY emergency vehicle(s)"
+fi
 WHAT="n=$VEHICLES"
 [ "$OPEN" = 1 ] && WHAT="open road"
 log "$WHAT $SCENARIO ($FAMILY, safety=$SAFETY) K=$STEPS seed=$SEED over" \
@@ -489,7 +530,9 @@ if [ -n "$RECORD" ]; then
   if [ "$OPEN" = 1 ]; then   # the pools' CAV nodes (no metrics node on an open road)
     WAIT_FOR="\"/trafficfluid/vehicles/commands=$((POOL * PROCESSES))\""
   else
-    WAIT_FOR="\"/trafficfluid/vehicles/commands=$VEHICLES\",\"/trafficfluid/metrics=1\""
+    WRITERS=$VEHICLES
+    [ "$MIXED" = 1 ] && WRITERS=${#CAV_LIST[@]}
+    WAIT_FOR="\"/trafficfluid/vehicles/commands=$WRITERS\",\"/trafficfluid/metrics=1\""
   fi
   [ "$MARKERS" = 1 ] && WAIT_FOR="$WAIT_FOR,\"/trafficfluid/markers=1\""
   start_node metrics recorder tf_metrics recorder --ros-args -p "bag_path:=$RECORD" \
@@ -531,6 +574,10 @@ for ((h = 0; h < PROCESSES; h++)); do
   count=$(( (VEHICLES * (h + 1)) / PROCESSES - first ))
   if [ "$OPEN" = 1 ]; then   # pool h: the vehicles the world gives vehicle_host_h
     WHICH=(-p "pool:=$POOL" -p "pool_index:=$h")
+  elif [ "$MIXED" = 1 ]; then   # block h of the CAVs' ids
+    lo=$(( (${#CAV_LIST[@]} * h) / PROCESSES )) hi=$(( (${#CAV_LIST[@]} * (h + 1)) / PROCESSES ))
+    WHICH=(-p "vehicle_ids:=[$(IFS=,; echo "${CAV_LIST[*]:lo:hi-lo}")]"
+           -p "vehicles:=$VEHICLES" -p "seed:=$SEED")
   else
     WHICH=(-p "first_id:=$first" -p "count:=$count")
   fi

@@ -15,7 +15,9 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from tf_common import qos, status, topics
+from tf_core.model.kernel import EMERGENCY, HUMAN
 from tf_core.params import Incident, lane_drop, load_scenario
+from tf_core.sim import kinds
 from tf_core.sim.engine import run
 from tf_msgs.msg import AccelCommand, BeaconFrame, RunEvent, WorldState
 from tf_vehicle.cav import SoloEvaluator
@@ -43,7 +45,8 @@ class Recorder(Node):
     def _on(self, m: WorldState) -> None:
         d = {k: np.frombuffer(getattr(m, k), dtype=np.float64).copy()
              for k in ('x', 'y', 'vx', 'vy', 'ax', 'ay')}
-        d['status'] = np.frombuffer(m.status, dtype=np.uint8).copy()
+        for k in ('status', 'kind', 'truck'):
+            d[k] = np.frombuffer(bytes(getattr(m, k)), dtype=np.uint8).copy()
         for k in ('step', 'fallback_commands', 'rejected_commands', 'late_commands',
                   'rejected_wrong_step', 'rejected_duplicate', 'rejected_non_finite',
                   'rejected_unknown_vehicle', 'frame_resends', 'steps', 'window',
@@ -177,6 +180,39 @@ def test_incidents_and_the_lane_drop_block_equal_the_batch_engine(harness):
     assert last['filter_changed_commands'] / (n * steps) == ref.filter_changed_share > 0
     assert last['unsafe_pairs'] == ref.unsafe_pairs == 0
     assert world.lock.n == n
+
+
+def test_mixed_traffic_equals_the_batch_engine(harness):
+    """Human drivers, trucks and an emergency vehicle: the world drives the humans (the
+    batch engine's HumanDrivers), the hosts make nodes for the CAVs of their ids only and
+    the barrier waits for those; the trajectories, the filter's counts and the frames'
+    kinds are the batch run's."""
+    n, steps, seed, family = 20, 60, 2, 'authors2019+passing'
+    traffic = dict(cav_share=0.6, truck_share=0.1, emergency=1)
+    done = Future()
+    rec = harness.add(Recorder(harness.context))
+    world = harness.add(WorldNode(done=done, context=harness.context, parameter_overrides=params(
+        vehicles=n, steps=steps, seed=seed, family=family,
+        required_state_readers=['test_recorder'], **traffic)))
+    hosts = _hosts(harness, [dict(count=10, family=family, vehicles=n, seed=seed, **traffic)]
+                   * 2)
+    assert harness.spin_until(lambda: done.done() and len(rec.states) == steps + 1
+                              and all(h.done.done() for h in hosts), 60)
+    assert done.result() == 0 and world.failure is None
+    sc = load_scenario('nominal_nudging', family, traffic=traffic)
+    ref = run(sc, n, seed, steps=steps, record=True)
+    kind = kinds.kinds(sc, n, seed)
+    cavs = np.flatnonzero(kind != HUMAN)
+    assert 0 < cavs.size < n and (kind == EMERGENCY).sum() == 1
+    assert sorted(v for h in hosts for v in h.ids) == cavs.tolist() == sorted(world.lock.ids)
+    _assert_batch_states(rec.states, ref.trajectory)
+    last = rec.states[-1]
+    assert np.array_equal(last['kind'], kind)
+    assert np.array_equal(last['truck'].astype(bool), kinds.trucks(sc, n, seed)[0])
+    assert last['filter_changed_commands'] / (n * steps) == ref.filter_changed_share
+    assert last['unsafe_pairs'] == ref.unsafe_pairs
+    assert (world.causes.by_cav, world.causes.by_human) == (ref.crashes_by_cav,
+                                                            ref.crashes_by_human)
 
 
 def test_a_dead_hosts_vehicles_are_broken_down_vehicles(harness):

@@ -116,13 +116,15 @@ def accepted_after(err: ParameterError) -> str:
 
 @functools.lru_cache(maxsize=16)
 def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: int = 0,
-                 radio: Radio | None = None, road_length: float = 0.0
+                 radio: Radio | None = None, road_length: float = 0.0,
+                 traffic: tuple[float, float, int] = (1.0, 0.0, 0)
                  ) -> tuple[Scenario, int, int]:
     """The scenario of the node parameters, with K = steps (0: the preset's), the flow
     window (0: the preset's, capped at K as engine.run does) and the V2V radio (None: the
     default, a perfect radio). ``name`` is a ring scenario of the family or an open road
     (tf_core.params.road_names) with the family's strategy; ``road_length`` (m, an open
-    road's; 0: the preset's).
+    road's; 0: the preset's); ``traffic``: (cav_share, truck_share, emergency), the mixed
+    traffic (tf_core.params.Traffic; the default: every vehicle a CAV car).
 
     Returns (scenario, K, W). Raises NodeParameterError naming the node parameter. Cached:
     the n CAV nodes of a host share one load.
@@ -157,7 +159,20 @@ def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: in
         except ParameterError as err:   # the safety layer needs a perfect radio
             raise NodeParameterError(f'safety={safety!r} is invalid: '
                                      + accepted_after(err)) from None
+    if traffic != (1.0, 0.0, 0):
+        try:
+            scenario = scenario.replace(traffic=dict(zip(TRAFFIC_PARAMS, traffic)))
+        except ParameterError as err:   # 'traffic.<field>=...': the node parameter's name
+            field = str(err).split('=', 1)[0].removeprefix('traffic.')
+            name = field if field in TRAFFIC_PARAMS else 'cav_share'
+            value = traffic[TRAFFIC_PARAMS.index(name)]
+            raise NodeParameterError(f'{name}={value!r} is invalid: '
+                                     + accepted_after(err)) from None
     return scenario, k, w
+
+
+# The mixed traffic's node parameters: the tf_core.params.Traffic fields of the same names.
+TRAFFIC_PARAMS = ('cav_share', 'truck_share', 'emergency')
 
 
 # The radio's node parameters: name -> (Radio field, default, type, accepted range for a
@@ -217,7 +232,9 @@ class RunParams:
     The radio's (``v2v_*``, see :data:`RADIO_PARAMS`): range in m (0 = Delta), loss in
     [0, 1), latency in steps, loss model, mean burst in steps, hold H in steps (0 = the
     default); the defaults are a perfect radio. ``road_length``: an open road's length, m
-    (0 = the preset's; python -m tf_core.run's --length).
+    (0 = the preset's; python -m tf_core.run's --length). ``cav_share``, ``truck_share``,
+    ``emergency``: the mixed traffic (tf_core.params.Traffic; docs/mixed_traffic.md), the
+    defaults every vehicle a CAV car.
     """
 
     scenario: str
@@ -231,6 +248,9 @@ class RunParams:
     v2v_burst: float = 4.0
     v2v_hold: int = 0
     road_length: float = 0.0
+    cav_share: float = 1.0
+    truck_share: float = 0.0
+    emergency: int = 0
 
     def overrides(self) -> list[Parameter]:
         """The same values as parameter overrides (for the CAV nodes a host creates)."""
@@ -265,6 +285,13 @@ def declare_run(node: Node) -> RunParams:
     values['road_length'] = p('road_length', 0.0, ">= 0 m (0 = the preset's)",
                               "Open roads: the road's length; world and vehicles must agree.",
                               check=lambda v: v >= 0, kind=float)
+    values['cav_share'] = p('cav_share', 1.0, '[0, 1]', 'Mixed traffic: the CAVs\' share '
+                            '(the rest human drivers, whom the world drives); world and '
+                            'vehicles must agree.', kind=float)
+    values['truck_share'] = p('truck_share', 0.0, '[0, 1)', 'Mixed traffic: the trucks\' '
+                              'share; world and vehicles must agree.', kind=float)
+    values['emergency'] = p('emergency', 0, 'an integer >= 0', 'Mixed traffic: how many '
+                            'CAV cars are emergency vehicles; world and vehicles must agree.')
     return RunParams(**values)
 
 
@@ -288,4 +315,4 @@ def undeclared_overrides(node: Node) -> tuple[list[str], list[str]]:
 def scenario_of(run: RunParams, steps: int = 0, window: int = 0) -> tuple[Scenario, int, int]:
     """:func:`run_scenario` of the run parameters."""
     return run_scenario(run.scenario, run.family, run.safety, steps, window, run.radio,
-                        run.road_length)
+                        run.road_length, (run.cav_share, run.truck_share, run.emergency))

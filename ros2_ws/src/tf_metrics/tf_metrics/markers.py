@@ -15,7 +15,9 @@ length x width x height, coloured by 100 vx / v_d like the pictures; removed veh
 DELETE; an obstacle of the scenario, e.g. the lane-drop block, is a CUBE of its size in
 OBSTACLE_RGB), ``road`` (LINE_STRIP right edge id 0, left edge id 1), ``detector`` (LINE_STRIP
 across the road at the detector, id 0), and optionally ``labels`` (TEXT_VIEW_FACING with the
-speed %, id = vehicle_id).
+speed %, id = vehicle_id). Mixed traffic (the state's ``kind``, docs/mixed_traffic.md):
+namespace ``kinds``, a roof on each human driver (HUMAN_RGB, white) and emergency vehicle
+(EMERGENCY_RGB, blue), one CUBE_LIST per kind (id = the kind, 0 or 2), in either style.
 
 An open road (docs/roads.md; straight layout, x along the road in [0, L]):
 :func:`open_road_markers` draws its edges as its width profile has them (``road``: the
@@ -40,12 +42,15 @@ from typing import Any
 import numpy as np
 
 from tf_common.status import STATUS_REMOVED, traffic
-from tf_core.pictures.colors import DETECTOR_RGB, OBSTACLE_RGB, ROAD_EDGE_RGB, speed_pct, \
-    speed_rgb
+from tf_core.model.kernel import EMERGENCY, HUMAN
+from tf_core.pictures.colors import DETECTOR_RGB, EMERGENCY_RGB, HUMAN_RGB, OBSTACLE_RGB, \
+    ROAD_EDGE_RGB, speed_pct, speed_rgb
 
 FRAME_ID = 'ring'
 LAYOUTS = ('straight', 'circle')
 RAMP_DRAWN_M = 150.0     # how much of an on-ramp's lane the markers draw, m
+ROOF_M = (1.2, 1.0, 0.3)  # the roof that marks a vehicle's kind: length, width, height, m
+KIND_RGB = {HUMAN: HUMAN_RGB, EMERGENCY: EMERGENCY_RGB}
 
 # visualization_msgs/Marker constants (numbers as in Marker.msg).
 TYPES = {'CUBE': 1, 'LINE_STRIP': 4, 'CUBE_LIST': 6, 'TEXT_VIEW_FACING': 9}
@@ -223,6 +228,28 @@ def cube_lists(state: Any, height: float = 1.5, max_classes: int = 64) -> list[d
     return out
 
 
+def kind_markers(state: Any, layout: str = 'straight', height: float = 1.5
+                 ) -> list[dict[str, Any]]:
+    """A roof on each human driver and emergency vehicle of ``state`` (its ``kind`` array;
+    none where it has no such array or it is empty: every vehicle a CAV car)."""
+    kind = np.frombuffer(bytes(getattr(state, 'kind', b'')), dtype=np.uint8)
+    if kind.size != len(state.x):
+        return []
+    px, py, _ = place(state.x, state.y, float(state.road_length), float(state.road_width),
+                      layout)
+    out = []
+    for code, rgb in KIND_RGB.items():
+        idx = np.flatnonzero(kind == code)
+        if idx.size:
+            out.append({'ns': 'kinds', 'id': int(code), 'type': 'CUBE_LIST', 'action': 'ADD',
+                        'position': (0.0, 0.0, height + 0.5 * ROOF_M[2]),
+                        'orientation': (0.0, 0.0, 0.0, 1.0), 'scale': ROOF_M,
+                        'color': (*rgb, 1.0),
+                        'points': [(float(px[i]), float(py[i]), 0.0) for i in idx],
+                        'colors': [], 'text': ''})
+    return out
+
+
 def world_markers(state: Any, detector_x: float | None = None, layout: str = 'straight',
                   height: float = 1.5, labels: bool = False,
                   style: str = 'cubes', road: list[dict[str, Any]] | None = None
@@ -240,10 +267,11 @@ def world_markers(state: Any, detector_x: float | None = None, layout: str = 'st
         if layout != 'straight':
             raise ValueError("style='cube_lists' is invalid with layout "
                              f"{layout!r}: accepted is layout 'straight'")
-        return road + cube_lists(state, height=height)
+        return road + cube_lists(state, height=height) + kind_markers(state, layout, height)
     if style != 'cubes':
         raise ValueError(f'style={style!r} is invalid: accepted are cubes, cube_lists')
-    return road + vehicle_markers(state, layout=layout, height=height, labels=labels)
+    return (road + vehicle_markers(state, layout=layout, height=height, labels=labels)
+            + kind_markers(state, layout, height))
 
 
 def to_marker_array(markers: list[dict[str, Any]], stamp: Any = None,

@@ -56,3 +56,12 @@ uint8[] delivered
 # pool's host is lost (docs/ros2_runtime.md, "Open roads"); 255: a CAV started by hand
 # drives it (EntryExit's driver).
 uint8[] pool
+
+# Mixed traffic (docs/mixed_traffic.md), in the order of vehicle_id; both empty when every
+# vehicle is a CAV car. kind (unitless): who drives each vehicle, 0 a human driver (the world
+# drives it; the CAVs perceive it with their own sensors, it sends no beacon), 1 a CAV, 2 an
+# emergency vehicle (a CAV the others make way for): tf_core.model.kernel's HUMAN, CAV and
+# EMERGENCY. truck (unitless): 1 for a truck, which brakes and accelerates within its own
+# limits (tf_core.sim.kinds.limits), else 0.
+uint8[] kind
+uint8[] truck

@@ -40,10 +40,11 @@ from typing import Any, Callable, Iterable, NamedTuple
 
 import numpy as np
 
-from tf_core.model.kernel import accelerations_fn
+from tf_core.model.kernel import HUMAN, accelerations_fn
 from tf_core.params import Scenario
 from tf_core.radio.aged_filter import Receivers
 from tf_core.radio.channel import Delivery, Memory, horizon, unpack_rows
+from tf_core.sim.humans import cav_limits
 from tf_core.state import VehicleState
 
 Warn = Callable[[str], None]
@@ -122,6 +123,35 @@ def check_radio(msg: Any, scenario: Scenario) -> None:
         raise CavError('the BeaconFrame of step 0 delivers no beacons (the world runs a '
                        'perfect V2V radio) but this vehicle\'s radio is imperfect: world and '
                        'vehicles must agree on the v2v_* parameters')
+
+
+def frame_kinds(msg: Any, scenario: Scenario, rows: np.ndarray
+                ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(kind, limits) of the frame for the kernel (tf_core.sim.humans.MixedStrategy's): each
+    vehicle's kind and, where there are trucks, each one's limits; (None, None) when every
+    vehicle is a CAV car. Raises CavError when the frame's mixed traffic is not the
+    scenario's, or a vehicle at ``rows`` is a human driver (the world drives those)."""
+    # writable copies: the kernel then sees the batch engine's types (as _store's)
+    kind = np.array(np.frombuffer(msg.kind, dtype=np.uint8))
+    mixed = scenario.traffic.mixed
+    if not mixed:
+        if kind.size:
+            raise CavError(f'the BeaconFrame of step {msg.step} has mixed traffic (kind) but '
+                           'this vehicle\'s has none: world and vehicles must agree on '
+                           'cav_share, truck_share and emergency')
+        return None, None
+    truck = np.frombuffer(msg.truck, dtype=np.uint8)
+    if kind.size != len(msg.vehicle_id) or truck.size != kind.size:
+        raise CavError(f'the BeaconFrame of step {msg.step} has no mixed traffic (kind, '
+                       'truck) for its vehicles but this vehicle\'s has: world and vehicles '
+                       'must agree on cav_share, truck_share and emergency')
+    drivers = kind[rows] == HUMAN
+    if drivers.any():
+        ids = np.frombuffer(msg.vehicle_id, dtype=np.uint32)[rows[drivers]]
+        raise CavError(f'vehicle_id={int(ids[0])} is a human driver in the world\'s '
+                       'BeaconFrame (kind 0): the world drives it; start CAV nodes for the '
+                       'CAVs only (vehicle_host skips the humans)')
+    return kind, cav_limits(scenario, truck.astype(bool))
 
 
 class AgedView:
@@ -321,7 +351,8 @@ class SoloEvaluator(_Decoding):
         check_radio(msg, self.scenario)
         state = frame_state(msg)
         i = positions(state.vehicle_id, np.array([vehicle_id], dtype=np.int64), msg.step)
-        cmd = self.evaluate(state, i)
+        kind, limits = frame_kinds(msg, self.scenario, i)
+        cmd = self.evaluate(state, i, kind=kind, limits=limits)
         self.evaluations += 1
         return Answer(float(cmd.fx[0]), float(cmd.fy[0]), bool(cmd.changed[0]),
                       int(cmd.unsafe_pairs[0]))
@@ -398,7 +429,8 @@ class SharedEvaluator(_Decoding):
         check_radio(msg, self.scenario)
         state = frame_state(msg)
         idx = positions(state.vehicle_id, self.ids, msg.step)
-        cmd = self.evaluate(state, idx)
+        kind, limits = frame_kinds(msg, self.scenario, idx)
+        cmd = self.evaluate(state, idx, kind=kind, limits=limits)
         self._answers = {v: Answer(ax, ay, c, u) for v, ax, ay, c, u in zip(
             self.ids.tolist(), cmd.fx.tolist(), cmd.fy.tolist(), cmd.changed.tolist(),
             cmd.unsafe_pairs.tolist())}

@@ -31,7 +31,11 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
     pool_index (int): the host's pool: its place in the world's ``required_hosts``; the
         world gives each entering vehicle a pool (the frame's ``pool``) [0].
     scenario, family, safety, v2v_reliability, v2v_range, v2v_loss, v2v_latency,
-        v2v_loss_model, v2v_burst, v2v_hold: as the world's.
+        v2v_loss_model, v2v_burst, v2v_hold, cav_share, truck_share, emergency: as the
+        world's.
+    vehicles (int), seed (int): mixed traffic (cav_share < 1): the world's n and seed, from
+        which the host knows which of its ids are human drivers (tf_core.sim.kinds.kinds);
+        it makes no node for those, the world drives them [0: required then, 1].
     frame_timeout_s (float): exit 1 after this long without a BeaconFrame [120.0].
     gone_after_s (float): exit 1 when the world, once alive, showed no liveliness this
         long [4.0].
@@ -58,9 +62,13 @@ from rclpy.task import Future
 from rclpy.time_source import TimeSource
 from tf_msgs.msg import BeaconFrame
 
+from tf_core.model.kernel import HUMAN
+from tf_core.params import ParameterError
+from tf_core.sim import kinds
+
 from tf_common import qos, topics
-from tf_common.node_params import UINT32_MAX, NodeParameterError, declare, declare_run, \
-    given_overrides, radio_text, scenario_of
+from tf_common.node_params import UINT32_MAX, NodeParameterError, accepted_after, declare, \
+    declare_run, given_overrides, radio_text, scenario_of
 from tf_common.profile import Profile
 from tf_common.runtime import EXECUTORS, resolve, run_main
 from tf_common.status import EXIT_FAILURE
@@ -120,6 +128,11 @@ class VehicleHost(Node):
         self.prof = Profile() if p('profile', False, 'true or false') else None
         self.executor_kind = p('executor', 'events', 'one of ' + ', '.join(EXECUTORS),
                                check=lambda v: v in EXECUTORS)
+        n_world = p('vehicles', 0, 'an integer >= 0 (the world\'s; 0: not given)',
+                    'Mixed traffic: the world\'s n, to know which ids are human drivers.',
+                    check=lambda v: v >= 0)
+        seed = p('seed', 1, 'an integer >= 0 (the world\'s)', 'Mixed traffic: the world\'s '
+                 'seed, to know which ids are human drivers.', check=lambda v: v >= 0)
         sc, _, _ = scenario_of(run)
         warn = self.get_logger().warning
         self.run, self.lean, self.pool = run, lean, pool
@@ -132,6 +145,9 @@ class VehicleHost(Node):
             self.cavs = [self._slot(j) for j in range(pool)]
         else:
             self.ids = host_ids(first, count, listed, 'count' in given_overrides(self))
+            self.humans = 0
+            if sc.traffic.cav_share < 1.0:
+                self.ids, self.humans = cav_ids(self.ids, sc, n_world, seed)
             self.evaluator = (SharedEvaluator(sc, self.ids, decode_frame, warn) if shared
                               else None)
         for v in self.ids:
@@ -154,7 +170,9 @@ class VehicleHost(Node):
                 BeaconFrame, topics.BEACONS, self._on_pool_frame,
                 qos.beacon_reader(run.v2v_reliability), raw=True)
         which = (f'pool {pool_index}' if pool
-                 else f'ids {self.ids[0]}..{self.ids[-1]}')
+                 else f'ids {self.ids[0]}..{self.ids[-1]}' + (
+                     f', {self.humans} human drivers among them skipped' if self.humans
+                     else ''))
         self.get_logger().info(
             f'{len(self.cavs)} CAV nodes ({which}, {sc.name}, '
             f'{"shared" if shared else "per-vehicle"} evaluation, V2V {run.v2v_reliability}, '
@@ -212,6 +230,30 @@ class VehicleHost(Node):
             cav.destroy_node()
         self.cavs = []
         super().destroy_node()
+
+
+def cav_ids(ids: list[int], scenario, n: int, seed: int) -> tuple[list[int], int]:
+    """(the CAVs among ``ids``, how many of them are human drivers) in the world's mixed
+    traffic of n vehicles from ``seed``; NodeParameterError without n, for ids beyond it,
+    or where no CAV is left."""
+    if n == 0:
+        raise NodeParameterError(f'vehicles=0 is invalid with cav_share='
+                                 f'{scenario.traffic.cav_share:g}: accepted range is the '
+                                 'world\'s n, to know which ids are human drivers')
+    if ids[-1] >= n:
+        raise NodeParameterError(f'vehicles={n} is invalid: accepted range is more than the '
+                                 f'host\'s largest id ({ids[-1]})')
+    try:
+        human = kinds.kinds(scenario, n, seed) == HUMAN
+    except ParameterError as err:
+        raise NodeParameterError(f'emergency={scenario.traffic.emergency} is invalid: '
+                                 + accepted_after(err)) from None
+    cavs = [v for v in ids if not human[v]]
+    if not cavs:
+        raise NodeParameterError(f'first_id/count is invalid: the ids {ids[0]}..{ids[-1]} '
+                                 'are all human drivers (the world drives them): accepted are '
+                                 'ids with a CAV among them')
+    return cavs, len(ids) - len(cavs)
 
 
 def pool_params(given: set[str], scenario, shared: bool) -> None:

@@ -27,6 +27,14 @@ also carries the beacons delivered at step k and who received them (``beacon_*``
 ``delivered``; a re-sent or repeated frame carries the same). Each vehicle keeps its own
 memory of them (:mod:`tf_vehicle.cav`) and reads only its own entry of x, y, vx, vy.
 
+Mixed traffic (``cav_share`` < 1, ``truck_share``, ``emergency``; docs/mixed_traffic.md): the
+world drives the human drivers itself, with the batch engine's
+:class:`tf_core.sim.humans.HumanDrivers` (each from the frame of its reaction time ago), and
+waits for the CAVs only; the vehicle hosts make nodes for the CAVs of their ids. Every frame
+and WorldState carries each vehicle's ``kind`` and ``truck``, from which the CAVs take the
+humans at their worst case and the trucks at their own limits, as the batch kernel does.
+The end logs the crashes by who caused them (:mod:`tf_core.safety.blame`).
+
 Lock-step policy (declared; counters in every WorldState):
 
 - Startup: the world waits (``startup_timeout_s``) for the WorldState readers it was told
@@ -95,6 +103,9 @@ Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
         v2v_loss_model (str: bernoulli | gilbert_elliott), v2v_burst (float, steps),
         v2v_hold (int, steps; 0 = the default): the V2V radio (tf_core.params.Radio)
         [0.0, 0.0, 0, bernoulli, 4.0, 0: a perfect radio]; must match the vehicles'.
+    cav_share (float, [0, 1]), truck_share (float, [0, 1)), emergency (int): mixed traffic
+        (tf_core.params.Traffic) [1.0, 0.0, 0: every vehicle a CAV car]; must match the
+        vehicles'.
     incidents (str[]): vehicles that break down, STEP:ID[,ID...] each (the command lines'
         --incident, parsed by tf_core.params.parse_incident) [['']: none].
     lane_drop (bool): the authors' lane-drop block, an obstacle after the n vehicles
@@ -132,10 +143,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from tf_msgs.msg import AccelCommand, BeaconFrame, EntryExit, Metrics, RunEvent, WorldState
 from tf_msgs.srv import RequestEntry
 
+from tf_core.model.kernel import HUMAN
 from tf_core.params import ParameterError, Scenario
 from tf_core.radio.channel import Channel, pack
+from tf_core.road.neighbours import RingOrder
+from tf_core.safety.blame import CrashCauses, Limits
 from tf_core.safety.monitor import SafetyMonitor
-from tf_core.sim import engine, incidents
+from tf_core.sim import engine, humans, incidents
 from tf_core.sim.open_road import OpenRoad, RoadRecorder
 from tf_core.sim.options import demand_of, incidents_of
 from tf_core.state import Commands
@@ -244,6 +258,12 @@ class WorldNode(Node):
             except ParameterError as err:
                 raise NodeParameterError(f'vehicles={n} is invalid: '
                                          + accepted_after(err)) from None
+        # mixed traffic: the world drives the humans (the batch engine's HumanDrivers), the
+        # CAV nodes the rest; kind and truck go out in every frame and WorldState
+        self.kind = self.truck = self.drivers = self.causes = None
+        self.driven = np.arange(n)          # the positions the CAV nodes command
+        if self.scenario.traffic.mixed:
+            self._mixed(n, seed)
         self.family, self.seed, self.n = run.family, seed, n
         self.log_every = log_every or max(1, self.steps // 10)
         sc = self.scenario
@@ -261,7 +281,7 @@ class WorldNode(Node):
         self.radio_text = radio_text(sc.radio, sc.strategy)
         self.beacons_sent = -1       # the last step whose beacons went on the air
         # the n vehicles; the obstacles after them have no node: never waited for
-        self.lock = LockStep(self.state.vehicle_id[:n], Policy(**policy))
+        self.lock = LockStep(self.state.vehicle_id[self.driven], Policy(**policy))
         # open roads: the pools that drive the vehicles (one per required host, in order)
         self.pools = Pools(len(self.required_hosts)) if self.open else None
         self.stops = incidents.any_stopped(sc)
@@ -284,7 +304,8 @@ class WorldNode(Node):
             self.recorder = RoadRecorder()
         else:
             self.recorder = engine.Recorder(self.state, self.steps)
-        self.observers = [self.monitor] + ([self.recorder] if self.recorder else [])
+        self.observers = [self.monitor] + [o for o in (self.recorder, self.causes)
+                                           if o is not None]
 
         self.pub_frame = self.create_publisher(BeaconFrame, topics.BEACONS,
                                                qos.beacon_writer(run.v2v_reliability))
@@ -335,13 +356,37 @@ class WorldNode(Node):
             self.get_logger().warning('an open road without required_hosts: vehicles that '
                                       'enter before their host is up fall back (brake)')
 
+    def _mixed(self, n: int, seed: int) -> None:
+        """The first state of a mixed run (tf_core.sim.humans.start, as engine.run), its
+        human drivers, and who caused each crash (tf_core.safety.blame)."""
+        sc = self.scenario
+        try:
+            self.state, self.kind, self.truck = humans.start(self.state, sc, n, seed)
+        except ParameterError as err:
+            name = 'emergency' if 'emergency' in str(err) else 'vehicles'
+            value = sc.traffic.emergency if name == 'emergency' else n
+            raise NodeParameterError(f'{name}={value} is invalid: '
+                                     + accepted_after(err)) from None
+        self.drivers = humans.HumanDrivers(sc, self.kind, self.truck, seed)
+        self.driven = np.flatnonzero(self.kind != HUMAN)
+        st = sc.strategy
+        self.causes = CrashCauses(self.state, self.kind == HUMAN, sc.road.length,
+                                  Limits(-st.ux_min, st.filter_human_reaction, st.ux_max,
+                                         sc.measurement.time_step))
+
     # --- messages ------------------------------------------------------------------------
     def _frame_template(self) -> BeaconFrame:
         m = BeaconFrame()
         m.header.frame_id = FRAME_ID
         m.road_length, m.road_width = float(self.road.length), float(self.road.width)
         _vehicles(m, self.state)
+        self._kinds(m)
         return m
+
+    def _kinds(self, m: BeaconFrame | WorldState) -> None:
+        """Who drives each vehicle and which are trucks (empty: all CAV cars)."""
+        if self.kind is not None:
+            m.kind, m.truck = u8(self.kind), u8(self.truck)
 
     def _state_template(self) -> WorldState:
         m = WorldState()
@@ -350,6 +395,7 @@ class WorldNode(Node):
         m.road_length, m.road_width = float(self.road.length), float(self.road.width)
         m.scenario, m.seed = self.scenario.name, int(self.seed)
         _vehicles(m, self.state)
+        self._kinds(m)
         m.family, m.safety = self.family, self.scenario.strategy.safety
         m.steps, m.window = int(self.steps), int(self.window)
         m.detector_x = float(self.scenario.detector_x)
@@ -521,8 +567,8 @@ class WorldNode(Node):
             return
         if action is Action.RESEND:
             if self.k == 0:
-                self.get_logger().info(f'step 0: {self.lock.received}/{self.n} vehicles '
-                                       'answered: repeating the first frame')
+                self.get_logger().info(f'step 0: {self.lock.received}/{self.lock.n} '
+                                       'vehicles answered: repeating the first frame')
                 self._send_frame0('repeat')
             else:
                 self.get_logger().warning(
@@ -542,7 +588,8 @@ class WorldNode(Node):
     def _policy_fail(self) -> None:
         self._fail(f'startup: no command for step 0 from vehicle ids '
                    f'{_ids(self.lock.missing_ids())} after '
-                   f'{self.lock.policy.startup_timeout_s:g} s ({self.lock.received}/{self.n} '
+                   f'{self.lock.policy.startup_timeout_s:g} s ({self.lock.received}/'
+                   f'{self.lock.n} '
                    f'answered; V2V readers matched {self.pub_frame.get_subscription_count()}, '
                    f'command writers matched {self.sub_cmd.get_publisher_count()})')
 
@@ -594,13 +641,13 @@ class WorldNode(Node):
         counts = (self.pub_frame.get_subscription_count(), self.sub_cmd.get_publisher_count())
         if counts != self.discovery_counts:
             self.discovery_counts, self.discovery_changed = counts, now
-        if min(counts) >= self.n:
+        if min(counts) >= self.lock.n:
             if now - self.discovery_changed >= DISCOVERY_SETTLE_S:
                 self._send_frame0(f'all V2V endpoints matched: {counts[0]} beacon readers, '
                                   f'{counts[1]} command writers')
         elif now - self.discovery_changed >= self.lock.policy.startup_repeat_s:
             self._send_frame0(f'only {counts[0]} beacon readers and {counts[1]} command '
-                              f'writers of {self.n} vehicles matched')
+                              f'writers of {self.lock.n} vehicles matched')
         elif now - self.t_start > self.lock.policy.startup_timeout_s:
             self._policy_fail()
 
@@ -617,13 +664,14 @@ class WorldNode(Node):
             self.prof.add('barrier_wait', t0 - self.frame_sent_at)   # frame k -> all commands
         s, sc, n = self.state, self.scenario, self.n
         stopped = incidents.stopped(sc, n, s.vehicle_id, self.k)
+        cav = self.driven if self.road_run is None else slice(None, n)
         if fallback or not self.lock.got.all():      # timed out, or dropped vehicles
-            fbx, fby = fallback_command(self.lock.policy.fallback, s.vx[:n], s.vy[:n],
+            fbx, fby = fallback_command(self.lock.policy.fallback, s.vx[cav], s.vy[cav],
                                         self.time_step, sc.strategy.ux_min,
                                         sc.strategy.uy_max)
-            ax, ay, fell = self.lock.commands(fbx, fby, replaced=stopped[:n])
+            ax, ay, fell = self.lock.commands(fbx, fby, replaced=stopped[cav])
         else:
-            ax, ay, fell = self.lock.commands(replaced=stopped[:n])
+            ax, ay, fell = self.lock.commands(replaced=stopped[cav])
         lk = self.lock
         if lk.rejoined_now:
             self.get_logger().warning(f'step {self.k}: vehicle ids {_ids(lk.rejoined_now)} '
@@ -636,19 +684,23 @@ class WorldNode(Node):
         if self.road_run is not None:
             fx, fy, status = self._step_open_road(ax, ay, fell)
         else:
-            cmd = engine.applied(*(np.concatenate([a, np.zeros(s.n - n)]) for a in (ax, ay)))
+            fx, fy, fell_all = np.zeros(s.n), np.zeros(s.n), np.zeros(n, dtype=bool)
+            fx[self.driven], fy[self.driven], fell_all[self.driven] = ax, ay, fell
+            if self.drivers is not None:
+                self.drivers.drive(s, RingOrder.of(s.x), fx, fy)
+            cmd = engine.applied(fx, fy)
             if self.stops:
                 cmd = incidents.override(cmd, s, stopped, sc)
             new = engine.step(s, cmd, sc)
             engine.observe(self.observers, self.k + 1, s, cmd, new)
             self.state = new
-            fx, fy, status = cmd.fx, cmd.fy, world_status(n, s.n, fell, stopped)
+            fx, fy, status = cmd.fx, cmd.fy, world_status(n, s.n, fell_all, stopped)
         self.k += 1
         t1 = time.perf_counter()
         if self.k == 1:
             self.t_step1 = time.monotonic()
             self.phase = 'running'
-            self.get_logger().info(f'all {self.n} vehicles answered step 0 '
+            self.get_logger().info(f'all {self.lock.n} vehicles answered step 0 '
                                    f'({self.t_step1 - self.t_start:.1f} s after start)')
         self._publish_state(fx, fy, status)
         if self.k >= self.steps:
@@ -797,6 +849,11 @@ class WorldNode(Node):
             f'{c.rejected_unknown_vehicle})')
         if self.road_run is not None:
             self._log_open_road()
+        if self.causes is not None:
+            self.get_logger().info(f'crashes caused by a CAV {self.causes.by_cav}, by a '
+                                   f'human {self.causes.by_human} ('
+                                   f'{self.driven.size} CAVs, {self.n - self.driven.size} '
+                                   'humans)')
         if self.prof is not None:
             self.get_logger().info('profile ' + self.prof.as_json(node='world', n=self.n,
                                                                  steps=self.steps))

@@ -26,6 +26,10 @@ PCT_MAX = SPEED_STOPS[-1][0]
 ROAD_EDGE_RGB = (0.15, 0.15, 0.15)
 DETECTOR_RGB = (0.85, 0.0, 0.55)
 OBSTACLE_RGB = (0.45, 0.45, 0.45)   # an obstacle has no desired speed to colour it by
+# the roof marks of mixed traffic's kinds (docs/mixed_traffic.md): a human driver, an
+# emergency vehicle; a CAV has none
+HUMAN_RGB = (1.0, 1.0, 1.0)
+EMERGENCY_RGB = (0.1, 0.3, 1.0)
 
 
 def speed_pct(vx: np.ndarray, desired_speed: np.ndarray) -> np.ndarray:
