@@ -203,6 +203,10 @@ class Strategy:
             (docs/mixed_traffic.md): it may go on this long at u_x^b+ and at its lateral
             speed before it brakes as a CAV's backup does. Ours: 1.0 s, above the human
             model's reaction time (``Traffic.reaction_time``, 0.6 s) and a step.
+        sensing_range: m; how far a CAV's own sensors see a human driver (mixed traffic,
+            docs/safety.md "Human drivers"): a human farther away is not seen, and the
+            filter keeps the CAV safe against one that may be just beyond. Ours: 200 m,
+            the reach of a long-range automotive radar (76-77 GHz LRR: up to 200 m).
         The fields below mirror what the authors' 2019 code does where it differs from
         the text (docs/model.md, "The authors' 2019 code"); each default is the text's.
         aura_margin_x: m added to the aura's flat longitudinal half-length
@@ -280,6 +284,7 @@ class Strategy:
     guard_horizon: float = 1.0
     filter_long_accel: float | None = None
     filter_human_reaction: float = 1.0
+    sensing_range: float = 200.0
     aura_margin_x: float = 0.0
     aura_margin_y: float = 0.0
     aura_ramp_margin_y: float = 0.0
@@ -327,6 +332,7 @@ class Strategy:
         _one_of('strategy.safety', self.safety, SAFETY_MODES)
         _positive('strategy.guard_horizon', self.guard_horizon)
         _non_negative('strategy.filter_human_reaction', self.filter_human_reaction)
+        _positive('strategy.sensing_range', self.sensing_range)
         if self.filter_long_accel is not None:
             _require(math.isfinite(self.filter_long_accel), 'strategy.filter_long_accel',
                      self.filter_long_accel, 'a finite number (m/s^2) or None')

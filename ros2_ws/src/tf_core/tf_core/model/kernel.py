@@ -45,11 +45,12 @@ _FLOATS = ('c_x_ca', 'c_y_ca', 'gamma_x', 'gamma_y', 'time_gap_x', 'time_gap_y',
            'eta', 'alpha', 'beta', 'ux_min', 'ux_max', 'uy_max', 'interaction_range',
            'guard_horizon', 'aura_margin_x', 'aura_margin_y', 'aura_ramp_margin_y',
            'eq12_time_gap', 'leader_speed_margin', 'speed_factor',
-           'long_accel_threshold', 'filter_human_reaction', 'yield_range') + pas.FLOATS
+           'long_accel_threshold', 'filter_human_reaction', 'yield_range',
+           'sensing_range') + pas.FLOATS
 (C_X, C_Y, GAMMA_X, GAMMA_Y, TGX, TGY, OMEGA, ETA, ALPHA, BETA, UX_MIN, UX_MAX, UY_MAX,
  RANGE, HORIZON, MX, MY, RMY, EQ12, SPEED_MARGIN, SPEED_FACTOR,
- LONG_FREE, HUMAN_REACTION, YIELD_RANGE) = range(len(_FLOATS) - len(pas.FLOATS))
-PASSING_FIRST = YIELD_RANGE + 1     # the passing coefficients are f[PASSING_FIRST:]
+ LONG_FREE, HUMAN_REACTION, YIELD_RANGE, SENSE) = range(len(_FLOATS) - len(pas.FLOATS))
+PASSING_FIRST = SENSE + 1           # the passing coefficients are f[PASSING_FIRST:]
 # m: a follower whose budget (gap + the leader's D) exceeds that of full acceleration by
 # this much is free (L, and its bound above u_x^b+ and the filter's threshold): its pair
 # changes no bound, so the kernel skips it. 1e-6 m is ~1e-7 m/s of speed, far above the
@@ -486,7 +487,11 @@ def road_kernel(x, y, vx, vy, length, width, vd, vid, kind, limits, order, rank,
             (docs/mixed_traffic.md) does not nudge, and the filter takes it at its
             reasonable worst case: it may go on for ``filter_human_reaction`` s at u_x^b+
             and at its lateral speed before it brakes as a CAV's backup does
-            (:func:`_human_stop`). A CAV up to ``yield_range`` m ahead of an emergency
+            (:func:`_human_stop`; as a follower of a CAV moving sideways towards it, for
+            as long as that CAV may still take to enter its band: :func:`_human_follow`).
+            A CAV sees a human within ``sensing_range`` m only and keeps the range rule
+            against one it cannot see (docs/safety.md, "Sensing range").
+            A CAV up to ``yield_range`` m ahead of an emergency
             vehicle whose band its own overlaps makes way (:func:`_yield_target`).
         order, rank, sx: (n,) the state's :class:`tf_core.road.neighbours.RingOrder`.
         ego: (E,) positions of the ego vehicles.
@@ -542,6 +547,12 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
     if f[YIELD_RANGE] > 0.0:
         for j in range(kind.size):
             has_ev = has_ev or kind[j] == EMERGENCY
+    # the humans a CAV's sensors see: those within the sensing range (docs/safety.md,
+    # "Sensing range"); with any human on the road the filter keeps the range rule
+    sense = f[SENSE]
+    sensing = False
+    for j in range(kind.size):
+        sensing = sensing or kind[j] == HUMAN
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
     ring = pas.ring_arrays(x, y, vx, length, width, order, passing_ring) if passing \
         else passing_ring.reshape((5, 0))
@@ -559,6 +570,9 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
         tr_top = tr
         if kind.size > 0:
             tr_top = tr + np.max(np.abs(vy)) / u + 2.0 * t
+        # the unseen human of the range rule: the humans' top desired speed (a human's
+        # IDM never exceeds it), the highest acceleration and the lowest braking limit
+        v_ph, a_ph, b_ph = 0.0, 0.0, np.inf
         for j in range(n):
             # as a leader j may brake at b (a truck's lower limit only lengthens its stop);
             # as a follower it brakes at its own brake_j and accelerates at up to its own accel_j
@@ -575,6 +589,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             stop_follow[j] = _stopping_distance(vx[j], brake_j, t)
             reach_follow[j] = _filter_reach(vx[j], length[j], l_max, brake_j, accel_j, t)
             if kind.size > 0 and kind[j] == HUMAN:
+                v_ph, a_ph, b_ph = max(v_ph, vd[j]), max(a_ph, accel_j), min(b_ph, brake_j)
                 # a human at its reasonable worst case (docs/mixed_traffic.md); as a follower
                 # its D_h is the pair's (_human_follow), bounded here by the longest
                 free_budget[j] = (0.5 * t * (vx[j] + v_free)
@@ -618,6 +633,19 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             fwd_flt = x_e + (min(_filter_reach(vx_e, l_e, l_max, b_e, a_e, t), half_ring)
                              + REACH_MARGIN)
             fwd_end = max(fwd_end, fwd_flt)
+            if sensing:
+                # the range rule (as the radio's, tf_core.radio.aged_filter): a human may be
+                # stopped just beyond the sensing range ahead (the CAV keeps L against it),
+                # or come from just beyond it behind at the humans' top speed: where the
+                # CAV could not keep L against that one, it freezes sideways (its lateral
+                # stopping edges do not grow: it enters no band such a human may be in)
+                g_ph = sense - 0.5 * (l_e + l_max) - EDGE_MARGIN
+                hi_fx[a] = min(hi_fx[a], _wall_limit(g_ph, vx_e, b_e, t))
+                if _human_follow(v_ph, a_ph, b_ph, tr, abs(vy_e), u, t) > g_ph + stop_x[i]:
+                    flt_lo[a], flt_hi[a] = _add_wall(stop_left[i], vy_e, True, u, t,
+                                                     flt_lo[a], flt_hi[a])
+                    flt_lo[a], flt_hi[a] = _add_wall(stop_right[i], vy_e, False, u, t,
+                                                     flt_lo[a], flt_hi[a])
         # downstream: repulsion (4.C, 4.E), the gap bound, the side bounds ahead
         count = 0
         gap_limit = np.inf
@@ -632,6 +660,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             d = ring_offset(x[j] - x_e, road_length)
             if wrapped and not d > 0.0:
                 continue
+            if sensing and kind[j] == HUMAN and d > sense:
+                continue                                # not seen
             # the ego as the follower of j (and, for every vehicle, j as its leader); a
             # free pair (FREE_MARGIN) changes no bound
             gap = d - 0.5 * (l_e + length[j]) - EDGE_MARGIN
@@ -734,6 +764,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
                 d = ring_offset(x_e - x[j], road_length)
                 if wrapped and not d > 0.0:
                     continue
+                if sensing and kind[j] == HUMAN and d > sense:
+                    continue                            # not seen
                 # the ego as the leader of j, in j's own window; its wall is away from j
                 gap = d - 0.5 * (length[j] + l_e) - EDGE_MARGIN
                 if (filt and not every and ext >= bwd_flt and d <= half_ring

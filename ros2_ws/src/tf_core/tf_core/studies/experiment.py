@@ -401,8 +401,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args.mixed = args.cav_share < 1.0 or args.truck_share > 0.0 or args.emergency > 0
     if args.mixed and args.engine != engines.BATCH:
         ap.error('--cav-share below 1, --truck-share and --emergency need --engine batch '
-                 '(human drivers, trucks and emergency vehicles are not in the ROS 2 runtime '
-                 'or SUMO yet)')
+                 '(the ROS 2 sweep\'s rows do not count crashes by cause, and SUMO has no '
+                 'CAVs: scripts/launch_ring.sh takes them for one run)')
     if args.steps is not None and args.steps <= 0:
         ap.error(f'--steps={args.steps} is invalid: accepted range is an integer > 0')
     steps = args.steps or min(load_scenario(s, args.family).measurement.steps
