@@ -113,7 +113,7 @@ def test_the_filter_takes_a_human_follower_at_its_worst_case():
 
 def test_a_cav_keeps_the_range_rule_against_the_humans_its_sensors_cannot_see():
     """A human 400 m ahead, beyond the 200 m sensing range. A CAV at 5 m/s moving sideways
-    at 0.5 m/s could not keep L against a human coming at the humans' top desired speed
+    at 1 m/s could not keep L against a human coming at the humans' top desired speed
     (35 m/s) from just beyond the range behind: it freezes sideways (brakes its lateral
     speed harder than among CAVs alone); with a 500 m sensing range it sees that no human
     is near and drives as among CAVs. At 45 m/s it could not stop within the range: a
@@ -124,9 +124,9 @@ def test_a_cav_keeps_the_range_rule_against_the_humans_its_sensors_cannot_see():
                            vd=[50.0, 35.0])
         return accelerations_fn(strategy, BASE.road, 0.2)(
             state, ego=np.array([0]), kind=np.array(kind, dtype=np.uint8))
-    cavs, mixed = command(5.0, 0.5, [1, 1]), command(5.0, 0.5, [1, 0])
+    cavs, mixed = command(5.0, 1.0, [1, 1]), command(5.0, 1.0, [1, 0])
     assert mixed.changed[0] and mixed.fy[0] < cavs.fy[0] - 0.1
-    far = command(5.0, 0.5, [1, 0], sensing_range=500.0)
+    far = command(5.0, 1.0, [1, 0], sensing_range=500.0)
     assert (far.fx[0], far.fy[0]) == (cavs.fx[0], cavs.fy[0])
     assert command(45.0, 0.0, [1, 1]).fx[0] > 0.0 > command(45.0, 0.0, [1, 0]).fx[0]
     assert command(45.0, 0.0, [1, 0], sensing_range=500.0).fx[0] > 0.0

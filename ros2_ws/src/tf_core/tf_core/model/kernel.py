@@ -570,9 +570,10 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
         tr_top = tr
         if kind.size > 0:
             tr_top = tr + np.max(np.abs(vy)) / u + 2.0 * t
-        # the unseen human of the range rule: the humans' top desired speed (a human's
-        # IDM never exceeds it), the highest acceleration and the lowest braking limit
-        v_ph, a_ph, b_ph = 0.0, 0.0, np.inf
+        # the unseen human of the range rule: no human goes faster than its desired speed
+        # (the IDM's), so none covers more than the top one in its reaction nor needs
+        # longer to stop than the longest stop from its own
+        v_ph = d_ph = 0.0
         for j in range(n):
             # as a leader j may brake at b (a truck's lower limit only lengthens its stop);
             # as a follower it brakes at its own brake_j and accelerates at up to its own accel_j
@@ -589,7 +590,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             stop_follow[j] = _stopping_distance(vx[j], brake_j, t)
             reach_follow[j] = _filter_reach(vx[j], length[j], l_max, brake_j, accel_j, t)
             if kind.size > 0 and kind[j] == HUMAN:
-                v_ph, a_ph, b_ph = max(v_ph, vd[j]), max(a_ph, accel_j), min(b_ph, brake_j)
+                v_ph = max(v_ph, vd[j])
+                d_ph = max(d_ph, _stopping_distance(vd[j], brake_j, t))
                 # a human at its reasonable worst case (docs/mixed_traffic.md); as a follower
                 # its D_h is the pair's (_human_follow), bounded here by the longest
                 free_budget[j] = (0.5 * t * (vx[j] + v_free)
@@ -641,7 +643,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
                 # stopping edges do not grow: it enters no band such a human may be in)
                 g_ph = sense - 0.5 * (l_e + l_max) - EDGE_MARGIN
                 hi_fx[a] = min(hi_fx[a], _wall_limit(g_ph, vx_e, b_e, t))
-                if _human_follow(v_ph, a_ph, b_ph, tr, abs(vy_e), u, t) > g_ph + stop_x[i]:
+                if (v_ph * (tr + abs(vy_e) / u + 2.0 * t) + d_ph   # as _human_follow's
+                        > g_ph + stop_x[i]):
                     flt_lo[a], flt_hi[a] = _add_wall(stop_left[i], vy_e, True, u, t,
                                                      flt_lo[a], flt_hi[a])
                     flt_lo[a], flt_hi[a] = _add_wall(stop_right[i], vy_e, False, u, t,
