@@ -11,7 +11,7 @@ the machine and the date. NAMEs: the blocks to regenerate (default: all).
 
 ``session`` and ``by_hand`` need the ``ros2`` command (a ROS 2 Jazzy install, or the
 jazzy ros2cli built from source: ros2cli, ros2node, ros2topic, ros2param, ros2run, ros2pkg
-and rosidl_runtime_py); ``launch`` and ``incident`` need only this repository.
+and rosidl_runtime_py); ``launch``, ``incident`` and ``mixed`` need only this repository.
 tests/test_doc_transcripts.py checks that every flow a transcript shows is the batch
 engine's for the same options.
 """
@@ -111,6 +111,29 @@ def incident_block() -> list[str]:
     return lines + ['```', stamp('incident')]
 
 
+def mixed_block() -> list[str]:
+    args = ['--vehicles', '100', '--family', 'authors2019+passing', '--steps', '1200',
+            '--window', '600', '--seed', '1', '--cav-share', '0.8', '--truck-share', '0.1',
+            '--emergency', '1']
+    with tempfile.TemporaryDirectory() as tmp:
+        p = run([LAUNCH, *args, '--quiet', '--log-dir', tmp], 93, timeout=600)
+        world = Path(tmp, 'world.log').read_text().splitlines()
+    if p.returncode != 0:
+        sys.exit(f'doc_transcripts: launch_ring.sh failed:\n{p.stdout[-3000:]}')
+    out = p.stdout.splitlines()
+    shown = ([line for line in out if line.startswith('[launch_ring] mixed traffic')]
+             + world[:1] + [line for line in world if 'answered step 0' in line
+                            or 'crashes caused by' in line])
+    lines = ['```bash', f'{LAUNCH} {" ".join(args)}', *comment('\n'.join(shown)), '#   ...',
+             *comment(out[-1])]
+    b = run([sys.executable, '-m', 'tf_core.run', *args, '--quiet'], 93, timeout=600)
+    if b.returncode != 0:
+        sys.exit(f'doc_transcripts: tf_core.run failed:\n{b.stdout[-3000:]}')
+    lines += [f'python -m tf_core.run {" ".join(args)} --quiet',
+              *comment(b.stdout.rstrip().splitlines()[-1])]
+    return lines + ['```', stamp('mixed')]
+
+
 # what the ros2 CLI says when the graph was not discovered yet (a loaded machine): try again
 NOT_YET = ('does not appear to be published yet', 'Wait for service timed out')
 
@@ -204,7 +227,7 @@ def by_hand_block() -> list[str]:
 
 
 GENERATORS = {'launch': launch_block, 'session': session_block, 'by_hand': by_hand_block,
-              'incident': incident_block}
+              'incident': incident_block, 'mixed': mixed_block}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -227,6 +227,9 @@ if [ "$OPEN" = 1 ]; then
     case "$opt" in --vehicles|--incident|--extra-vehicle|--window|--state-reader)
       die_usage "$opt is invalid on an open road (--scenario=$SCENARIO): accepted only on a" \
         "ring; an open road's vehicles come from its demand (--upstream, --ramp)" ;;
+    --cav-share|--truck-share|--emergency)
+      die_usage "$opt is invalid on an open road (--scenario=$SCENARIO): accepted only on a" \
+        "ring (mixed traffic runs on the ring only, docs/mixed_traffic.md)" ;;
     esac
   done
   # the road's own family unless --family is given (python -m tf_core.run's default)

@@ -44,7 +44,7 @@ def model_options(args: list[str]) -> list[str]:
 
 
 def test_the_transcripts_show_runs():
-    assert {name for name, _, _ in runs()} == {'launch', 'session', 'incident'}
+    assert {name for name, _, _ in runs()} == {'launch', 'session', 'incident', 'mixed'}
 
 
 @pytest.mark.parametrize('name, args, flow', runs(), ids=[r[0] for r in runs()])

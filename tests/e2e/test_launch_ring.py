@@ -62,6 +62,38 @@ def test_distributed_run_equals_the_batch_engine_bit_for_bit(launch, tmp_path, f
             row['frame_resends'], row['gap_steps']) == ('0', '0', '0', '0', '0')
 
 
+def test_mixed_traffic_gives_the_batch_run_bit_for_bit(launch, tmp_path):
+    """Human drivers (the world drives them), trucks and an emergency vehicle: the hosts
+    run CAV nodes for the CAVs' ids only, the world waits for those, and the run is the
+    batch run's (trajectories, last line, the filter's counts)."""
+    n, steps, seed, family = 40, 200, 4, 'authors2019+passing'
+    options = ['--vehicles', str(n), '--steps', str(steps), '--seed', str(seed),
+               '--family', family, '--cav-share', '0.7', '--truck-share', '0.1',
+               '--emergency', '1']
+    npz, result = tmp_path / 'traj.npz', tmp_path / 'point.csv'
+    proc = launch(*options, '--processes', '2', '--dump-npz', str(npz), '--result',
+                  str(result))
+    assert proc.returncode == 0, proc.stdout
+    batch = subprocess.run([sys.executable, '-m', 'tf_core.run', *options, '--quiet'],
+                           capture_output=True, text=True, timeout=120)
+    assert batch.returncode == 0, batch.stderr
+    assert last_line(proc) == last_line(batch)
+    sc = load_scenario('nominal_nudging', family,
+                       traffic={'cav_share': 0.7, 'truck_share': 0.1, 'emergency': 1})
+    ref = run(sc, n, seed, steps=steps, record=True)
+    got = np.load(npz)
+    for k in ('x', 'y', 'vx', 'vy', 'fx', 'fy'):
+        assert np.array_equal(got[k], ref.trajectory[k], equal_nan=True), k
+    row = read_row(result)
+    assert float(row['filter_changed_share']) == ref.filter_changed_share
+    assert int(row['unsafe_pairs']) == ref.unsafe_pairs
+    assert 'mixed traffic: 28 CAVs, 12 human drivers' in proc.stdout
+    world = launch.log('world')
+    assert 'all 28 vehicles answered step 0' in world
+    assert (f'crashes caused by a CAV {ref.crashes_by_cav}, by a human '
+            f'{ref.crashes_by_human} (28 CAVs, 12 humans)') in world
+
+
 @pytest.mark.parametrize('stops', [['--incident', '150:0', '--incident', '200:3,7'],
                                    ['--lane-drop', '--incident', '150:0']],
                          ids=['incidents', 'lane-drop'])

@@ -346,7 +346,8 @@ class WorldNode(Node):
         on_road += ['; the lane-drop block'] if self.lane_drop else []
         who = (f'the vehicle hosts [{", ".join(self.required_hosts) or "none"}] (an open '
                f'road, {len(self.road_run.bounds)} boundaries)' if self.open
-               else f'{n} vehicles')
+               else f'{self.lock.n} CAVs (and {n - self.lock.n} human drivers, driven here)'
+               if self.drivers is not None else f'{n} vehicles')
         self.get_logger().info(
             f'{sc.name} ({run.family}, safety={run.safety}): n={n} seed={seed} '
             f'K={self.steps} window={self.window}; V2V {run.v2v_reliability}, radio '
