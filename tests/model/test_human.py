@@ -66,6 +66,17 @@ def test_the_leader_is_the_nearest_vehicle_whose_body_overlaps():
     assert lead == -1 and gap == np.inf
 
 
+def test_the_leader_and_follower_are_the_nearest_by_bumper_not_by_centre():
+    """A 17 m truck whose centre lies 2 m beyond a car's reaches 4.25 m closer: it is the
+    leader (gap 3.25 m, the car's 7.5 m); the same behind."""
+    seen, rank = _frame([100.0, 112.0, 114.0, 88.0, 86.0], 5.1,
+                        length=[4.5, 4.5, 17.0, 4.5, 17.0])
+    lead, gap, foll, gap_b = human.neighbours(rank[0], *seen[[0, 1, 3, 4, 5]], 100.0, 5.1,
+                                              4.5, 1.8, L, REACH)
+    assert (lead, foll) == (rank[2], rank[4])
+    assert math.isclose(gap, 3.25) and math.isclose(gap_b, 3.25)
+
+
 def test_a_vehicle_moving_into_the_band_counts():
     """On lane 2, moving right at 1 m/s: within SWEEP (2 s) it covers lane 1's band."""
     seen, rank = _frame([100.0, 130.0], [5.1, 8.5], vy=[0.0, -1.0])

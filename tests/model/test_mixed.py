@@ -164,6 +164,14 @@ def test_a_human_that_swerves_towards_a_cav_beside_it_caused_the_crash():
              for yb in (3.8, 3.0, 2.5, 2.0)]
     assert cause(roomy, 0, 1, 1000.0, human, lim) == 0
     assert cause(roomy, 0, 1, 1000.0) == 1                   # the band rule alone
+    # a human truck (a, 15 m) creeping at 0.05 m/s 1.4 m behind a CAV truck that moves
+    # into its band: with a truck's own limits (1 m/s^2 up, 3.5 down) it could stop, with
+    # a car's (2 up) it could not; the blame takes the follower's own limits
+    creep = [make_state([100.0, 116.4], [1.7, yb], vx=[0.05, 0.0], length=15.0,
+                        width=2.5) for yb in (4.3, 4.21, 4.19)]
+    own = Limits(4.5, 1.0, 2.0, 0.2, np.array([[3.5, 3.5], [1.0, 1.0]]))
+    assert cause(creep, 0, 1, 1000.0, human, own) == 0
+    assert cause(creep, 0, 1, 1000.0, human, lim) == 1
 
 
 def _human_commands(state, ring, human_idx, rng, s):

@@ -147,7 +147,6 @@ from tf_core.model.kernel import HUMAN
 from tf_core.params import ParameterError, Scenario
 from tf_core.radio.channel import Channel, pack
 from tf_core.road.neighbours import RingOrder
-from tf_core.safety.blame import CrashCauses, Limits
 from tf_core.safety.monitor import SafetyMonitor
 from tf_core.sim import engine, humans, incidents
 from tf_core.sim.open_road import OpenRoad, RoadRecorder
@@ -370,10 +369,7 @@ class WorldNode(Node):
                                      + accepted_after(err)) from None
         self.drivers = humans.HumanDrivers(sc, self.kind, self.truck, seed)
         self.driven = np.flatnonzero(self.kind != HUMAN)
-        st = sc.strategy
-        self.causes = CrashCauses(self.state, self.kind == HUMAN, sc.road.length,
-                                  Limits(-st.ux_min, st.filter_human_reaction, st.ux_max,
-                                         sc.measurement.time_step))
+        self.causes = humans.crash_causes(self.state, self.kind, self.truck, sc)
 
     # --- messages ------------------------------------------------------------------------
     def _frame_template(self) -> BeaconFrame:

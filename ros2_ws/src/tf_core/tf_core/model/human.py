@@ -105,30 +105,34 @@ def _across(y_j, vy_j, w_j, y_c, w_e):
 @numba.njit(**JIT)
 def neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e, w_e, road_length, reach):
     """(leader, gap ahead, follower, gap behind) of a body l_e x w_e at (x_e, y_c): the
-    nearest vehicles ahead and behind (ring positions in ``xs``.., -1: none within
-    ``reach`` m) that cover its band (:func:`_across`), and the bumper gaps to them (m,
-    negative where they overlap it; inf: none). ``p0``: the ego's own ring position,
-    skipped; the arrays are the frame in ring order."""
+    vehicles ahead and behind (ring positions in ``xs``.., -1: none within ``reach`` m)
+    that cover its band (:func:`_across`) with the smallest bumper gaps to it, and those
+    gaps (m, negative where they overlap it; inf: none). The nearest by bumper, not by
+    centre: a long truck whose centre lies beyond a car's may reach closer. ``p0``: the
+    ego's own ring position, skipped; the arrays are the frame in ring order."""
     n = xs.size
     half = 0.5 * road_length
+    l_max = 0.0
+    for k in range(n):
+        l_max = max(l_max, ls[k])
     lead, gap_a = -1, np.inf
     for k in range(1, n):
         pos = (p0 + k) % n
         d = ring_offset(xs[pos] - x_e, road_length)
-        if d > reach or d > half:
-            break
-        if _across(ys[pos], vys[pos], ws[pos], y_c, w_e):
-            lead, gap_a = pos, d - 0.5 * (l_e + ls[pos])
-            break
+        if d > reach or d > half or d - 0.5 * (l_e + l_max) >= gap_a:
+            break                     # none farther can be nearer by its bumper
+        gap = d - 0.5 * (l_e + ls[pos])
+        if gap < gap_a and _across(ys[pos], vys[pos], ws[pos], y_c, w_e):
+            lead, gap_a = pos, gap
     foll, gap_b = -1, np.inf
     for k in range(1, n):
         pos = (p0 - k) % n
         d = ring_offset(x_e - xs[pos], road_length)
-        if d > reach or d > half:
+        if d > reach or d > half or d - 0.5 * (l_e + l_max) >= gap_b:
             break
-        if _across(ys[pos], vys[pos], ws[pos], y_c, w_e):
-            foll, gap_b = pos, d - 0.5 * (l_e + ls[pos])
-            break
+        gap = d - 0.5 * (l_e + ls[pos])
+        if gap < gap_b and _across(ys[pos], vys[pos], ws[pos], y_c, w_e):
+            foll, gap_b = pos, gap
     return lead, gap_a, foll, gap_b
 
 

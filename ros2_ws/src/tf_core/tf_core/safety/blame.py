@@ -40,13 +40,22 @@ SPEED_TOL = 1e-6
 @dataclass(frozen=True)
 class Limits:
     """What the longitudinal safety of a pair takes (docs/safety.md): b, m/s^2 (-u_x^b-),
-    a human follower's reaction time (s) and acceleration during it (m/s^2, u_x^b+), and
-    the time step T, s."""
+    a human follower's reaction time (s) and acceleration during it (m/s^2, u_x^b+), the
+    time step T, s, and each vehicle's own braking and acceleration limits ((2, n), m/s^2:
+    a truck's are lower; None: b and u_x^b+ for all), which a follower brakes and
+    accelerates at, as the kernel takes it."""
 
     brake: float
     reaction: float
     accel: float
     time_step: float
+    own: np.ndarray | None = None
+
+    def follower(self, f: int) -> tuple[float, float]:
+        """(braking, acceleration) limits of vehicle f as a follower, m/s^2."""
+        if self.own is None:
+            return self.brake, self.accel
+        return float(self.own[0, f]), float(self.own[1, f])
 
 
 def _long_safe(state: VehicleState, a: int, b: int, road_length: float, human: np.ndarray,
@@ -60,10 +69,11 @@ def _long_safe(state: VehicleState, a: int, b: int, road_length: float, human: n
     if gap < 0.0:
         return False
     t, v = lim.time_step, float(state.vx[f])
+    brake, accel = lim.follower(f)
     if human[f]:
-        need = float(human_stopping_distance(v, lim.accel, lim.brake, lim.reaction, t))
+        need = float(human_stopping_distance(v, accel, brake, lim.reaction, t))
     else:
-        need = float(stopping_distance(v, lim.brake, t))
+        need = float(stopping_distance(v, brake, t))
     return need <= gap + float(stopping_distance(float(state.vx[lead]), lim.brake, t))
 
 

@@ -30,7 +30,6 @@ from ..params import Scenario
 from ..radio.aged_filter import Receivers, blind_pairs
 from ..radio.channel import Channel, Memory, horizon
 from ..road.neighbours import RingOrder
-from ..safety.blame import CrashCauses, Limits
 from ..safety.monitor import SafetyMonitor
 from ..state import Commands, VehicleState
 from . import humans, incidents
@@ -251,10 +250,7 @@ def run(scenario: Scenario, n: int, seed: int, steps: int | None = None,
     monitor.observe(state, ring)
     counts = _Counts()
     recorder = Recorder(state, k_steps) if record else None
-    st = scenario.strategy
-    causes = (CrashCauses(state, human, road.length,
-                          Limits(-st.ux_min, st.filter_human_reaction, st.ux_max,
-                                 meas.time_step)) if mixed else None)
+    causes = humans.crash_causes(state, kind, truck, scenario) if mixed else None
     travel = (humans.Travel(kind, truck, k_steps, min(meas.window, k_steps)) if mixed
               else None)
     observers = [flow, monitor, counts] + [o for o in (recorder, causes, travel)

@@ -19,6 +19,7 @@ from ..model import human
 from ..model.kernel import EMERGENCY, HUMAN, accelerations_fn
 from ..params import ParameterError, Scenario
 from ..road.neighbours import RingOrder
+from ..safety.blame import CrashCauses, Limits
 from ..safety.monitor import overlapping_pairs
 from ..state import Commands, VehicleState
 from .kinds import STREAM, kinds, limits, trucks
@@ -90,6 +91,17 @@ def start(state: VehicleState, scenario: Scenario, n: int, seed: int
     truck, _ = trucks(scenario, n, seed)
     state = with_emergency(on_lanes(state, kind == HUMAN, scenario), kind, scenario)
     return state, kind, truck
+
+
+def crash_causes(state: VehicleState, kind: np.ndarray, truck: np.ndarray,
+                 scenario: Scenario) -> CrashCauses:
+    """The observer of who caused each crash of a mixed run from its first ``state``
+    (:mod:`tf_core.safety.blame`), with the humans' worst case of the filter and each
+    vehicle's own limits."""
+    st = scenario.strategy
+    return CrashCauses(state, np.asarray(kind) == HUMAN, scenario.road.length,
+                       Limits(-st.ux_min, st.filter_human_reaction, st.ux_max,
+                              scenario.measurement.time_step, limits(scenario, truck)))
 
 
 class HumanDrivers:
