@@ -132,6 +132,30 @@ def test_a_cav_keeps_the_range_rule_against_the_humans_its_sensors_cannot_see():
     assert command(45.0, 0.0, [1, 0], sensing_range=500.0).fx[0] > 0.0
 
 
+def test_the_cavs_share_what_their_sensors_see():
+    """Collective perception: a human is seen where some CAV's sensors reach it, and the
+    range rule starts where no CAV's do. CAVs at 100, 300 and 900 m on the 1 km ring, 200
+    m of sensing: the ring is seen from 700 m round to 500 m, so a human at 450 m is seen
+    (by the CAV at 300), one at 600 m is not; from the CAV at 100 the unseen stretch begins
+    400 m ahead and ends 400 m behind. CAVs every 300 m see the whole ring: no range rule, and
+    the CAV drives as among CAVs alone."""
+    x = np.array([100.0, 300.0, 900.0, 450.0, 600.0])
+    kind = np.array([1, 1, 1, 0, 0], dtype=np.uint8)
+    ring = RingOrder.of(x)
+    covered, ahead, behind = kernel.coverage(x, kind, ring.order, 1000.0, 200.0)
+    assert covered.tolist() == [False, False, False, True, False]
+    assert (ahead[0], behind[0]) == (400.0, 400.0)
+    assert (ahead[1], behind[1], ahead[2], behind[2]) == (200.0, 600.0, 600.0, 200.0)
+    state = make_state([100.0, 400.0, 700.0, 550.0], [5.1, 1.7, 1.7, 1.7],
+                       vx=[5.0, 20.0, 20.0, 20.0], vy=[1.0, 0.0, 0.0, 0.0],
+                       vd=[50.0, 35.0, 35.0, 35.0])
+    seen = FN(state, ego=np.array([0]), kind=np.array([1, 1, 1, 0], dtype=np.uint8))
+    alone = FN(state, ego=np.array([0]), kind=np.array([1, 1, 1, 1], dtype=np.uint8))
+    assert (seen.fx[0], seen.fy[0]) == (alone.fx[0], alone.fy[0])
+    lone = FN(state, ego=np.array([0]), kind=np.array([1, 0, 0, 0], dtype=np.uint8))
+    assert lone.fy[0] < alone.fy[0] - 0.1                # frozen sideways
+
+
 def test_a_crash_is_caused_by_who_moved_into_the_band_or_else_the_follower():
     def states(ys_a, ys_b, xs=(100.0, 104.0)):
         return [make_state(list(xs), [ya, yb], width=1.8) for ya, yb in zip(ys_a, ys_b)]

@@ -259,6 +259,65 @@ def _human_follow(v, a, b, tr, c, u, t):
 
 
 @numba.njit(**JIT)
+def coverage(x, kind, order, road_length, sense):
+    """What the CAVs' sensors cover of the ring, shared over V2V (collective perception):
+    every CAV sees the humans within ``sense`` m of it, and tells the others.
+
+    Args: x (n,) m; kind (n,) (:data:`HUMAN` ...); order: the ring order; L and the
+    sensing range, m.
+
+    Returns (covered, ahead, behind): (n,) bool, the humans some CAV sees; (n,) m, for each
+    CAV how far ahead (behind) of it the nearest stretch of the ring that no CAV sees
+    begins (inf: none; at least ``sense``).
+    """
+    n = x.size
+    covered = np.zeros(n, np.bool_)
+    ahead = np.full(n, np.inf)
+    behind = np.full(n, np.inf)
+    cavs = np.empty(n, np.int64)
+    m = 0
+    for p in range(n):
+        if kind[order[p]] != HUMAN:
+            cavs[m] = order[p]
+            m += 1
+    if m == 0:
+        return covered, ahead, behind
+    gap = np.empty(m)                     # from CAV k to the next one ahead, m
+    anchor = -1
+    for k in range(m):
+        gap[k] = (ring_offset(x[cavs[(k + 1) % m]] - x[cavs[k]], road_length) if m > 1
+                  else road_length)
+        if gap[k] > 2.0 * sense and anchor < 0:
+            anchor = k
+    if anchor >= 0:
+        for s in range(m):                # backwards from the last CAV before a stretch
+            k = (anchor - s) % m
+            ahead[cavs[k]] = (sense if gap[k] > 2.0 * sense
+                              else gap[k] + ahead[cavs[(k + 1) % m]])
+        first = (anchor + 1) % m          # forwards from the first CAV after it
+        for s in range(m):
+            k = (first + s) % m
+            before = (k - 1) % m
+            behind[cavs[k]] = (sense if gap[before] > 2.0 * sense
+                               else gap[before] + behind[cavs[before]])
+    last = -1
+    for p in range(2 * n):                # the nearest CAV behind each human
+        j = order[p % n]
+        if kind[j] != HUMAN:
+            last = j
+        elif last >= 0 and ring_offset(x[j] - x[last], road_length) <= sense:
+            covered[j] = True
+    last = -1
+    for p in range(2 * n - 1, -1, -1):    # and ahead
+        j = order[p % n]
+        if kind[j] != HUMAN:
+            last = j
+        elif last >= 0 and ring_offset(x[last] - x[j], road_length) <= sense:
+            covered[j] = True
+    return covered, ahead, behind
+
+
+@numba.njit(**JIT)
 def _filter_reach(vx, length, l_max, b, a, t):
     """safety.filter.forward_reach, m: no leader farther ahead bounds a follower at vx."""
     return (vx * t + 0.5 * a * t * t + _stopping_distance(vx + a * t, b, t)
@@ -547,12 +606,17 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
     if f[YIELD_RANGE] > 0.0:
         for j in range(kind.size):
             has_ev = has_ev or kind[j] == EMERGENCY
-    # the humans a CAV's sensors see: those within the sensing range (docs/safety.md,
-    # "Sensing range"); with any human on the road the filter keeps the range rule
+    # the humans the CAVs' sensors see, shared over V2V: those within the sensing range
+    # of some CAV (docs/safety.md, "Sensing range"); with any human on the road the filter
+    # keeps the range rule against those in the stretches no CAV sees
     sense = f[SENSE]
     sensing = False
     for j in range(kind.size):
         sensing = sensing or kind[j] == HUMAN
+    if sensing:
+        covered, unseen_ahead, unseen_behind = coverage(x, kind, order, road_length, sense)
+    else:
+        covered, unseen_ahead, unseen_behind = np.zeros(0, np.bool_), np.empty(0), np.empty(0)
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
     ring = pas.ring_arrays(x, y, vx, length, width, order, passing_ring) if passing \
         else passing_ring.reshape((5, 0))
@@ -637,14 +701,18 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             fwd_end = max(fwd_end, fwd_flt)
             if sensing:
                 # the range rule (as the radio's, tf_core.radio.aged_filter): a human may be
-                # stopped just beyond the sensing range ahead (the CAV keeps L against it),
-                # or come from just beyond it behind at the humans' top speed: where the
-                # CAV could not keep L against that one, it freezes sideways (its lateral
-                # stopping edges do not grow: it enters no band such a human may be in)
-                g_ph = sense - 0.5 * (l_e + l_max) - EDGE_MARGIN
-                hi_fx[a] = min(hi_fx[a], _wall_limit(g_ph, vx_e, b_e, t))
-                if (v_ph * (tr + abs(vy_e) / u + 2.0 * t) + d_ph   # as _human_follow's
-                        > g_ph + stop_x[i]):
+                # stopped where the stretch no CAV sees begins ahead (the CAV keeps L
+                # against it), or come from the one behind at the humans' top speed: where
+                # the CAV could not keep L against that one, it freezes sideways (its
+                # lateral stopping edges do not grow: it enters no band such a human may be
+                # in)
+                half_ph = 0.5 * (l_e + l_max) + EDGE_MARGIN
+                if unseen_ahead[i] < np.inf:
+                    hi_fx[a] = min(hi_fx[a], _wall_limit(unseen_ahead[i] - half_ph, vx_e,
+                                                         b_e, t))
+                if (unseen_behind[i] < np.inf
+                        and v_ph * (tr + abs(vy_e) / u + 2.0 * t) + d_ph   # _human_follow
+                        > unseen_behind[i] - half_ph + stop_x[i]):
                     flt_lo[a], flt_hi[a] = _add_wall(stop_left[i], vy_e, True, u, t,
                                                      flt_lo[a], flt_hi[a])
                     flt_lo[a], flt_hi[a] = _add_wall(stop_right[i], vy_e, False, u, t,
@@ -663,7 +731,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
             d = ring_offset(x[j] - x_e, road_length)
             if wrapped and not d > 0.0:
                 continue
-            if sensing and kind[j] == HUMAN and d > sense:
+            if sensing and kind[j] == HUMAN and not covered[j]:
                 continue                                # not seen
             # the ego as the follower of j (and, for every vehicle, j as its leader); a
             # free pair (FREE_MARGIN) changes no bound
@@ -767,7 +835,7 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
                 d = ring_offset(x_e - x[j], road_length)
                 if wrapped and not d > 0.0:
                     continue
-                if sensing and kind[j] == HUMAN and d > sense:
+                if sensing and kind[j] == HUMAN and not covered[j]:
                     continue                            # not seen
                 # the ego as the leader of j, in j's own window; its wall is away from j
                 gap = d - 0.5 * (length[j] + l_e) - EDGE_MARGIN
