@@ -8,7 +8,7 @@ from rclpy.parameter import Parameter
 
 from tf_metrics.metrics_node import MetricsNode
 from tf_vehicle.vehicle_host import VehicleHost
-from tf_vehicle.vehicle_node import CavNode, _name_from_args
+from tf_vehicle.vehicle_node import CavNode, _name_from_args, cav_name
 from tf_common.node_params import NodeParameterError, undeclared_overrides
 from tf_world.world_node import WorldNode
 
@@ -44,6 +44,11 @@ def build(cls, ctx, **kw):
                        '0 = the default'),
     ({'safety': 'layer', 'v2v_latency': 1}, "safety='layer' is invalid: accepted range is none "
                                             'or filter with an imperfect radio'),
+    ({'cav_share': 1.5}, 'cav_share=1.5 is invalid: accepted range is [0, 1]'),
+    ({'truck_share': 1.0}, 'truck_share=1.0 is invalid: accepted range is [0, 1)'),
+    ({'cav_share': 0.5, 'v2v_loss': 0.1}, 'cav_share=0.5 is invalid: accepted '),
+    ({'vehicles': 10, 'cav_share': 0.5, 'emergency': 9},
+     'emergency=9 is invalid: accepted range is [0, '),
 ])
 def test_world_parameters(ros_context, kw, message):
     with pytest.raises(NodeParameterError) as err:
@@ -66,11 +71,32 @@ def test_world_accepts_an_integer_literal_for_a_float_parameter(ros_context):
     ({'vehicle_ids': [4, 4]}, 'vehicle_ids=[4, 4] is invalid: accepted range is distinct ids'),
     ({'vehicle_ids': [-1]}, 'vehicle_ids=[-1] is invalid'),
     ({'count': 2, 'scenario': 'nope'}, "scenario='nope' is invalid"),
+    ({'count': 2, 'cav_share': 0.5}, 'vehicles=0 is invalid with cav_share=0.5: accepted '
+                                     "range is the world's n"),
+    ({'count': 20, 'cav_share': 0.5, 'vehicles': 10}, 'vehicles=10 is invalid: accepted '
+                                                      "range is more than the host's largest"),
+    ({'count': 20, 'cav_share': 0.0, 'vehicles': 20}, 'the ids 0..19 are all human drivers'),
 ])
 def test_vehicle_host_parameters(ros_context, kw, message):
     with pytest.raises(NodeParameterError, match=None) as err:
         build(VehicleHost, ros_context, **kw)
     assert message in str(err.value)
+
+
+def test_a_host_skips_the_human_drivers_of_its_block(ros_context):
+    """The world's n and seed say who is human (tf_core.sim.kinds, as the world draws it):
+    the host makes CAV nodes for the others only."""
+    from tf_core.model.kernel import HUMAN
+    from tf_core.params import load_scenario
+    from tf_core.sim import kinds
+    host = build(VehicleHost, ros_context, first_id=10, count=10, vehicles=30, seed=4,
+                 cav_share=0.5)
+    human = kinds.kinds(load_scenario('nominal_nudging', 'paper',
+                                      traffic={'cav_share': 0.5}), 30, 4) == HUMAN
+    want = [v for v in range(10, 20) if not human[v]]
+    assert 0 < len(want) < 10 and host.ids == want
+    assert [c.get_name() for c in host.cavs] == [cav_name(v) for v in want]
+    host.destroy_node()
 
 
 def test_the_radio_parameters_make_the_scenario_s_radio(ros_context):

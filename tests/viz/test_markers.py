@@ -203,3 +203,23 @@ def test_an_open_road_is_drawn_from_its_profile_ramps_detectors_and_queues():
     bar = [m for m in _by(ms, 'queues') if m['type'] == 'LINE_STRIP'][0]
     assert bar['points'][0][0] - bar['points'][1][0] == 3.0     # a metre per vehicle
     assert not _by(markers.open_road_markers(s), 'queues')      # no queues known yet
+
+
+def test_humans_and_emergency_vehicles_get_a_roof_of_their_kind(frame):
+    """Mixed traffic: a white roof on each human driver, a blue one on each emergency
+    vehicle (namespace kinds, one CUBE_LIST per kind), in both styles; none without kinds."""
+    from types import SimpleNamespace
+    n = len(frame.x)
+    kind = np.ones(n, dtype=np.uint8)
+    kind[[1, 5, 9]], kind[7] = 0, 2
+    mixed = SimpleNamespace(**{k: getattr(frame, k) for k in (
+        'vehicle_id', 'x', 'y', 'vx', 'length', 'width', 'desired_speed', 'status',
+        'road_length', 'road_width')}, kind=kind.tobytes())
+    for style in ('cubes', 'cube_lists'):
+        roofs = {m['id']: m for m in _by(markers.world_markers(mixed, style=style), 'kinds')}
+        assert sorted(roofs) == [0, 2]
+        assert roofs[0]['color'][:3] == colors.HUMAN_RGB and len(roofs[0]['points']) == 3
+        assert roofs[2]['color'][:3] == colors.EMERGENCY_RGB and len(roofs[2]['points']) == 1
+        px, py, _ = markers.place(frame.x, frame.y, frame.road_length, frame.road_width)
+        assert roofs[2]['points'][0][:2] == (float(px[7]), float(py[7]))
+    assert not _by(markers.world_markers(frame), 'kinds')
