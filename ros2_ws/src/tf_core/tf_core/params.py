@@ -204,9 +204,10 @@ class Strategy:
             speed before it brakes as a CAV's backup does. Ours: 1.0 s, above the human
             model's reaction time (``Traffic.reaction_time``, 0.6 s) and a step.
         sensing_range: m; how far a CAV's own sensors see a human driver (mixed traffic,
-            docs/safety.md "Human drivers"): a human farther away is not seen, and the
-            filter keeps the CAV safe against one that may be just beyond. Ours: 200 m,
-            the reach of a long-range automotive radar (76-77 GHz LRR: up to 200 m).
+            docs/safety.md "Sensing range"); the CAVs share what they see, so a human is
+            seen where some CAV's range reaches it, and the filter keeps the CAV safe
+            against one in a stretch no CAV sees. Ours: 200 m, the reach of a long-range
+            automotive radar (76-77 GHz LRR: up to 200 m).
         The fields below mirror what the authors' 2019 code does where it differs from
         the text (docs/model.md, "The authors' 2019 code"); each default is the text's.
         aura_margin_x: m added to the aura's flat longitudinal half-length
