@@ -15,6 +15,7 @@ import sys
 import types
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -102,6 +103,26 @@ def test_the_nodes_and_their_parameters_are_the_launch_scripts(monkeypatch, tmp_
     assert nodes['metrics']['parameters'][0]['result'] == str(tmp_path / 'result.csv')
     handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
     assert len(handlers) == 2                   # the world's end and the metrics node's
+
+
+def test_mixed_traffic_gives_the_hosts_the_cavs_ids(monkeypatch, tmp_path):
+    """As launch_ring.sh: the run's traffic goes to every node, and the hosts get the
+    CAVs' ids in blocks (the world drives the humans)."""
+    from tf_core.model.kernel import HUMAN
+    from tf_core.params import load_scenario
+    from tf_core.sim import kinds
+    mod = _load_with_stand_ins(monkeypatch)
+    nodes = _nodes(_launched(mod, tmp_path, vehicles=30, processes=2, seed=3,
+                             family='authors2019+passing', cav_share=0.6, truck_share=0.1))
+    (world,) = nodes['world']['parameters']
+    assert (world['cav_share'], world['truck_share'], world['emergency']) == (0.6, 0.1, 0)
+    hosts = [nodes[f'vehicle_host_{h}']['parameters'][0] for h in range(2)]
+    sc = load_scenario('nominal_nudging', 'authors2019+passing',
+                       traffic={'cav_share': 0.6, 'truck_share': 0.1})
+    cavs = np.flatnonzero(kinds.kinds(sc, 30, 3) != HUMAN).tolist()
+    assert hosts[0]['vehicle_ids'] + hosts[1]['vehicle_ids'] == cavs
+    assert all(p['vehicles'] == 30 and p['seed'] == 3 and p['cav_share'] == 0.6
+               for p in hosts)
 
 
 def test_defaults_give_the_launch_scripts_run(monkeypatch, tmp_path):

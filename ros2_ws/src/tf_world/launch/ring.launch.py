@@ -44,6 +44,9 @@ ARGUMENTS = {
     'startup_timeout': ('60', 'seconds for discovery and the step-0 handshake'),
     'incidents': ('', 'STEP:ID[,ID...] breakdowns, several separated by ";"'),
     'lane_drop': ('false', "the authors' lane-drop block"),
+    'cav_share': ('1.0', "the CAVs' share, the rest human drivers (the world drives them)"),
+    'truck_share': ('0.0', "the trucks' share"),
+    'emergency': ('0', 'this many of the CAV cars are emergency vehicles'),
     **{name: (str(default), RADIO_DESCRIPTIONS[name])
        for name, (_, default, _, _) in RADIO_PARAMS.items()},
 }
@@ -63,6 +66,10 @@ def _nodes(context):
     for name, (_, default, kind, _) in RADIO_PARAMS.items():
         if kind(arg[name]) != default:
             common[name] = kind(arg[name])
+    traffic = {'cav_share': float(arg['cav_share']), 'truck_share': float(arg['truck_share']),
+               'emergency': int(arg['emergency'])}
+    if traffic != {'cav_share': 1.0, 'truck_share': 0.0, 'emergency': 0}:
+        common.update(traffic)
     incidents = [t.strip() for t in arg['incidents'].split(';') if t.strip()]
     world_params = {'vehicles': vehicles, 'seed': int(arg['seed']),
                     'steps': int(arg['steps']), 'window': int(arg['window']),
@@ -75,17 +82,14 @@ def _nodes(context):
     metrics = Node(package='tf_metrics', executable='metrics', name='metrics',
                    output='screen', parameters=[{'result': result,
                                                  'executor': arg['executor']}])
-    hosts, first = [], 0
-    for h in range(processes):
-        count = vehicles * (h + 1) // processes - first
-        hosts.append(Node(package='tf_vehicle', executable='vehicle_host',
-                          name=f'vehicle_host_{h}', output='screen',
-                          parameters=[{'first_id': first, 'count': count,
-                                       'shared_evaluation':
-                                           arg['shared_evaluation'].lower() == 'true',
-                                       'use_sim_time': True,
-                                       'frame_timeout_s': float(startup + 60), **common}]))
-        first += count
+    blocks = _blocks(arg, vehicles, processes, traffic)
+    hosts = [Node(package='tf_vehicle', executable='vehicle_host', name=f'vehicle_host_{h}',
+                  output='screen',
+                  parameters=[{**which, 'shared_evaluation':
+                               arg['shared_evaluation'].lower() == 'true',
+                               'use_sim_time': True, 'frame_timeout_s': float(startup + 60),
+                               **common}])
+             for h, which in enumerate(blocks)]
     actions = [metrics, world, *hosts]
     if arg['markers'].lower() == 'true':
         actions.append(Node(package='tf_metrics', executable='markers_node', name='markers',
@@ -127,6 +131,38 @@ def _nodes(context):
                 RegisterEventHandler(OnProcessExit(target_action=metrics,
                                                    on_exit=metrics_ended))]
     return actions
+
+
+def _blocks(arg, vehicles: int, processes: int, traffic: dict) -> list[dict]:
+    """Each host's vehicles, as launch_ring.sh splits them: contiguous blocks of ids; with
+    human drivers, blocks of the CAVs' ids (tf_core.sim.kinds, as the world draws them),
+    at most one host per CAV. A mixed traffic the scenario refuses: blocks of ids with the
+    world's n and seed, and the nodes say why."""
+    if traffic['cav_share'] < 1.0:
+        from tf_core.model.kernel import HUMAN
+        from tf_core.params import ParameterError, load_scenario
+        from tf_core.sim import kinds
+        seed = int(arg['seed'])
+        try:
+            scenario = load_scenario(arg['scenario'], arg['family'],
+                                     strategy={'safety': arg['safety']}, traffic=traffic)
+            cavs = [int(v) for v in
+                    (kinds.kinds(scenario, vehicles, seed) != HUMAN).nonzero()[0]]
+        except (ParameterError, ValueError):
+            cavs = None
+        if cavs is not None:
+            hosts = min(processes, len(cavs))
+            return [{'vehicle_ids': cavs[len(cavs) * h // hosts:len(cavs) * (h + 1) // hosts],
+                     'vehicles': vehicles, 'seed': seed} for h in range(hosts)]
+    out, first = [], 0
+    for h in range(processes):
+        count = vehicles * (h + 1) // processes - first
+        out.append({'first_id': first, 'count': count})
+        first += count
+    if traffic['cav_share'] < 1.0:
+        for block in out:
+            block.update(vehicles=vehicles, seed=int(arg['seed']))
+    return out
 
 
 def generate_launch_description():
