@@ -494,7 +494,6 @@ if [ "$MIXED" = 1 ] && [ "$OPEN" = 0 ]; then
   CAV_IDS=$(python - "$SCENARIO" "$FAMILY" "$SAFETY" "$VEHICLES" "$SEED" "$CAV_SHARE" \
     "$TRUCK_SHARE" "$EMERGENCY" <<'EOF'
 import sys
-from tf_core.model.kernel import HUMAN
 from tf_core.params import ParameterError, load_scenario
 from tf_core.sim import kinds
 name, family, safety, n, seed, cav, truck, emergency = sys.argv[1:]
@@ -502,10 +501,10 @@ try:
     s = load_scenario(name, family, strategy={'safety': safety},
                       traffic={'cav_share': float(cav), 'truck_share': float(truck),
                                'emergency': int(emergency)})
-    kind = kinds.kinds(s, int(n), int(seed))
+    cavs = kinds.cav_ids(s, int(n), int(seed))
 except (ParameterError, ValueError) as err:
     sys.exit(f'launch_ring: --cav-share/--truck-share/--emergency: {err}')
-print(' '.join(str(i) for i in (kind != HUMAN).nonzero()[0]))
+print(' '.join(map(str, cavs)))
 EOF
   ) || exit 2
   read -r -a CAV_LIST <<< "$CAV_IDS"

@@ -38,6 +38,21 @@ def read_row(path) -> dict:
         return next(csv.DictReader(fh))
 
 
+def _launched_as_batch(launch, tmp_path, options):
+    """launch_ring.sh with ``options`` on 2 hosts, writing its trajectories and its FD point;
+    it ends 0 and its last line is python -m tf_core.run's with the same options. Returns
+    (the script's completed process, the .npz path, the point's CSV path)."""
+    npz, result = tmp_path / 'traj.npz', tmp_path / 'point.csv'
+    proc = launch(*options, '--processes', '2', '--dump-npz', str(npz), '--result',
+                  str(result))
+    assert proc.returncode == 0, proc.stdout
+    batch = subprocess.run([sys.executable, '-m', 'tf_core.run', *options, '--quiet'],
+                           capture_output=True, text=True, timeout=120)
+    assert batch.returncode == 0, batch.stderr
+    assert last_line(proc) == last_line(batch)
+    return proc, npz, result
+
+
 @pytest.mark.parametrize('family, steps', [('paper', 300), ('authors2019', 100)])
 def test_distributed_run_equals_the_batch_engine_bit_for_bit(launch, tmp_path, family, steps):
     n, seed = 40, 3
@@ -70,14 +85,7 @@ def test_mixed_traffic_gives_the_batch_run_bit_for_bit(launch, tmp_path):
     options = ['--vehicles', str(n), '--steps', str(steps), '--seed', str(seed),
                '--family', family, '--cav-share', '0.7', '--truck-share', '0.1',
                '--emergency', '1']
-    npz, result = tmp_path / 'traj.npz', tmp_path / 'point.csv'
-    proc = launch(*options, '--processes', '2', '--dump-npz', str(npz), '--result',
-                  str(result))
-    assert proc.returncode == 0, proc.stdout
-    batch = subprocess.run([sys.executable, '-m', 'tf_core.run', *options, '--quiet'],
-                           capture_output=True, text=True, timeout=120)
-    assert batch.returncode == 0, batch.stderr
-    assert last_line(proc) == last_line(batch)
+    proc, npz, result = _launched_as_batch(launch, tmp_path, options)
     sc = load_scenario('nominal_nudging', family,
                        traffic={'cav_share': 0.7, 'truck_share': 0.1, 'emergency': 1})
     ref = run(sc, n, seed, steps=steps, record=True)
@@ -103,14 +111,7 @@ def test_incidents_give_the_batch_run_bit_for_bit(launch, tmp_path, stops):
     n, steps, seed, family = 40, 300, 2, 'authors2019+passing'
     options = ['--vehicles', str(n), '--steps', str(steps), '--seed', str(seed),
                '--family', family, *stops]
-    npz, result = tmp_path / 'traj.npz', tmp_path / 'point.csv'
-    proc = launch(*options, '--processes', '2', '--dump-npz', str(npz), '--result',
-                  str(result))
-    assert proc.returncode == 0, proc.stdout
-    batch = subprocess.run([sys.executable, '-m', 'tf_core.run', *options, '--quiet'],
-                           capture_output=True, text=True, timeout=120)
-    assert batch.returncode == 0, batch.stderr
-    assert last_line(proc) == last_line(batch)
+    proc, npz, result = _launched_as_batch(launch, tmp_path, options)
     base = load_scenario('nominal_nudging', family)
     sc = base.replace(incidents=[parse_incident(v) for v, o in zip(stops[1:], stops)
                                  if o == '--incident'],

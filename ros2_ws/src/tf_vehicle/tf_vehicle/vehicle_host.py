@@ -62,7 +62,6 @@ from rclpy.task import Future
 from rclpy.time_source import TimeSource
 from tf_msgs.msg import BeaconFrame
 
-from tf_core.model.kernel import HUMAN
 from tf_core.params import ParameterError
 from tf_core.sim import kinds
 
@@ -244,11 +243,10 @@ def cav_ids(ids: list[int], scenario, n: int, seed: int) -> tuple[list[int], int
         raise NodeParameterError(f'vehicles={n} is invalid: accepted range is more than the '
                                  f'host\'s largest id ({ids[-1]})')
     try:
-        human = kinds.kinds(scenario, n, seed) == HUMAN
+        cavs = sorted(set(ids) & set(kinds.cav_ids(scenario, n, seed)))
     except ParameterError as err:
         raise NodeParameterError(f'emergency={scenario.traffic.emergency} is invalid: '
                                  + accepted_after(err)) from None
-    cavs = [v for v in ids if not human[v]]
     if not cavs:
         raise NodeParameterError(f'first_id/count is invalid: the ids {ids[0]}..{ids[-1]} '
                                  'are all human drivers (the world drives them): accepted are '

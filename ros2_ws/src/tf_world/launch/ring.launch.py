@@ -139,15 +139,13 @@ def _blocks(arg, vehicles: int, processes: int, traffic: dict) -> list[dict]:
     at most one host per CAV. A mixed traffic the scenario refuses: blocks of ids with the
     world's n and seed, and the nodes say why."""
     if traffic['cav_share'] < 1.0:
-        from tf_core.model.kernel import HUMAN
         from tf_core.params import ParameterError, load_scenario
         from tf_core.sim import kinds
         seed = int(arg['seed'])
         try:
             scenario = load_scenario(arg['scenario'], arg['family'],
                                      strategy={'safety': arg['safety']}, traffic=traffic)
-            cavs = [int(v) for v in
-                    (kinds.kinds(scenario, vehicles, seed) != HUMAN).nonzero()[0]]
+            cavs = kinds.cav_ids(scenario, vehicles, seed)
         except (ParameterError, ValueError):
             cavs = None
         if cavs is not None:

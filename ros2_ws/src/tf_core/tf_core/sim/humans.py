@@ -165,14 +165,7 @@ def cav_limits(scenario: Scenario, truck: np.ndarray) -> np.ndarray | None:
 class MixedStrategy:
     """The strategy of every vehicle of a mixed run: ``evaluate(state, ring=ring)``, called
     once per step in order from k = 0: the CAVs by the compiled kernel, the humans by
-    :class:`HumanDrivers`.
-
-    Args:
-        scenario: a ring with mixed traffic (``Traffic.mixed``).
-        kind: (n,) each vehicle's kind (:func:`tf_core.sim.kinds.kinds`).
-        truck: (n,) bool, the trucks (:func:`tf_core.sim.kinds.trucks`).
-        seed: the run's seed (the errors' stream).
-    """
+    :class:`HumanDrivers` (whose arguments it takes)."""
 
     def __init__(self, scenario: Scenario, kind: np.ndarray, truck: np.ndarray,
                  seed: int) -> None:

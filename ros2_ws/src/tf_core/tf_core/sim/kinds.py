@@ -67,6 +67,12 @@ def kinds(scenario: Scenario, n: int, seed: int) -> np.ndarray:
     return out
 
 
+def cav_ids(scenario: Scenario, n: int, seed: int) -> list[int]:
+    """The ids (positions) of the CAVs among the n vehicles from ``seed``, ascending: the
+    vehicles CAV nodes drive in the ROS 2 runtime (the world drives the humans)."""
+    return np.flatnonzero(kinds(scenario, n, seed) != HUMAN).tolist()
+
+
 def limits(scenario: Scenario, truck: np.ndarray) -> np.ndarray:
     """(2, n) each vehicle's braking and acceleration limits, m/s^2: the strategy's
     (-u_x^b-, u_x^b+), a truck's (truck_brake, truck_accel)."""
