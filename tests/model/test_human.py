@@ -56,13 +56,13 @@ def test_the_leader_is_the_nearest_vehicle_whose_body_overlaps():
     # 1 and 2 at y 6.8 (|dy| = 1.7 < 1.8: it overlaps), one on lane 1 farther on
     seen, rank = _frame([100.0, 120.0, 140.0, 160.0], [5.1, 8.5, 6.8, 5.1])
     lead, gap, foll, gap_b = human.neighbours(rank[0], *seen[[0, 1, 3, 4, 5]], 100.0, 5.1,
-                                              4.5, 1.8, L, REACH)
+                                              4.5, 1.8, L, REACH, seen[4].max())
     assert lead == rank[2] and math.isclose(gap, 40.0 - 4.5)
     assert foll == -1 and gap_b == np.inf
     # one just touching (|dy| = w) does not overlap
     seen, rank = _frame([100.0, 140.0], [5.1, 6.9])
     lead, gap, _, _ = human.neighbours(rank[0], *seen[[0, 1, 3, 4, 5]], 100.0, 5.1, 4.5,
-                                       1.8, L, REACH)
+                                       1.8, L, REACH, seen[4].max())
     assert lead == -1 and gap == np.inf
 
 
@@ -72,7 +72,7 @@ def test_the_leader_and_follower_are_the_nearest_by_bumper_not_by_centre():
     seen, rank = _frame([100.0, 112.0, 114.0, 88.0, 86.0], 5.1,
                         length=[4.5, 4.5, 17.0, 4.5, 17.0])
     lead, gap, foll, gap_b = human.neighbours(rank[0], *seen[[0, 1, 3, 4, 5]], 100.0, 5.1,
-                                              4.5, 1.8, L, REACH)
+                                              4.5, 1.8, L, REACH, seen[4].max())
     assert (lead, foll) == (rank[2], rank[4])
     assert math.isclose(gap, 3.25) and math.isclose(gap_b, 3.25)
 
@@ -81,11 +81,11 @@ def test_a_vehicle_moving_into_the_band_counts():
     """On lane 2, moving right at 1 m/s: within SWEEP (2 s) it covers lane 1's band."""
     seen, rank = _frame([100.0, 130.0], [5.1, 8.5], vy=[0.0, -1.0])
     lead, gap, _, _ = human.neighbours(rank[0], *seen[[0, 1, 3, 4, 5]], 100.0, 5.1, 4.5,
-                                       1.8, L, REACH)
+                                       1.8, L, REACH, seen[4].max())
     assert lead == rank[1] and math.isclose(gap, 25.5)
     seen, rank = _frame([100.0, 130.0], [5.1, 8.5], vy=[0.0, 0.0])
     assert human.neighbours(rank[0], *seen[[0, 1, 3, 4, 5]], 100.0, 5.1, 4.5, 1.8, L,
-                            REACH)[0] == -1
+                            REACH, seen[4].max())[0] == -1
 
 
 def _commands(x, y, vx, vd, lane, vy=0.0, width=1.8, humans=None, errors=0.0):

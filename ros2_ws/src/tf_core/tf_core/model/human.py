@@ -103,18 +103,17 @@ def _across(y_j, vy_j, w_j, y_c, w_e):
 
 
 @numba.njit(**JIT)
-def neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e, w_e, road_length, reach):
+def neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e, w_e, road_length, reach, l_max):
     """(leader, gap ahead, follower, gap behind) of a body l_e x w_e at (x_e, y_c): the
     vehicles ahead and behind (ring positions in ``xs``.., -1: none within ``reach`` m)
     that cover its band (:func:`_across`) with the smallest bumper gaps to it, and those
     gaps (m, negative where they overlap it; inf: none). The nearest by bumper, not by
     centre: a long truck whose centre lies beyond a car's may reach closer. ``p0``: the
-    ego's own ring position, skipped; the arrays are the frame in ring order."""
+    ego's own ring position, skipped; the arrays are the frame in ring order; ``l_max``:
+    m, at least its longest vehicle's length (the scans stop where none farther could be
+    nearer by its bumper)."""
     n = xs.size
     half = 0.5 * road_length
-    l_max = 0.0
-    for k in range(n):
-        l_max = max(l_max, ls[k])
     lead, gap_a = -1, np.inf
     for k in range(1, n):
         pos = (p0 + k) % n
@@ -146,7 +145,7 @@ def _follow(v, v0, gap, v_lead, lead, err_s, err_r, p):
 
 
 @numba.njit(**JIT)
-def _room(p0, xs, ys, vxs, vys, ls, ws, vds, y_c, road_length, reach, beta, p):
+def _room(p0, xs, ys, vxs, vys, ls, ws, vds, y_c, road_length, reach, l_max, beta, p):
     """Whether the vehicle at ring position p0 of the frame may move to (or go on
     moving to) the lateral position y_c (m), with (leader, gap, follower, gap, the
     follower's gap at the move's end) there.
@@ -160,7 +159,8 @@ def _room(p0, xs, ys, vxs, vys, ls, ws, vds, y_c, road_length, reach, beta, p):
     """
     x_e, y_e, v, l_e, w_e = xs[p0], ys[p0], vxs[p0], ls[p0], ws[p0]
     n_lead, n_gap, n_foll, n_gap_f = neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e,
-                                                w_e + 2.0 * ROOM_MARGIN, road_length, reach)
+                                                w_e + 2.0 * ROOM_MARGIN, road_length, reach,
+                                                l_max)
     lat = max(min(p[LAT_SPEED], beta * v), MIN_LATERAL)
     span_t = min(abs(y_c - y_e) / lat, MAX_CHANGE_S)
     ends = np.inf
@@ -176,8 +176,8 @@ def _room(p0, xs, ys, vxs, vys, ls, ws, vds, y_c, road_length, reach, beta, p):
 
 
 @numba.njit(**JIT)
-def _mobil(p0, xs, ys, vxs, vys, ls, ws, vds, v0, lane, lanes, road_length, reach, err_s,
-           err_r, beta, p):
+def _mobil(p0, xs, ys, vxs, vys, ls, ws, vds, v0, lane, lanes, road_length, reach, l_max,
+           err_s, err_r, beta, p):
     """The lane (``lane`` or an adjacent one) MOBIL picks for the vehicle at ring position
     p0 of the frame; ``vds``: desired speeds in ring order (m/s).
 
@@ -186,7 +186,7 @@ def _mobil(p0, xs, ys, vxs, vys, ls, ws, vds, v0, lane, lanes, road_length, reac
     """
     x_e, y_e, v, l_e, w_e = xs[p0], ys[p0], vxs[p0], ls[p0], ws[p0]
     lead, gap, foll, gap_f = neighbours(p0, xs, ys, vys, ls, ws, x_e, y_e, l_e, w_e,
-                                        road_length, reach)
+                                        road_length, reach, l_max)
     v_lead = vxs[lead] if lead >= 0 else 0.0
     a_c = _follow(v, v0, gap, v_lead, lead, err_s, err_r, p)
     # the old follower now (behind the ego) and after (behind the ego's leader)
@@ -203,7 +203,7 @@ def _mobil(p0, xs, ys, vxs, vys, ls, ws, vds, v0, lane, lanes, road_length, reac
         y_c = lane_centre(target, p[LANE_W])
         ok, n_lead, n_gap, n_foll, n_gap_f, ends = _room(p0, xs, ys, vxs, vys, ls, ws,
                                                          vds, y_c, road_length, reach,
-                                                         beta, p)
+                                                         l_max, beta, p)
         if not ok:
             continue
         n_v = vxs[n_lead] if n_lead >= 0 else 0.0
@@ -258,6 +258,9 @@ def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_
     """
     xs, ys, vxs, vys, ls, ws = seen[0], seen[1], seen[2], seen[3], seen[4], seen[5]
     lanes = lane_count(road_width, p[LANE_W])
+    l_max = 0.0
+    for k in range(ls.size):
+        l_max = max(l_max, ls[k])
     for h in range(humans.size):
         i = humans[h]
         p0 = rank_seen[i]
@@ -266,10 +269,10 @@ def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_
         hold = False
         if abs(y[i] - centre) < ON_LANE:
             lane[i] = _mobil(p0, xs, ys, vxs, vys, ls, ws, vds_seen, vd[i], lane[i], lanes,
-                             road_length, reach, err_s[i], err_r[i], beta, p)
+                             road_length, reach, l_max, err_s[i], err_r[i], beta, p)
             centre = lane_centre(lane[i], p[LANE_W])
         lead, gap, _, _ = neighbours(p0, xs, ys, vys, ls, ws, x_e, y_e, l_e, w_e,
-                                     road_length, reach)
+                                     road_length, reach, l_max)
         acc = _follow(v, vd[i], gap, vxs[lead] if lead >= 0 else 0.0, lead, err_s[i],
                       err_r[i], p)
         if abs(y[i] - centre) >= ON_LANE:
@@ -277,16 +280,16 @@ def commands(seen, rank_seen, vds_seen, y, vx, vy, vd, humans, lane, err_s, err_
             # came from has room, else it holds its lateral place; the leader where it
             # moves to counts too
             if not _room(p0, xs, ys, vxs, vys, ls, ws, vds_seen, centre, road_length,
-                         reach, beta, p)[0]:
+                         reach, l_max, beta, p)[0]:
                 back = lane[i] + (1 if y[i] > centre else -1)
                 if 0 <= back < lanes and _room(p0, xs, ys, vxs, vys, ls, ws, vds_seen,
                                                lane_centre(back, p[LANE_W]), road_length,
-                                               reach, beta, p)[0]:
+                                               reach, l_max, beta, p)[0]:
                     lane[i], centre = back, lane_centre(back, p[LANE_W])
                 else:
                     hold = True
             n_lead, n_gap, _, _ = neighbours(p0, xs, ys, vys, ls, ws, x_e, centre, l_e,
-                                             w_e, road_length, reach)
+                                             w_e, road_length, reach, l_max)
             acc = min(acc, _follow(v, vd[i], n_gap, vxs[n_lead] if n_lead >= 0 else 0.0,
                                    n_lead, err_s[i], err_r[i], p))
         ux = min(max(acc, -limits[0, i]), limits[1, i])
