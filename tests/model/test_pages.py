@@ -163,6 +163,16 @@ def test_the_mixed_traffic_page_from_its_sweeps_and_the_sumo_check(tmp_path):
                        truck_share=0.0, emergency=1, humans=0, crashes_by_cav=0,
                        crashes_by_human=0, emergency_speed_m_s=25.0, cav_speed_m_s=20.0)
         write_csv(os.path.join(out, 'fd.csv'), FD_COLUMNS + experiment.MIXED_COLUMNS, rows)
+    # the stationary check: 80 % CAVs at 9000 veh/h in runs of K, 11000 in longer ones,
+    # the all-CAV ring 14000 whatever their length
+    for steps, share in mixed_study.stationary_settings(mixed_study.parse_args([])):
+        out = mixed_study.stationary_out(str(tmp_path), 'authors2019+passing', steps, share)
+        os.makedirs(out)
+        flow = 14000.0 if share == 1.0 else 9000.0 if steps == 5998 else 11000.0
+        rows = fd_rows('authors2019+passing', 'nominal_nudging', {150: flow, 200: 0.9 * flow},
+                       cav_share=share, truck_share=0.0, humans=0, crashes_by_cav=0,
+                       crashes_by_human=2)
+        write_csv(os.path.join(out, 'fd.csv'), FD_COLUMNS + experiment.MIXED_COLUMNS, rows)
     sumo = tmp_path / 'sumo.csv'
     write_csv(str(sumo), FD_COLUMNS, [dict(r, scenario='sumo_idm_human', engine='sumo-1')
                                       for r in fd_rows('sumo', 'x', {50: 4398.5})])
@@ -179,6 +189,11 @@ def test_the_mixed_traffic_page_from_its_sweeps_and_the_sumo_check(tmp_path):
     assert ("| ours: IDM with the HDM's reaction time and errors, MOBIL, 2 seeds | 4002 | 50 "
             '| -9.0 % |') in text
     assert '96 runs: 0 crashes caused by a CAV, 96 by a human, 0 road exits.' in text
+    # runs of K = 5998 steps (1200 s at T = 0.2 s) and of 3 K, against the all-CAV ring's 14000
+    assert '| authors2019+passing | 5998 (1200) | 80 % | 9001 | 9001-9001 | -35.7 % | 150 | 2 | 0 | 4 |' \
+        in text
+    assert '| authors2019+passing | 17994 (3599) | 80 % | 11001 | 11001-11001 | -21.4 % | 150 | 2 ' \
+        '| 0 | 4 |' in text
     # the emergency vehicle at 25 m/s, the others at 20: 40 s/km against 50
     assert '| authors2019+passing+no_yield | 80 % | 100 | 1 | 40.0 | 50.0 | -20.0 % | 0 | 0 |' \
         in text

@@ -20,6 +20,10 @@ the same settings, unless ``--rerun``; every sweep at once on one runner:
 * ``emergency.csv`` / ``emergency.md``: one emergency vehicle among the first family's CAVs
   (all CAVs, and 80 % CAVs among humans) at :data:`EMERGENCY_GRID`, with the CAVs making
   way and without (``+no_yield``): its travel time per km against the other CAV cars';
+* ``stationary.csv`` / ``stationary.md``: the first family's capacity at
+  :data:`STATIONARY_SHARES` from runs :data:`RUN_LENGTHS` times the study's K (the flow
+  window unchanged, at their end), on :data:`STATIONARY_GRID`, beside the all-CAV capacity of runs
+  as long: whether the FD of the paper's run length is that of a stationary state;
 * with ``--sumo FD_CSV`` (``python -m tf_core.baseline --models sumo_idm_human``: SUMO's IDM
   on three lanes with the human driver's parameters), ``sumo_check.md``: the all-human
   capacity beside SUMO's.
@@ -31,6 +35,7 @@ import argparse
 import os
 import sys
 
+from ..params import load_scenario
 from . import experiment, pages, scheduler
 from .fd_table import mean_flows, read_rows, write_csv
 
@@ -49,6 +54,17 @@ LITERATURE_BREAK_EVEN = 0.6
 # The emergency vehicle's runs: densities (veh/km) and CAV shares.
 EMERGENCY_GRID = (50, 100, 150, 200)
 EMERGENCY_SHARES = (1.0, 0.8)
+# The stationary check: runs 1, 2 and 3 times the study's K (the flow window the family's,
+# at the end of each), for the first family at the goal's share and all-CAV, on a grid
+# about the capacity. In a mixed ring the humans sort onto the right lane (MOBIL's
+# keep-right bias) over many minutes, and a run of the paper's K may end before they do.
+RUN_LENGTHS = (1, 2, 3)
+STATIONARY_SHARES = (0.8, 1.0)
+STATIONARY_GRID = (100, 125, 150, 175, 200, 250)
+STATIONARY_COLUMNS = ('family', 'steps', 'cav_share', 'capacity_veh_h',
+                      'seed_capacity_min_veh_h', 'seed_capacity_max_veh_h',
+                      'capacity_vs_all_cav_pct', 'critical_density_veh_km', 'runs',
+                      'crashes_by_cav', 'crashes_by_human')
 EMERGENCY_COLUMNS = ('family', 'cav_share', 'density_veh_km', 'runs',
                      'emergency_travel_s_km', 'cav_travel_s_km', 'emergency_vs_cav_pct',
                      'crashes_by_cav', 'crashes_by_human')
@@ -86,6 +102,22 @@ def emergency_out(out: str, family: str, share: float) -> str:
     return os.path.join(out, 'emergency', family, slug(share))
 
 
+def study_steps(args: argparse.Namespace) -> int:
+    """The study's K: ``--steps``, else the family's."""
+    return args.steps or load_scenario(SCENARIO, args.families[0]).measurement.steps
+
+
+def stationary_out(out: str, family: str, steps: int, share: float) -> str:
+    """The folder of one sweep of the stationary check."""
+    return os.path.join(out, 'stationary', family, f'steps_{steps}', slug(share))
+
+
+def stationary_settings(args: argparse.Namespace) -> list[tuple[int, float]]:
+    """The (K, CAV share) pairs of the stationary check."""
+    k = study_steps(args)
+    return [(m * k, share) for m in RUN_LENGTHS for share in STATIONARY_SHARES]
+
+
 def run_sweeps(args: argparse.Namespace) -> None:
     """Every sweep not already complete, all at once on the backend."""
     steps = ['--steps', str(args.steps)] if args.steps else []
@@ -101,6 +133,11 @@ def run_sweeps(args: argparse.Namespace) -> None:
                 '--out', emergency_out(args.out, family, share), '--cav-share', f'{share:g}',
                 '--emergency', '1'] + steps)
               for family, share in emergency_settings(args)]
+    plans += [(f'{args.families[0]} CAV share {share:g}, K = {steps}',
+               ['--family', args.families[0], *common, '--grid', *map(str, STATIONARY_GRID),
+                '--out', stationary_out(args.out, args.families[0], steps, share),
+                '--cav-share', f'{share:g}', '--steps', str(steps)])
+              for steps, share in stationary_settings(args)]
     experiment.run_kept(plans, args.rerun, args.backend, 'mixed_study')
 
 
@@ -132,6 +169,43 @@ def emergency_markdown(table: list[dict]) -> str:
         f'| {r["family"]} | {100 * r["cav_share"]:.0f} % | {r["density_veh_km"]:.0f} | '
         f'{r["runs"]} | {r["emergency_travel_s_km"]} | {r["cav_travel_s_km"]} | '
         f'{r["emergency_vs_cav_pct"]:+.1f} % | {r["crashes_by_cav"]} | '
+        f'{r["crashes_by_human"]} |' for r in table) + '\n'
+
+
+def stationary_table(out: str, family: str, pairs: list[tuple[int, float]]) -> list[dict]:
+    """Per (K, share) of the stationary check: the capacity (the peak of the FD of the mean
+    flow over seeds), the seeds' own peaks, the capacity against the all-CAV one of runs as
+    long, and the crashes by cause."""
+    fds = {key: read_rows(os.path.join(stationary_out(out, family, *key), 'fd.csv'))
+           for key in pairs}
+    flows = {key: mean_flows(rows) for key, rows in fds.items()}
+    table = []
+    for steps, share in pairs:
+        rows, mine = fds[(steps, share)], flows[(steps, share)]
+        cap, peaks = max(mine.values()), _seed_peaks(rows)
+        all_cav = max(flows[(steps, 1.0)].values())
+        table.append({
+            'family': family, 'steps': steps, 'cav_share': share,
+            'capacity_veh_h': round(cap), 'seed_capacity_min_veh_h': round(min(peaks)),
+            'seed_capacity_max_veh_h': round(max(peaks)),
+            'capacity_vs_all_cav_pct': round(100.0 * (cap / all_cav - 1.0), 1),
+            'critical_density_veh_km': max(mine, key=mine.get), 'runs': len(rows),
+            'crashes_by_cav': sum(r.get('crashes_by_cav') or 0 for r in rows),
+            'crashes_by_human': sum(r.get('crashes_by_human') or 0 for r in rows)})
+    return table
+
+
+def stationary_markdown(table: list[dict], time_step: float) -> str:
+    """The stationary check's table as Markdown."""
+    head = ('| CAVs\' family | run: steps (s) | CAV share | capacity (veh/h) | seeds\' peaks | vs '
+            'all-CAV, runs as long | crit. density | runs | crashes: by a CAV | by a human |\n'
+            '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n')
+    return head + '\n'.join(
+        f'| {r["family"]} | {r["steps"]} ({r["steps"] * time_step:.0f}) | '
+        f'{100 * r["cav_share"]:.0f} % | '
+        f'{r["capacity_veh_h"]} | {r["seed_capacity_min_veh_h"]}-'
+        f'{r["seed_capacity_max_veh_h"]} | {r["capacity_vs_all_cav_pct"]:+.1f} % | '
+        f'{r["critical_density_veh_km"]:.0f} | {r["runs"]} | {r["crashes_by_cav"]} | '
         f'{r["crashes_by_human"]} |' for r in table) + '\n'
 
 
@@ -223,8 +297,10 @@ def _label(family: str, trucks: float) -> str:
     return family + (f', {100 * trucks:.0f} % trucks' if trucks else '')
 
 
-def plot_capacity(table: list[dict], path: str) -> None:
-    """Capacity against the CAV share, beside the literature's figures."""
+def plot_capacity(table: list[dict], path: str, longest: list[dict],
+                  time_step: float) -> None:
+    """Capacity against the CAV share, beside the literature's figures and the stationary
+    check's longest runs (``longest``: its rows of one K)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -237,6 +313,11 @@ def plot_capacity(table: list[dict], path: str) -> None:
                 ls='--' if trucks else '-', label=_label(family, trucks))
         ax.fill_between(share, [r['seed_capacity_min_veh_h'] for r in mine],
                         [r['seed_capacity_max_veh_h'] for r in mine], alpha=0.15)
+    if longest:
+        ax.plot([100 * r['cav_share'] for r in longest],
+                [r['capacity_veh_h'] for r in longest], marker='D', ls='none', color='k',
+                mfc='none', label=f'{longest[0]["family"]}, runs of '
+                f'{longest[0]["steps"] * time_step:.0f} s')
     cars = [r for r in table if not r['truck_share']]
     top = max(r['capacity_veh_h'] for r in cars if r['cav_share'] == 1.0)
     human = min(r['capacity_veh_h'] for r in cars if r['cav_share'] == 0.0)
@@ -299,6 +380,18 @@ INTRO = ('The FD of the ring scenario `nominal_nudging` with the safety filter, 
          'case allows, which no CAV can prevent.')
 
 
+STATIONARY_INTRO = (
+    'The FDs above are measured as the paper measures the all-CAV ring: {k} steps ('
+    '{seconds:.0f} s) from the placement, the flow over the window at their end. A mixed '
+    'ring is slower to settle: its humans drift onto the right lane (MOBIL\'s keep-right '
+    'bias), each change waiting for a gap in a lane that fills with humans, and until they '
+    'have, humans left on the middle or the left lane hold the CAVs there back. Near the '
+    'capacity a {seconds:.0f} s run ends before or after that depending on its seed (the spread of the '
+    'seeds\' peaks above). The same sweeps with runs 1, 2 and 3 times as long (the flow window '
+    'the same length, at their end), on a grid about the capacity ({grid} veh/km), each '
+    'against the all-CAV FD of runs as long:')
+
+
 EMERGENCY_INTRO = ('One of the CAV cars an emergency vehicle: desired speed 40 m/s, and the '
                    'CAVs up to 150 m ahead of it whose band overlaps its own head for the '
                    'nearer side of its band (`Strategy.yield_range`; `+no_yield`: none does, '
@@ -350,6 +443,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         table, fds = summary(args.out, settings(args))
         ev_table = emergency_table(args.out, emergency_settings(args))
+        still = stationary_table(args.out, args.families[0], stationary_settings(args))
     except FileNotFoundError as err:
         print(f'mixed_study: error: a sweep is missing ({err}); run without --table-only',
               file=sys.stderr)
@@ -360,37 +454,51 @@ def main(argv: list[str] | None = None) -> int:
         fh.write(text)
     cap_png = os.path.join(args.out, 'mixed_capacity.png')
     fd_png = os.path.join(args.out, 'mixed_fd.png')
-    plot_capacity(table, cap_png)
+    time_step = load_scenario(SCENARIO, args.families[0]).measurement.time_step
+    longest = max(r['steps'] for r in still)
+    plot_capacity(table, cap_png, [r for r in still if r['steps'] == longest], time_step)
     plot_fds(fds, settings(args), fd_png)
     write_csv(os.path.join(args.out, 'emergency.csv'), EMERGENCY_COLUMNS, ev_table)
     ev_text = emergency_markdown(ev_table)
     with open(os.path.join(args.out, 'emergency.md'), 'w') as fh:
         fh.write(ev_text)
+    write_csv(os.path.join(args.out, 'stationary.csv'), STATIONARY_COLUMNS, still)
+    still_text = stationary_markdown(still, time_step)
+    with open(os.path.join(args.out, 'stationary.md'), 'w') as fh:
+        fh.write(still_text)
     check = ''
     if args.sumo:
         check = sumo_check(table, args.sumo)
         with open(os.path.join(args.out, 'sumo_check.md'), 'w') as fh:
             fh.write(check)
-    print('\n' + text + '\n' + ev_text + ('\n' + check if check else ''))
-    print(f'wrote {args.out}/mixed.csv, mixed.md, emergency.csv, emergency.md, '
-          'mixed_capacity.png, mixed_fd.png' + (', sumo_check.md' if check else ''))
-    by_cav = (sum(r['crashes_by_cav'] for r in table)
-              + sum(r['crashes_by_cav'] for r in ev_table))
+    print('\n' + text + '\n' + still_text + '\n' + ev_text + ('\n' + check if check else ''))
+    print(f'wrote {args.out}/mixed.csv, mixed.md, stationary.csv, stationary.md, '
+          'emergency.csv, emergency.md, mixed_capacity.png, mixed_fd.png'
+          + (', sumo_check.md' if check else ''))
+    by_cav = sum(r['crashes_by_cav'] for r in table + ev_table + still)
     if args.doc:
-        counts = (f'{sum(r["runs"] for r in table)} runs: {by_cav} crashes caused by a CAV, '
+        counts = (f'{sum(r["runs"] for r in table)} runs: '
+                  f'{sum(r["crashes_by_cav"] for r in table)} crashes caused by a CAV, '
                   f'{sum(r["crashes_by_human"] for r in table)} by a human, '
                   f'{sum(r["road_exits"] for r in table)} road exits.')
         pages.write_page(args.doc, 'CAVs among human drivers: the FD at CAV shares',
                          pages.command_line('tf_core.studies.mixed_study', argv), INTRO,
                          [(cap_png, 'mixed_capacity.png'), (fd_png, 'mixed_fd.png')],
                          text + '\n' + counts + '\n'
+                         + '\n## Stationary capacity: longer runs\n\n'
+                         + STATIONARY_INTRO.format(
+                             k=study_steps(args), seconds=study_steps(args) * time_step,
+                             grid=', '.join(map(str, STATIONARY_GRID)))
+                         + '\n\n' + still_text
                          + ('\n## All-human traffic against SUMO\n\n' + check if check
                             else '')
                          + '\n## An emergency vehicle\n\n' + EMERGENCY_INTRO + '\n\n'
                          + ev_text,
                          [sweep_out(args.out, f, t, s) for f, t in settings(args)
                           for s in SHARES]
-                         + [emergency_out(args.out, f, s) for f, s in emergency_settings(args)])
+                         + [emergency_out(args.out, f, s) for f, s in emergency_settings(args)]
+                         + [stationary_out(args.out, args.families[0], k, s)
+                            for k, s in stationary_settings(args)])
         print(f'wrote {args.doc}')
     if by_cav or sum(r['road_exits'] for r in table):
         print(f'WARNING: {by_cav} crashes caused by a CAV, '
