@@ -189,11 +189,11 @@ def test_the_mixed_traffic_page_from_its_sweeps_and_the_sumo_check(tmp_path):
     assert ("| ours: IDM with the HDM's reaction time and errors, MOBIL, 2 seeds | 4002 | 50 "
             '| -9.0 % |') in text
     assert '96 runs: 0 crashes caused by a CAV, 96 by a human, 0 road exits.' in text
-    # runs of K = 5998 steps (1200 s at T = 0.2 s) and of 3 K, against the all-CAV ring's 14000
-    assert '| authors2019+passing | 5998 (1200) | 80 % | 9001 | 9001-9001 | -35.7 % | 150 | 2 | 0 | 4 |' \
-        in text
-    assert '| authors2019+passing | 17994 (3599) | 80 % | 11001 | 11001-11001 | -21.4 % | 150 | 2 ' \
-        '| 0 | 4 |' in text
+    # runs of K = 5998 steps (1200 s at T = 0.2 s) and of 3 K, against the all-CAV 14000
+    assert ('| authors2019+passing | 5998 (1200) | 80 % | 9001 | 9001-9001 | -35.7 % | 150 | 2 '
+            '| 0 | 4 |') in text
+    assert ('| authors2019+passing | 17994 (3599) | 80 % | 11001 | 11001-11001 | -21.4 % | 150 '
+            '| 2 | 0 | 4 |') in text
     # the emergency vehicle at 25 m/s, the others at 20: 40 s/km against 50
     assert '| authors2019+passing+no_yield | 80 % | 100 | 1 | 40.0 | 50.0 | -20.0 % | 0 | 0 |' \
         in text

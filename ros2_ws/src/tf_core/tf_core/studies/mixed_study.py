@@ -386,10 +386,10 @@ STATIONARY_INTRO = (
     'ring is slower to settle: its humans drift onto the right lane (MOBIL\'s keep-right '
     'bias), each change waiting for a gap in a lane that fills with humans, and until they '
     'have, humans left on the middle or the left lane hold the CAVs there back. Near the '
-    'capacity a {seconds:.0f} s run ends before or after that depending on its seed (the spread of the '
-    'seeds\' peaks above). The same sweeps with runs 1, 2 and 3 times as long (the flow window '
-    'the same length, at their end), on a grid about the capacity ({grid} veh/km), each '
-    'against the all-CAV FD of runs as long:')
+    'capacity a {seconds:.0f} s run ends before or after that depending on its seed (the '
+    'spread of the seeds\' peaks above). The same sweeps with runs 1, 2 and 3 times as long '
+    '(the flow window the same length, at their end), on a grid about the capacity ({grid} '
+    'veh/km), each against the all-CAV FD of runs as long:')
 
 
 EMERGENCY_INTRO = ('One of the CAV cars an emergency vehicle: desired speed 40 m/s, and the '
