@@ -80,6 +80,36 @@ def test_range_cuts_receptions_and_a_loss_free_link_delivers_every_beacon():
         assert not mask.diagonal().any()
 
 
+@pytest.mark.parametrize('loss_model', ['bernoulli', 'gilbert_elliott'])
+def test_each_delivery_is_the_rule_applied_to_the_channels_own_draws(loss_model):
+    """The compiled mask against numpy: a link delivers when its sender is within the range
+    (ring distance, np.mod) and its draw keeps it (u >= loss; with bursts, the link's
+    good/bad chain), never to the sender itself; vehicles at equal x included."""
+    sc = _scenario(loss=0.3, range_m=120.0, loss_model=loss_model)
+    state = _ring(80, seed=3)
+    state = state.replace(x=np.concatenate([state.x[:70], np.full(10, state.x[5])]))
+    ch = Channel(sc.radio, sc.strategy, sc.road, state.n, seed=11)
+    ch.transmit(0, state)
+    length, reach = sc.road.length, sc.radio.reach(sc.strategy)
+    offset = np.mod(state.x[None, :] - state.x[:, None], length)
+    near = np.minimum(offset, length - offset) <= reach
+    np.fill_diagonal(near, False)
+    bad = ch.bad.copy()
+    for k in range(1, 30):
+        draws = np.random.Generator(type(ch.rng.bit_generator)())
+        draws.bit_generator.state = ch.rng.bit_generator.state
+        u = draws.random((state.n, state.n))
+        if loss_model == 'gilbert_elliott':
+            bad = np.where(bad, u >= ch.p_bg, u < ch.p_gb)
+            kept = ~bad
+        else:
+            kept = u >= sc.radio.loss
+        delivery = ch.transmit(k, state)                   # latency 0: this step's
+        assert delivery.sent == k and np.array_equal(delivery.mask, near & kept)
+        if loss_model == 'gilbert_elliott':
+            assert np.array_equal(ch.bad, bad)
+
+
 def test_latency_delivers_each_beacon_k_steps_late_after_the_join():
     sc = _scenario(latency=2)
     ch = Channel(sc.radio, sc.strategy, sc.road, 20, seed=1)

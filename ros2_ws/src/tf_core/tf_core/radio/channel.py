@@ -126,19 +126,28 @@ def _deliverable(x, u, loss, bad, p_bg, p_gb, road_length, range_m):
     """Channel.transmit: (n, n) bool, the links within range (:func:`in_range`) that do not
     lose this step's beacons, from one uniform u per link: lost when u < loss; with bursts
     (``bad`` (n, n), else size 0) lost while bad, a bad link staying bad unless u < p_bg
-    and a good one turning bad when u < p_gb (``bad`` is updated)."""
+    and a good one turning bad when u < p_gb (``bad`` is updated).
+
+    The range test is :func:`tf_core.road.neighbours.signed_ring_offset`'s arithmetic,
+    written with selects instead of branches so that the inner loop over senders compiles
+    to vector instructions (the same operations, the same result)."""
     n = x.size
-    out = np.zeros((n, n), np.bool_)
+    out = np.empty((n, n), np.bool_)
+    half = 0.5 * road_length
     bursty = bad.size > 0
-    for i in range(n):
-        for j in range(n):
-            if bursty:
+    if bursty:
+        for i in range(n):
+            for j in range(n):
                 bad[i, j] = u[i, j] >= p_bg if bad[i, j] else u[i, j] < p_gb
-                lost = bad[i, j]
-            else:
-                lost = u[i, j] < loss
-            if i != j and not lost:
-                out[i, j] = abs(signed_ring_offset(x[j] - x[i], road_length)) <= range_m
+    for i in range(n):
+        x_i, row = x[i], out[i]
+        for j in range(n):
+            a = x[j] - x_i
+            d = a + road_length if a < 0.0 else a          # ring_offset
+            d = d - road_length if d >= half else d         # signed_ring_offset
+            kept = not bad[i, j] if bursty else u[i, j] >= loss
+            row[j] = kept & (abs(d) <= range_m)
+        row[i] = False
     return out
 
 
@@ -159,11 +168,12 @@ def unpack_rows(packed: np.ndarray, n: int, rows: np.ndarray) -> np.ndarray:
 
 @numba.njit(cache=True, nogil=True)
 def _store(sent, mask, step):
-    """Memory.receive: ``step`` where ``mask`` is set and newer."""
+    """Memory.receive: ``step`` where ``mask`` is set and newer (a select per entry)."""
     for r in range(mask.shape[0]):
+        row, got = sent[r], mask[r]
         for j in range(mask.shape[1]):
-            if mask[r, j] and step > sent[r, j]:
-                sent[r, j] = step
+            held = row[j]
+            row[j] = step if got[j] and step > held else held
 
 
 @numba.njit(cache=True, nogil=True)
