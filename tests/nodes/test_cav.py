@@ -110,6 +110,7 @@ def test_a_cav_takes_the_frame_s_kinds_and_refuses_a_human_s_id():
     engine's MixedStrategy computes for it; a frame without them, a human's id, or kinds
     in an all-CAV run are clear errors."""
     from tf_common.arrays import u8
+    from tf_core.model.kernel import HUMAN
     from tf_core.sim import humans
     from tf_core.sim.placement import initial_state
     sc = load_scenario('nominal_nudging', 'authors2019+passing',
@@ -119,13 +120,13 @@ def test_a_cav_takes_the_frame_s_kinds_and_refuses_a_human_s_id():
     m = frame(0, s0.vehicle_id, s0.x, s0.y, s0.vx, s0.vy, s0.length, s0.width,
               s0.desired_speed)
     m.kind, m.truck = u8(kind), u8(truck)
-    cavs = np.flatnonzero(kind != 0)               # 0: kernel.HUMAN
+    cavs = np.flatnonzero(kind != HUMAN)
     batch = humans.MixedStrategy(sc, kind, truck, seed)(s0)
     shared = SharedEvaluator(sc, cavs.tolist())
     for v in cavs.tolist():
         got = shared.command(m, v)
         assert (got.ax, got.ay) == (batch.fx[v], batch.fy[v])
-    human = int(np.flatnonzero(kind == 0)[0])
+    human = int(np.flatnonzero(kind == HUMAN)[0])
     with pytest.raises(CavError, match=f'vehicle_id={human} is a human driver'):
         SoloEvaluator(sc).command(m, human)
     bare = frame(0, s0.vehicle_id, s0.x, s0.y, s0.vx, s0.vy, s0.length, s0.width,

@@ -182,16 +182,11 @@ def stationary_table(out: str, family: str, pairs: list[tuple[int, float]]) -> l
     table = []
     for steps, share in pairs:
         rows, mine = fds[(steps, share)], flows[(steps, share)]
-        cap, peaks = max(mine.values()), _seed_peaks(rows)
         all_cav = max(flows[(steps, 1.0)].values())
-        table.append({
-            'family': family, 'steps': steps, 'cav_share': share,
-            'capacity_veh_h': round(cap), 'seed_capacity_min_veh_h': round(min(peaks)),
-            'seed_capacity_max_veh_h': round(max(peaks)),
-            'capacity_vs_all_cav_pct': round(100.0 * (cap / all_cav - 1.0), 1),
-            'critical_density_veh_km': max(mine, key=mine.get), 'runs': len(rows),
-            'crashes_by_cav': sum(r.get('crashes_by_cav') or 0 for r in rows),
-            'crashes_by_human': sum(r.get('crashes_by_human') or 0 for r in rows)})
+        stats = _fd_stats(rows, mine)
+        table.append({'family': family, 'steps': steps, 'cav_share': share, **stats,
+                      'capacity_vs_all_cav_pct': round(
+                          100.0 * (max(mine.values()) / all_cav - 1.0), 1)})
     return table
 
 
@@ -207,6 +202,19 @@ def stationary_markdown(table: list[dict], time_step: float) -> str:
         f'{r["seed_capacity_max_veh_h"]} | {r["capacity_vs_all_cav_pct"]:+.1f} % | '
         f'{r["critical_density_veh_km"]:.0f} | {r["runs"]} | {r["crashes_by_cav"]} | '
         f'{r["crashes_by_human"]} |' for r in table) + '\n'
+
+
+def _fd_stats(rows: list[dict], flows: dict) -> dict:
+    """What both tables give of one sweep (its FD rows, and the mean flow over seeds per
+    density): the capacity, the seeds' own peaks, the critical density, the runs and the
+    crashes by cause."""
+    peaks = _seed_peaks(rows)
+    return {'capacity_veh_h': round(max(flows.values())),
+            'seed_capacity_min_veh_h': round(min(peaks)),
+            'seed_capacity_max_veh_h': round(max(peaks)),
+            'critical_density_veh_km': max(flows, key=flows.get), 'runs': len(rows),
+            'crashes_by_cav': sum(r.get('crashes_by_cav') or 0 for r in rows),
+            'crashes_by_human': sum(r.get('crashes_by_human') or 0 for r in rows)}
 
 
 def _seed_peaks(rows: list[dict]) -> list[float]:
@@ -227,25 +235,18 @@ def summary(out: str, pairs: list[tuple[str, float]]) -> tuple[list[dict], dict]
     for family, trucks in pairs:
         for share in SHARES:
             rows = fds[(family, trucks, share)]
-            flows = fd_flows[(family, trucks, share)]
-            peaks = _seed_peaks(rows)
             cap = capacity[(family, trucks, share)]
             plain = capacity.get((family, 0.0, share)) if trucks else None
             table.append({
                 'family': family, 'truck_share': trucks, 'cav_share': share,
-                'capacity_veh_h': round(cap),
-                'seed_capacity_min_veh_h': round(min(peaks)),
-                'seed_capacity_max_veh_h': round(max(peaks)),
+                **_fd_stats(rows, fd_flows[(family, trucks, share)]),
                 'capacity_vs_all_cav_pct': round(
                     100.0 * (cap / capacity[(family, trucks, 1.0)] - 1.0), 1),
                 'capacity_vs_all_human': round(cap / capacity[(family, trucks, 0.0)], 2),
                 'capacity_vs_no_trucks_pct': (round(100.0 * (cap / plain - 1.0), 1)
                                               if plain else ''),
-                'critical_density_veh_km': max(flows, key=flows.get), 'runs': len(rows),
                 'seeds': len({r['seed'] for r in rows}),
                 'crashes': sum(r['crashes'] for r in rows),
-                'crashes_by_cav': sum(r.get('crashes_by_cav') or 0 for r in rows),
-                'crashes_by_human': sum(r.get('crashes_by_human') or 0 for r in rows),
                 'road_exits': sum(r['road_exits'] for r in rows),
                 'unsafe_pairs': sum(r['unsafe_pairs'] for r in rows)})
     return table, fds
@@ -443,7 +444,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         table, fds = summary(args.out, settings(args))
         ev_table = emergency_table(args.out, emergency_settings(args))
-        still = stationary_table(args.out, args.families[0], stationary_settings(args))
+        still_pairs = stationary_settings(args)
+        still = stationary_table(args.out, args.families[0], still_pairs)
     except FileNotFoundError as err:
         print(f'mixed_study: error: a sweep is missing ({err}); run without --table-only',
               file=sys.stderr)
@@ -455,6 +457,7 @@ def main(argv: list[str] | None = None) -> int:
     cap_png = os.path.join(args.out, 'mixed_capacity.png')
     fd_png = os.path.join(args.out, 'mixed_fd.png')
     time_step = load_scenario(SCENARIO, args.families[0]).measurement.time_step
+    k = study_steps(args)
     longest = max(r['steps'] for r in still)
     plot_capacity(table, cap_png, [r for r in still if r['steps'] == longest], time_step)
     plot_fds(fds, settings(args), fd_png)
@@ -487,7 +490,7 @@ def main(argv: list[str] | None = None) -> int:
                          text + '\n' + counts + '\n'
                          + '\n## Stationary capacity: longer runs\n\n'
                          + STATIONARY_INTRO.format(
-                             k=study_steps(args), seconds=study_steps(args) * time_step,
+                             k=k, seconds=k * time_step,
                              grid=', '.join(map(str, STATIONARY_GRID)))
                          + '\n\n' + still_text
                          + ('\n## All-human traffic against SUMO\n\n' + check if check
@@ -497,8 +500,8 @@ def main(argv: list[str] | None = None) -> int:
                          [sweep_out(args.out, f, t, s) for f, t in settings(args)
                           for s in SHARES]
                          + [emergency_out(args.out, f, s) for f, s in emergency_settings(args)]
-                         + [stationary_out(args.out, args.families[0], k, s)
-                            for k, s in stationary_settings(args)])
+                         + [stationary_out(args.out, args.families[0], steps, s)
+                            for steps, s in still_pairs])
         print(f'wrote {args.doc}')
     if by_cav or sum(r['road_exits'] for r in table):
         print(f'WARNING: {by_cav} crashes caused by a CAV, '
