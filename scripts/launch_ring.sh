@@ -25,6 +25,8 @@
 #              stopped with SIGTERM at the end.
 #   companion  must not fail; stopped with SIGTERM after the run (must then exit 0).
 #   optional   stopped at the end; its exit status is ignored.
+# A metrics or vehicle node that exits 4 ended with the world's failure: the script waits
+# for the world and reports its status, whichever exits first.
 # A node that reads WorldState and must see step 0 adds its node name to STATE_READERS
 # before the world starts (the world waits for those readers, by name).
 set -uo pipefail
@@ -596,8 +598,9 @@ for v in "${EXTRA_VEHICLES[@]}"; do
     || fail "cannot start vehicle $v"
 done
 
-world_exit_first() {  # a vehicle failed: if the world failed the run, it is the cause
-  local i t_end=$((SECONDS + 5))
+EXIT_RUN_FAILED=4  # a node ended on the world's RunEvent FAILED (tf_common/status.py)
+world_exit_first() {  # SECONDS: a node failed; if the world failed the run, it is the cause
+  local i t_end=$((SECONDS + $1))
   for i in "${!NODE_PIDS[@]}"; do
     [ "${NODE_ROLES[$i]}" = world ] || continue
     while running "${NODE_PIDS[$i]}" && [ $SECONDS -lt $t_end ]; do sleep 0.1; done
@@ -606,6 +609,10 @@ world_exit_first() {  # a vehicle failed: if the world failed the run, it is the
     [ "${NODE_RC[$i]}" = 0 ] \
       || fail "world exited with status ${NODE_RC[$i]} (see $LOG_DIR/world.log)"
   done
+}
+follow_world() {  # RC: a node's status; the world failed the run: wait for it, report it
+  [ "$1" = "$EXIT_RUN_FAILED" ] && world_exit_first "$END_WAIT_S"
+  world_exit_first 5    # a node that failed by itself may have made the world fail too
 }
 
 # --- wait for the run ------------------------------------------------------------------
@@ -617,13 +624,16 @@ while [ -z "$WORLD_RC" ]; do
     world) WORLD_RC=$rc
            [ "$rc" = 0 ] || fail "world exited with status $rc (see $LOG_DIR/world.log)" ;;
     optional) log "note: $name exited ($rc)" ;;
-    metrics) [ "$rc" = 0 ] || fail "$name exited with status $rc before the world ended" ;;
+    metrics) if [ "$rc" != 0 ]; then
+               follow_world "$rc"
+               fail "$name exited with status $rc before the world ended"
+             fi ;;
     vehicle) if [ "$rc" -ge 128 ]; then  # killed: the world's policy covers its vehicles
                LOST_VEHICLES[$i]=1
                log "WARNING: $name was killed (status $rc): the world falls back, then" \
                    "drops its vehicles (lock-step policy); the run goes on"
              elif [ "$rc" != 0 ]; then
-               world_exit_first    # vehicles exit 1 on the world's RunEvent FAILED
+               follow_world "$rc"
                fail "$name exited with status $rc"
              fi ;;
     *) [ "$rc" = 0 ] || fail "$name exited with status $rc"

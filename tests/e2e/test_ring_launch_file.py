@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tf_common.status import EXIT_RUN_FAILED
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH_FILE = ROOT / 'ros2_ws/src/tf_world/launch/ring.launch.py'
@@ -182,6 +183,12 @@ def test_the_launch_ends_when_world_and_metrics_have_ended_or_one_failed(monkeyp
     assert shuts_down(world(types.SimpleNamespace(returncode=1), None))
     world, metrics = handlers()
     assert shuts_down(metrics(types.SimpleNamespace(returncode=2), None))
+    world, metrics = handlers()       # metrics ended with the world's failure: the world says
+    assert not shuts_down(metrics(types.SimpleNamespace(returncode=EXIT_RUN_FAILED), None))
+    said = world(types.SimpleNamespace(returncode=1), None)
+    assert shuts_down(said)
+    assert [a.kwargs['msg'] for a in said if type(a).__name__ == 'LogInfo'] == [
+        'world exited with status 1']
     world, metrics = handlers()
     (tmp_path / 'result.csv').write_text('scenario,n,seed,steps,flow_veh_h\n'
                                          'nominal_nudging,150,1,600,12570.0\n')

@@ -39,9 +39,9 @@ ENDS = {
         'recorder': (0, 'bag closed')}),
     'sigkill_metrics': ('metrics', signal.SIGKILL, {
         'world': (1, 'the metrics node is gone'),
-        'vehicles_0': (1, 'the world failed the run at step'),
-        'vehicles_1': (1, 'the world failed the run at step'),
-        'markers': (1, 'the world failed the run at step'),
+        'vehicles_0': (4, 'the world failed the run at step'),
+        'vehicles_1': (4, 'the world failed the run at step'),
+        'markers': (4, 'the world failed the run at step'),
         'recorder': (0, 'bag closed')}),
 }
 

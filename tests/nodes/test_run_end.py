@@ -9,7 +9,7 @@ import pytest
 
 from tf_common.run_end import Ending, Liveliness, RunEnd, event_end
 from tf_common.status import EVENT_FAILED, EVENT_FINISHED, EVENT_STOPPED, EXIT_FAILURE, \
-    EXIT_OK, EXIT_STOPPED
+    EXIT_OK, EXIT_RUN_FAILED, EXIT_STOPPED
 
 
 class FakeClock:
@@ -27,7 +27,7 @@ def make(**kw):
 
 @pytest.mark.parametrize('event, ending, status, words', [
     (EVENT_FINISHED, Ending.FINISHED, EXIT_OK, 'the run finished at step 40'),
-    (EVENT_FAILED, Ending.FAILED, EXIT_FAILURE, 'the world failed the run at step 40: why'),
+    (EVENT_FAILED, Ending.FAILED, EXIT_RUN_FAILED, 'the world failed the run at step 40: why'),
     (EVENT_STOPPED, Ending.STOPPED, EXIT_STOPPED, 'the world stopped the run at step 40 (why)'),
 ])
 def test_each_event_of_the_world_is_an_end_with_its_status(event, ending, status, words):

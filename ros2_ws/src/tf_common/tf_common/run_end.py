@@ -8,7 +8,7 @@ How a run ends, and the exit status of each node:
 the end                                    the world                        every other node
 =========================================  ===============================  =================
 finished: step K integrated                RunEvent FINISHED, 0             0 on the event
-failed: duplicate ids, startup timeout,    RunEvent FAILED (reason), 1      1 on the event
+failed: duplicate ids, startup timeout,    RunEvent FAILED (reason), 1      4 on the event
   internal error, the metrics node gone
 the world stopped by SIGINT/SIGTERM        RunEvent STOPPED, 130 / 143      3 on the event
 the world gone: crashed, SIGKILLed, cut    -                                1 after
@@ -26,6 +26,11 @@ gone_after_s`` plus one watch period. The first end a node learns is its end
 (:class:`RunEnd`); a later one changes nothing. The metrics node writes its partial row
 whatever the end. A vehicle host gone is not an end: the world's lock-step policy covers
 its vehicles (tf_world/lockstep.py, rules 2-4) and the run goes on.
+
+Status 4 (:data:`tf_common.status.EXIT_RUN_FAILED`), not 1, for a node that ended on the
+world's FAILED: whoever watches the processes (scripts/launch_ring.sh, the launch files)
+can then tell a node that failed by itself (1) from one that followed the world, and
+report the world's failure whichever process exits first.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from .status import EVENT_FAILED, EVENT_FINISHED, EVENT_STOPPED, EXIT_FAILURE, EXIT_OK, \
-    EXIT_STOPPED, exit_on_signal
+    EXIT_RUN_FAILED, EXIT_STOPPED, exit_on_signal
 
 # How long a peer that was alive may show no liveliness before it is gone (s).
 GONE_AFTER_S = 4.0
@@ -83,7 +88,7 @@ def event_end(event: int, step: int, reason: str) -> End | None:
     if event == EVENT_FINISHED:
         return End(Ending.FINISHED, EXIT_OK, f'the run finished at step {step}: exiting')
     if event == EVENT_FAILED:
-        return End(Ending.FAILED, EXIT_FAILURE,
+        return End(Ending.FAILED, EXIT_RUN_FAILED,
                    f'the world failed the run at step {step}: {reason}')
     if event == EVENT_STOPPED:
         return End(Ending.STOPPED, EXIT_STOPPED,

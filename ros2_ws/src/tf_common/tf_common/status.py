@@ -8,6 +8,8 @@ EXIT_FAILURE = 1          # a runtime failure (missing vehicles, duplicate ids, 
 EXIT_BAD_PARAMETER = 2    # a parameter out of its accepted range (before spinning)
 EXIT_STOPPED = 3          # the world was stopped by a signal before step K: the run is cut
                           # short (the metrics node's row is partial), no node failed
+EXIT_RUN_FAILED = 4       # the world failed the run (RunEvent FAILED; its log says why): this
+                          # node did not fail, it ended with the run
 EXIT_SIGNAL_BASE = 128    # this process was stopped by signal N: 128 + N, as a shell reports
 
 

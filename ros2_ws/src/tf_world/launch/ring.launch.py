@@ -23,6 +23,7 @@ from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch_ros.actions import Node
 from tf_common.node_params import RADIO_DESCRIPTIONS, RADIO_PARAMS
+from tf_common.status import EXIT_RUN_FAILED
 from tf_world.launch_file import describe
 
 # name -> (default, description): the launch script's options, its defaults
@@ -108,6 +109,8 @@ def _nodes(context):
 
     def metrics_ended(event, _context):
         ended.add('metrics')
+        if event.returncode == EXIT_RUN_FAILED and 'world' not in ended:
+            return None    # it followed the world's failure: the world's exit reports it
         if event.returncode != 0 or not os.path.isfile(result):
             return [LogInfo(msg=f'metrics exited with status {event.returncode}, no '
                                 f'result in {result}'),
