@@ -310,8 +310,9 @@ def test_emergency_vehicles_are_cav_cars_with_their_speed():
     assert (kind == kernel.HUMAN).sum() == 50
     state = humans.with_emergency(engine.init(s, 100, 2), kind, s)
     assert np.all(state.desired_speed[ev] == 40.0)
-    with pytest.raises(ParameterError, match='traffic.emergency=80'):
+    with pytest.raises(ParameterError, match='traffic.emergency=80') as err:
         kinds.kinds(BASE.replace(traffic={'cav_share': 0.5, 'emergency': 80}), 100, 2)
+    assert err.value.name == 'traffic.emergency'
 
 
 def test_a_cav_ahead_of_an_emergency_vehicle_makes_way():

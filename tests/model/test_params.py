@@ -59,6 +59,7 @@ def test_bad_values_name_the_parameter(make, named):
     with pytest.raises(ParameterError) as err:
         make()
     assert named in str(err.value)
+    assert err.value.name == named       # for a caller that reports it under its own name
 
 
 @pytest.mark.parametrize('overrides, named', [

@@ -162,8 +162,8 @@ def run_scenario(name: str, family: str, safety: str, steps: int = 0, window: in
     if traffic != (1.0, 0.0, 0):
         try:
             scenario = scenario.replace(traffic=dict(zip(TRAFFIC_PARAMS, traffic)))
-        except ParameterError as err:   # 'traffic.<field>=...': the node parameter's name
-            field = str(err).split('=', 1)[0].removeprefix('traffic.')
+        except ParameterError as err:   # traffic.<field>: the node parameter's name
+            field = (err.name or '').removeprefix('traffic.')
             name = field if field in TRAFFIC_PARAMS else 'cav_share'
             value = traffic[TRAFFIC_PARAMS.index(name)]
             raise NodeParameterError(f'{name}={value!r} is invalid: '

@@ -21,12 +21,20 @@ import yaml
 
 
 class ParameterError(ValueError):
-    """A parameter is outside its accepted range; the message names both."""
+    """A parameter is outside its accepted range; the message names both. ``name``, where
+    the raiser gives it, is the parameter's dotted name (``traffic.emergency``; ``n`` for
+    the number of vehicles), for a caller that reports it under its own name (a node's
+    parameter)."""
+
+    def __init__(self, message: str, name: str | None = None) -> None:
+        super().__init__(message)
+        self.name = name
 
 
 def _require(ok: bool, name: str, value: Any, accepted: str) -> None:
     if not ok:
-        raise ParameterError(f'{name}={value!r} is invalid: accepted range is {accepted}')
+        raise ParameterError(f'{name}={value!r} is invalid: accepted range is {accepted}',
+                             name=name)
 
 
 def _positive(name: str, value: float) -> None:

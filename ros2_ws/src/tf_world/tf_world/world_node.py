@@ -363,8 +363,9 @@ class WorldNode(Node):
         try:
             self.state, self.kind, self.truck = humans.start(self.state, sc, n, seed)
         except ParameterError as err:
-            name = 'emergency' if 'emergency' in str(err) else 'vehicles'
-            value = sc.traffic.emergency if name == 'emergency' else n
+            # the world's own parameter for the scenario's (traffic.emergency or n)
+            name, value = (('emergency', sc.traffic.emergency)
+                           if err.name == 'traffic.emergency' else ('vehicles', n))
             raise NodeParameterError(f'{name}={value} is invalid: '
                                      + accepted_after(err)) from None
         self.drivers = humans.HumanDrivers(sc, self.kind, self.truck, seed)

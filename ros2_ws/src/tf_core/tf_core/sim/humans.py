@@ -75,7 +75,8 @@ def on_lanes(state: VehicleState, mask: np.ndarray, scenario: Scenario) -> Vehic
     if overlapping_pairs(out, scenario.road.length):
         raise ParameterError(f'n={state.n} is invalid with traffic.cav_share='
                              f'{t.cav_share}: the humans on their lanes would overlap '
-                             'vehicles of the narrower zones this many vehicles need')
+                             'vehicles of the narrower zones this many vehicles need',
+                             name='n')
     return out
 
 

@@ -61,7 +61,8 @@ def kinds(scenario: Scenario, n: int, seed: int) -> np.ndarray:
         cars = np.flatnonzero(~human & ~truck)
         if cars.size < count:
             raise ParameterError(f'traffic.emergency={count} is invalid with n={n}: '
-                                 f'accepted range is [0, {cars.size}] (the CAV cars)')
+                                 f'accepted range is [0, {cars.size}] (the CAV cars)',
+                                 name='traffic.emergency')
         rng = np.random.default_rng([int(seed), STREAM, 3])
         out[rng.choice(cars, size=count, replace=False)] = EMERGENCY
     return out
