@@ -59,7 +59,7 @@ EMERGENCY_SHARES = (1.0, 0.8)
 # about the capacity. In a mixed ring the humans sort onto the right lane (MOBIL's
 # keep-right bias) over many minutes, and a run of the paper's K may end before they do.
 RUN_LENGTHS = (1, 2, 3)
-STATIONARY_SHARES = (0.8, 1.0)
+STATIONARY_SHARES = (0.8, 0.95, 1.0)
 STATIONARY_GRID = (100, 125, 150, 175, 200, 250)
 STATIONARY_COLUMNS = ('family', 'steps', 'cav_share', 'capacity_veh_h',
                       'seed_capacity_min_veh_h', 'seed_capacity_max_veh_h',
