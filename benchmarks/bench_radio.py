@@ -8,11 +8,14 @@ cut of every ordered pair), the receivers' memory (storing the delivery), the pe
 evaluation as the batch engine runs it (each vehicle's view of the vehicles near it:
 ``local_receivers_kernel``) and, beside it, the reference that gives the same commands
 (each vehicle's whole view: ``receivers_kernel``, what a CAV node runs), and the strategy
-on a perfect radio. The rates are vehicle-steps/s of the receivers alone and of the whole
-radio step (channel, memory, receivers), and how many times the perfect radio's time
-that step takes. It prints the bytes one frame carries for all receivers: the beacons (one
-BeaconFrame, as with a perfect radio) and the packed reception mask (n^2 / 8 bytes). Each
-figure is the mean over ``--steps`` steps after a warm-up (best of ``--repeats``). The
+on a perfect radio on the same state. The timed steps are those of the radio study's own
+run of that n (seed 1) after ``--warmup`` steps of it (default 2000: the stop-and-go
+regime of the study's flow window, whose views are larger than those of the first steps).
+The rates are vehicle-steps/s of the receivers alone and of the whole radio step (channel,
+memory, receivers), and how many times the perfect radio's time that step takes. It
+prints the bytes one frame carries for all receivers: the beacons (one BeaconFrame, as
+with a perfect radio) and the packed reception mask (n^2 / 8 bytes). Each figure is the
+mean over ``--steps`` steps (best of ``--repeats``, each from the same warmed-up run). The
 last lines are ``radio_receivers_vehicle_steps_per_s_n450=<value>`` and
 ``radio_vehicle_steps_per_s_n450=<value>``.
 """
@@ -20,6 +23,7 @@ last lines are ``radio_receivers_vehicle_steps_per_s_n450=<value>`` and
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import time
 
@@ -35,19 +39,28 @@ FAMILY, SCENARIO = 'authors2019', 'nominal_nudging'
 BEACON_BYTES = 7 * 8 + 4        # x, y, vx, vy, length, width, desired_speed + the id
 
 
-def measure(n: int, steps: int) -> dict[str, float]:
-    """Mean seconds per step of each piece, for n vehicles."""
-    sc = load_scenario(SCENARIO, FAMILY, radio={'loss': 0.3, 'latency': 1})
-    perfect = load_scenario(SCENARIO, FAMILY)
-    state = engine.run(perfect, n, 1, steps=200, record=True)     # a flowing state
-    traj = state.trajectory
-    s0 = engine.init(perfect, n, 1)
-    state = s0.replace(**{k: traj[k][-1] for k in ('x', 'y', 'vx', 'vy')})
+def warmed(n: int, warmup: int) -> tuple:
+    """(scenario, AgedStrategy, state) of the lossy run of n vehicles (seed 1) after
+    ``warmup`` steps, as :func:`tf_core.sim.engine.run` steps it."""
+    sc = load_scenario(SCENARIO, FAMILY, radio={'loss': 0.3, 'latency': 1},
+                       strategy={'safety': 'filter'})
     ag = engine.AgedStrategy(sc, n, 1)
+    state = engine.init(sc, n, 1)
+    for _ in range(warmup):
+        cmd = ag(state)
+        state = engine.step(state, cmd, sc)
+    return sc, ag, state
+
+
+def measure(sc, ag: engine.AgedStrategy, state, steps: int) -> dict[str, float]:
+    """Mean seconds per step of each piece over the next ``steps`` steps of the run (``ag``
+    and ``state`` are advanced)."""
+    perfect = load_scenario(SCENARIO, FAMILY, strategy={'safety': 'filter'})
+    n = state.n
     fn = accelerations_fn(perfect.strategy, perfect.road, perfect.measurement.time_step)
     times = {'channel': 0.0, 'memory': 0.0, 'receivers': 0.0, 'whole': 0.0, 'perfect': 0.0}
     packed = 0
-    for k in range(steps + 20):
+    for k in range(ag.k, ag.k + steps + 20):
         t0 = time.perf_counter()
         delivery = ag.channel.transmit(k, state)
         t1 = time.perf_counter()
@@ -68,7 +81,7 @@ def measure(n: int, steps: int) -> dict[str, float]:
         t5 = time.perf_counter()
         if not (np.array_equal(whole[0], fx) and np.array_equal(whole[1], fy)):
             raise AssertionError(f'n={n}, step {k}: the local views differ from the whole')
-        if k >= 20:
+        if k >= ag.k + 20:
             for name, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
                 times[name] += dt / steps
         state = engine.step(state, engine.applied(fx, fy), sc)
@@ -81,15 +94,21 @@ def main() -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--steps', type=int, default=100, help='timed steps [%(default)s]')
     ap.add_argument('--repeats', type=int, default=3, help='best of [%(default)s]')
+    ap.add_argument('--warmup', type=int, default=2000,
+                    help='steps of the run before the timed ones [%(default)s]')
     args = ap.parse_args()
+    if args.steps < 1 or args.repeats < 1 or args.warmup < 0:
+        ap.error('--steps and --repeats must be >= 1, --warmup >= 0')
     print(f'load average {os.getloadavg()[0]:.2f}; {SCENARIO} ({FAMILY}), loss 0.3, '
-          f'latency 1, range Delta; ms per step (best of {args.repeats})')
+          f'latency 1, range Delta; ms per step over steps {args.warmup + 20}-'
+          f'{args.warmup + 20 + args.steps} of the run (best of {args.repeats})')
     print(f'{"n":>5} {"channel":>8} {"memory":>8} {"receivers":>10} {"(whole)":>8} '
           f'{"perfect":>8} {"receivers/s":>12} {"radio/s":>9} {"x perfect":>9} '
           f'{"frame B":>8} {"mask B":>7}  (/s: vehicle-steps)')
     rate = receivers = 0.0
     for n in (50, 150, 300, 450):
-        runs = [measure(n, args.steps) for _ in range(args.repeats)]
+        start = warmed(n, args.warmup)
+        runs = [measure(*copy.deepcopy(start), args.steps) for _ in range(args.repeats)]
         best = {k: min(r[k] for r in runs) for k in runs[0]}
         total = best['channel'] + best['memory'] + best['receivers']
         rate, receivers = n / total, n / best['receivers']
