@@ -14,8 +14,9 @@ and whenever a step of it was not received; ``gap_steps`` counts those). Each is
 FlowLog's window of a run ending at that step, so ``tf_replay`` reproduces it bit for bit;
 the one at step K is the run's FD point. After step K it publishes that final Metrics,
 writes the FD point as one CSV row (the columns of tf_core.studies.fd_table.FD_COLUMNS, then the
-run's lock-step counters) to ``result`` atomically (temporary file + os.replace) and exits
-0.
+run's lock-step counters) to ``result`` atomically (temporary file + os.replace), and exits
+0 on the world's RunEvent FINISHED (as every other node, it does not leave while the
+world's end protocol still sends to it and waits for its acknowledgements).
 
 A missing step (a gap) is never interpolated: its transition is not observed, the
 run's row gets ``complete`` False and ``gap_steps`` > 0. A node (re)started mid-run
@@ -23,8 +24,8 @@ measures from the next WorldState it receives; the steps before count as gaps. A
 ends before step K (tf_common/run_end.py: the world stopped by a signal, failed, or gone;
 this node stopped by SIGINT/SIGTERM) still gets the row of what was measured (atomically;
 ``complete`` False, the steps never received counted in ``gap_steps``), and the node exits
-with the end's status (3 when the world was stopped, 1 when it failed or is gone, 130/143
-on its own signal). Its Metrics writer asserts liveliness: the world fails a run whose
+with the end's status (3 when the world was stopped, 4 when it failed, 1 when it is gone,
+130/143 on its own signal). Its Metrics writer asserts liveliness: the world fails a run whose
 metrics node is gone.
 
 Parameters (read-only; invalid values: one-line error, exit 2 before spinning):
@@ -208,7 +209,7 @@ class MetricsNode(Node):
                                             qos.WORLD_STATE_READER)
         self.watch = RunWatch(self, self.done,
                               RunEnd(declare_gone_after(self), drain_s=DRAIN_S),
-                              on_end=self._partial)
+                              on_end=self._on_end)
 
     def _on_state(self, msg: WorldState) -> None:
         if self.done.done() or self.final_row is not None:
@@ -251,7 +252,8 @@ class MetricsNode(Node):
             f'{row["road_exits"]}, gaps {row["gap_steps"]}'
             + (f'; written to {self.result}' if self.result else ''))
         self.pub.wait_for_all_acked(Duration(seconds=2))
-        resolve(self.done, EXIT_OK)
+        # it leaves on the world's end of the run (the watch), as every other node does,
+        # not while the world's end protocol still sends to it and waits for its answers
 
     def write_partial(self) -> dict | None:
         """Ended before step K: write the row of what was measured (complete False)."""
@@ -262,9 +264,12 @@ class MetricsNode(Node):
         write_row(self.result, row)
         return row
 
-    def _partial(self, end: End) -> int | None:
-        """The run ended before this node saw step K: its partial row, and the status (a
+    def _on_end(self, end: End) -> int | None:
+        """The run's end: 0 when the world finished it and the row is complete (written at
+        step K). Else, if this node never saw step K, its partial row, and the status (a
         run the world finished but whose last steps never came here is a failure)."""
+        if self.final_row is not None:
+            return EXIT_OK if end.ending is Ending.FINISHED else None
         log = self.get_logger()
         try:
             row = self.write_partial()
