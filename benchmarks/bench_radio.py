@@ -41,14 +41,14 @@ BEACON_BYTES = 7 * 8 + 4        # x, y, vx, vy, length, width, desired_speed + t
 
 def warmed(n: int, warmup: int) -> tuple:
     """(scenario, AgedStrategy, state) of the lossy run of n vehicles (seed 1) after
-    ``warmup`` steps, as :func:`tf_core.sim.engine.run` steps it."""
+    ``warmup`` steps of :func:`tf_core.sim.engine.run` (its last recorded state)."""
     sc = load_scenario(SCENARIO, FAMILY, radio={'loss': 0.3, 'latency': 1},
                        strategy={'safety': 'filter'})
     ag = engine.AgedStrategy(sc, n, 1)
     state = engine.init(sc, n, 1)
-    for _ in range(warmup):
-        cmd = ag(state)
-        state = engine.step(state, cmd, sc)
+    if warmup:
+        traj = engine.run(sc, n, 1, steps=warmup, record=True, evaluate=ag).trajectory
+        state = state.replace(**{k: traj[k][-1] for k in ('x', 'y', 'vx', 'vy')})
     return sc, ag, state
 
 

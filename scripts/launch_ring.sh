@@ -610,9 +610,13 @@ world_exit_first() {  # SECONDS: a node failed; if the world failed the run, it 
       || fail "world exited with status ${NODE_RC[$i]} (see $LOG_DIR/world.log)"
   done
 }
-follow_world() {  # RC: a node's status; the world failed the run: wait for it, report it
-  [ "$1" = "$EXIT_RUN_FAILED" ] && world_exit_first "$END_WAIT_S"
-  world_exit_first 5    # a node that failed by itself may have made the world fail too
+follow_world() {  # RC: a node's status. It followed the world's failure: wait for the
+  # world, report it; it failed by itself: the world may have failed too, 5 s to show it
+  if [ "$1" = "$EXIT_RUN_FAILED" ]; then
+    world_exit_first "$END_WAIT_S"
+  else
+    world_exit_first 5
+  fi
 }
 
 # --- wait for the run ------------------------------------------------------------------
