@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from tf_core.params import HOLD_RISK, ParameterError, Radio, load_scenario
 from tf_core.radio.aged_filter import Receivers
-from tf_core.radio.channel import Channel, Delivery, Memory, horizon, in_range, pack, \
-    unpack_rows
+from tf_core.radio.channel import RADIO_STREAM, Channel, Delivery, Memory, horizon, in_range, \
+    pack, unpack_rows
 from tf_core.road.neighbours import RingOrder
 from tf_core.sim import engine
 from tf_core.state import VehicleState
@@ -108,6 +108,20 @@ def test_each_delivery_is_the_rule_applied_to_the_channels_own_draws(loss_model)
         assert delivery.sent == k and np.array_equal(delivery.mask, near & kept)
         if loss_model == 'gilbert_elliott':
             assert np.array_equal(ch.bad, bad)
+
+
+@pytest.mark.parametrize('loss_model', ['bernoulli', 'gilbert_elliott'])
+def test_a_radio_that_loses_nothing_delivers_every_link_in_range_and_draws_nothing(loss_model):
+    """Loss 0: each step delivers exactly the links within range, and the channel's stream
+    is left where the seed put it (a draw could change no reception)."""
+    sc = _scenario(loss=0.0, range_m=120.0, loss_model=loss_model)
+    ch = Channel(sc.radio, sc.strategy, sc.road, 50, seed=5)
+    untouched = np.random.default_rng([5, RADIO_STREAM]).bit_generator.state
+    for k in range(5):
+        state = _ring(50, seed=k)
+        mask = ch.transmit(k, state).mask
+        assert np.array_equal(mask, in_range(state.x, sc.road.length, 120.0))
+    assert ch.rng.bit_generator.state == untouched
 
 
 def test_latency_delivers_each_beacon_k_steps_late_after_the_join():

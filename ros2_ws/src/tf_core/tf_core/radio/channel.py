@@ -6,7 +6,8 @@ and what the batch engine runs in the same way: every step k each vehicle sends 
 if the two were within ``range_m`` (ring distance) at step k and the link did not lose it
 (:class:`tf_core.params.Radio`). All draws come from one ``numpy.random.Generator`` seeded
 by the run's seed, one uniform per ordered pair of vehicles per step, in the frame's order,
-so that both engines draw the same receptions. The beacons of step 0 reach every receiver
+so that both engines draw the same receptions (none on a radio that loses nothing: no draw
+could change a reception there). The beacons of step 0 reach every receiver
 within range without loss: a vehicle joins the ring with a reliable view of its
 surroundings (docs/safety.md, "The radio").
 
@@ -94,12 +95,14 @@ class Channel:
         self.rng = np.random.default_rng([int(seed), RADIO_STREAM])
         self.p_bg = self.p_gb = 0.0
         self.bad = np.zeros((0, 0), dtype=bool)
-        if radio.loss_model == 'gilbert_elliott':
+        # loss 0: every link within range delivers (u >= 0; with bursts no link is ever bad)
+        self.lossy = radio.loss > 0.0
+        if self.lossy and radio.loss_model == 'gilbert_elliott':
             # bad -> good with 1 / burst; good -> bad so that the bad share is ``loss``
             self.p_bg = 1.0 / radio.burst
             self.p_gb = min(1.0, radio.loss * self.p_bg / (1.0 - radio.loss))
             self.bad = self.rng.random((n, n)) < radio.loss      # the stationary start
-        self._draws = np.empty((n, n))
+        self._draws = np.empty((n, n) if self.lossy else (0, 0))
         self._sent: dict[int, Delivery] = {}
 
     def transmit(self, k: int, state: VehicleState) -> Delivery | None:
@@ -109,7 +112,8 @@ class Channel:
         beacons to every receiver within range; later, the beacons sent ``latency`` steps
         ago arrive where their links did not lose them (None before the first arrives).
         """
-        self.rng.random(out=self._draws)        # one draw per link, as (n, n) in C order
+        if self.lossy:
+            self.rng.random(out=self._draws)    # one draw per link, as (n, n) in C order
         beacons = {name: getattr(state, name).copy() for name in BEACON_FIELDS}
         mask = _deliverable(state.x, self._draws, self.radio.loss, self.bad, self.p_bg,
                             self.p_gb, self.road_length, self.range_m)
@@ -126,7 +130,8 @@ def _deliverable(x, u, loss, bad, p_bg, p_gb, road_length, range_m):
     """Channel.transmit: (n, n) bool, the links within range (:func:`in_range`) that do not
     lose this step's beacons, from one uniform u per link: lost when u < loss; with bursts
     (``bad`` (n, n), else size 0) lost while bad, a bad link staying bad unless u < p_bg
-    and a good one turning bad when u < p_gb (``bad`` is updated).
+    and a good one turning bad when u < p_gb (``bad`` is updated); ``u`` of size 0: none
+    is lost (loss 0).
 
     The range test is :func:`tf_core.road.neighbours.signed_ring_offset`'s arithmetic,
     written with selects instead of branches so that the inner loop over senders compiles
@@ -135,6 +140,7 @@ def _deliverable(x, u, loss, bad, p_bg, p_gb, road_length, range_m):
     out = np.empty((n, n), np.bool_)
     half = 0.5 * road_length
     bursty = bad.size > 0
+    lossy = u.size > 0
     if bursty:
         for i in range(n):
             for j in range(n):
@@ -145,7 +151,7 @@ def _deliverable(x, u, loss, bad, p_bg, p_gb, road_length, range_m):
             a = x[j] - x_i
             d = a + road_length if a < 0.0 else a          # ring_offset
             d = d - road_length if d >= half else d         # signed_ring_offset
-            kept = not bad[i, j] if bursty else u[i, j] >= loss
+            kept = (not bad[i, j] if bursty else u[i, j] >= loss) if lossy else True
             row[j] = kept & (abs(d) <= range_m)
         row[i] = False
     return out
