@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from tf_core.model import forces, strategy
 from tf_core.params import Road, Strategy
-from tf_core.road.neighbours import RingOrder
+from tf_core.road.neighbours import RingOrder, ring_index, ring_offset
 
 from .helpers import ROAD_LENGTH, T, make_state, random_state
 
@@ -23,6 +23,21 @@ def _chosen(inter, row=0, ids=None):
             key = int(inter.index[row, c]) if ids is None else int(ids[inter.index[row, c]])
             out[key] = float(inter.magnitude[row, c])
     return out
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(1, 10_000), st.data())
+def test_ring_index_is_the_remainder_of_a_step_from_a_place(n, data):
+    """ring_index(q, n) is q % n for every q a scan reaches from a place (-n < q < 2 n)."""
+    q = data.draw(st.integers(-n + 1, 2 * n - 1))
+    assert ring_index(q, n) == q % n
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.0, 1000.0, exclude_max=True), st.floats(0.0, 1000.0, exclude_max=True))
+def test_ring_offset_of_two_positions_is_numpys_mod(a, b):
+    """ring_offset of the difference of two positions in [0, L) is np.mod's, to the bit."""
+    assert ring_offset(a - b, 1000.0) == np.mod(a - b, 1000.0)
 
 
 def test_repulsion_across_the_wrap():

@@ -31,7 +31,7 @@ import math
 import numba
 import numpy as np
 
-from ..road.neighbours import ring_offset
+from ..road.neighbours import ring_index, ring_offset
 
 JIT = dict(cache=True, nogil=True, error_model='numpy')
 
@@ -116,7 +116,7 @@ def neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e, w_e, road_length, reach, 
     half = 0.5 * road_length
     lead, gap_a = -1, np.inf
     for k in range(1, n):
-        pos = (p0 + k) % n
+        pos = ring_index(p0 + k, n)
         d = ring_offset(xs[pos] - x_e, road_length)
         if d > reach or d > half or d - 0.5 * (l_e + l_max) >= gap_a:
             break                     # none farther can be nearer by its bumper
@@ -125,7 +125,7 @@ def neighbours(p0, xs, ys, vys, ls, ws, x_e, y_c, l_e, w_e, road_length, reach, 
             lead, gap_a = pos, gap
     foll, gap_b = -1, np.inf
     for k in range(1, n):
-        pos = (p0 - k) % n
+        pos = ring_index(p0 - k, n)
         d = ring_offset(x_e - xs[pos], road_length)
         if d > reach or d > half or d - 0.5 * (l_e + l_max) >= gap_b:
             break

@@ -36,7 +36,7 @@ import numba
 import numpy as np
 
 from ..params import Road, Strategy
-from ..road.neighbours import RingOrder, ring_offset
+from ..road.neighbours import RingOrder, ring_index, ring_offset
 from ..road.profile import Profile, edge_exit, edge_extreme
 from ..state import VehicleState
 
@@ -187,10 +187,10 @@ def slowest_ahead(x, vx, order, road_length, reach):
         i = order[r]
         end = max(end, r + 1)
         while end <= r + n - 1:
-            j = order[end % n]
+            j = order[ring_index(end, n)]
             if ring_offset(x[j] - x[i], road_length) > span:
                 break
-            while tail > head and vx[order[window[tail - 1] % n]] >= vx[j]:
+            while tail > head and vx[order[ring_index(window[tail - 1], n)]] >= vx[j]:
                 tail -= 1
             window[tail] = end
             tail += 1
@@ -198,7 +198,7 @@ def slowest_ahead(x, vx, order, road_length, reach):
         while head < tail and window[head] <= r:
             head += 1
         if head < tail:
-            out[i] = vx[order[window[head] % n]]
+            out[i] = vx[order[ring_index(window[head], n)]]
     return out
 
 

@@ -41,8 +41,8 @@ from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, NO_ED
     EVERY_ONE, STRATEGY_LIMITS, kernel_work, road_kernel_into
 from ..model.potential import aura_reach
 from ..params import Radio, Road, Strategy
-from ..road.neighbours import REACH_MARGIN, RingOrder, resort_ring_into, ring_offset, \
-    ring_position, signed_ring_offset
+from ..road.neighbours import REACH_MARGIN, RingOrder, resort_ring_into, ring_index, \
+    ring_offset, ring_position, signed_ring_offset
 from ..safety.filter import CHECK_TOL, EDGE_MARGIN
 from .channel import held_valid
 
@@ -114,14 +114,15 @@ def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, o
     for direction in (1, -1):
         for k in range(1, m):
             q = start + direction * k
-            d_dr = sx[q % m] - sx[start]
+            qm = ring_index(q, m)
+            d_dr = sx[qm] - sx[start]
             if q >= m:
                 d_dr += road_length
             elif q < 0:
                 d_dr -= road_length
             if direction * d_dr > (fwd if direction > 0 else bwd):
                 break
-            j = order[q % m]
+            j = order[qm]
             hj = h[j]
             vj = bvx[j]
             d0 = signed_ring_offset(bx[j] - xe, road_length)
@@ -439,7 +440,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
             reach = 0.0
             farthest = farthest_a if direction > 0 else farthest_b
             for step in range(cells):
-                c = (c_e + direction * step) % cells
+                c = ring_index(c_e + direction * step, cells)
                 if direction > 0:
                     near = ring_offset(c * cell_w - x_e, road_length) if step else 0.0
                     need = max(own_a + (h_recent - 1) * t * cell_v[c], aura_own[r])
@@ -463,7 +464,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
             p = index_rank[i]
             w = 0
             for q in range(p - 1, p - n, -1):
-                j = index_order[q % n]
+                j = index_order[ring_index(q, n)]
                 if ring_offset(index_x[i] - index_x[j], road_length) > behind:
                     break
                 walk[w] = j
@@ -476,7 +477,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
             idx[m] = i
             m += 1
             for q in range(p + 1, p + n):
-                j = index_order[q % n]
+                j = index_order[ring_index(q, n)]
                 if ring_offset(index_x[j] - index_x[i], road_length) > ahead:
                     break
                 if msent[r, j] >= recent:
@@ -489,7 +490,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                     wrap = c
                     break
             for c in range(m):
-                first[c] = (c + wrap) % m
+                first[c] = ring_index(c + wrap, m)
             idx[m:m + m_old] = old[:m_old]
             first[m:m + m_old] = np.arange(m, m + m_old)
             m += m_old
@@ -518,8 +519,8 @@ def blind_pairs(x, vx, length, msent, frames, k, latency, anchor, range_m, order
         reach = _filter_reach(vx[i], length[i], l_max, b, a, t) + 1.0
         d_i = _stopping_distance(vx[i], b, t)
         for step in range(1, n):
-            j = order[(rank[i] + step) % n]
-            d = (x[j] - x[i]) % road_length
+            j = order[ring_index(rank[i] + step, n)]
+            d = ring_offset(x[j] - x[i], road_length)
             if d > reach or d >= 0.5 * road_length:
                 break
             gap = d - 0.5 * (length[i] + length[j]) - EDGE_MARGIN

@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from ..params import Radio, Road, Strategy
-from ..road.neighbours import signed_ring_offset
+from ..road.neighbours import ring_offset, signed_ring_offset
 from ..state import VehicleState
 
 # The radio's own random stream: seeded by (run seed, RADIO_STREAM), apart from the
@@ -226,7 +226,7 @@ def entry_valid(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency
     if (k - sent) * t * (own_vx + 0.5 * b * (k - sent) * t) >= 0.5 * road_length:
         return False               # the receiver may have gone round: its advance unknown
     ahead = tau * beacon_vx + 0.5 * a * tau * tau  # the sender's largest advance
-    back = (own_now - own_then) % road_length     # the receiver's own advance (>= 0)
+    back = ring_offset(own_now - own_then, road_length)   # the receiver's advance (>= 0)
     return d + ahead <= range_m and d - back >= -range_m
 
 

@@ -86,6 +86,15 @@ def ring_offset(a, road_length):
 
 
 @numba.njit(cache=True, nogil=True)
+def ring_index(q, n):
+    """q mod n in [0, n) for an integer q in (-n, 2 n): a place in a ring order of n reached
+    by stepping from one; exactly q % n, without the integer division."""
+    if q >= n:
+        return q - n
+    return q + n if q < 0 else q
+
+
+@numba.njit(cache=True, nogil=True)
 def signed_ring_offset(a, road_length):
     """a as a ring offset in [-L/2, L/2), m, for a in (-L, L): how far ahead (> 0) or
     behind (< 0) one position is of another, the shorter way round."""
