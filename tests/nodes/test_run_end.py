@@ -3,7 +3,9 @@ Python, fake clock)."""
 
 from __future__ import annotations
 
+import re
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -139,3 +141,11 @@ def test_liveliness_counts_and_validation():
     assert live.gone() and live.silent_s() == 2.0
     with pytest.raises(ValueError, match='gone_after_s=0 is invalid'):
         Liveliness(0, clock)
+
+
+def test_the_launch_script_reads_a_followed_failure_by_the_same_status():
+    """scripts/launch_ring.sh tells a node that ended with the world's failure from one that
+    failed by itself by EXIT_RUN_FAILED, which it spells out as a shell constant."""
+    script = (Path(__file__).resolve().parents[2] / 'scripts' / 'launch_ring.sh').read_text()
+    spelled = re.findall(r'^EXIT_RUN_FAILED=(\d+)\b', script, flags=re.M)
+    assert spelled == [str(EXIT_RUN_FAILED)]
