@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from ..params import Road, Strategy
-from ..road.neighbours import REACH_MARGIN, RingOrder, ring_offset
+from ..road.neighbours import REACH_MARGIN, RingOrder, ring_index, ring_offset
 from ..road.profile import Profile, edge_exit, edge_extreme
 from ..safety.filter import CHANGE_TOL, CHECK_TOL, EDGE_MARGIN
 from ..state import Commands, VehicleState
@@ -220,10 +220,7 @@ def _yield_target(p, x, y, width, kind, order, road_length, road_width, reach, c
     n = x.size
     i = order[p]
     for k in range(1, n):
-        pos = p - k
-        if pos < 0:
-            pos += n
-        j = order[pos]
+        j = order[ring_index(p - k, n)]
         d = ring_offset(x[i] - x[j], road_length)
         if d > reach or d > 0.5 * road_length:
             break
@@ -285,31 +282,31 @@ def coverage(x, kind, order, road_length, sense):
     gap = np.empty(m)                     # from CAV k to the next one ahead, m
     anchor = -1
     for k in range(m):
-        gap[k] = (ring_offset(x[cavs[(k + 1) % m]] - x[cavs[k]], road_length) if m > 1
+        gap[k] = (ring_offset(x[cavs[ring_index(k + 1, m)]] - x[cavs[k]], road_length) if m > 1
                   else road_length)
         if gap[k] > 2.0 * sense and anchor < 0:
             anchor = k
     if anchor >= 0:
         for s in range(m):                # backwards from the last CAV before a stretch
-            k = (anchor - s) % m
+            k = ring_index(anchor - s, m)
             ahead[cavs[k]] = (sense if gap[k] > 2.0 * sense
-                              else gap[k] + ahead[cavs[(k + 1) % m]])
-        first = (anchor + 1) % m          # forwards from the first CAV after it
+                              else gap[k] + ahead[cavs[ring_index(k + 1, m)]])
+        first = ring_index(anchor + 1, m)  # forwards from the first CAV after it
         for s in range(m):
-            k = (first + s) % m
-            before = (k - 1) % m
+            k = ring_index(first + s, m)
+            before = ring_index(k - 1, m)
             behind[cavs[k]] = (sense if gap[before] > 2.0 * sense
                                else gap[before] + behind[cavs[before]])
     last = -1
     for p in range(2 * n):                # the nearest CAV behind each human
-        j = order[p % n]
+        j = order[ring_index(p, n)]
         if kind[j] != HUMAN:
             last = j
         elif last >= 0 and ring_offset(x[j] - x[last], road_length) <= sense:
             covered[j] = True
     last = -1
     for p in range(2 * n - 1, -1, -1):    # and ahead
-        j = order[p % n]
+        j = order[ring_index(p, n)]
         if kind[j] != HUMAN:
             last = j
         elif last >= 0 and ring_offset(x[last] - x[j], road_length) <= sense:

@@ -260,9 +260,7 @@ def reachable_speeds(p0, ring, vd_e, road_length, road_width, px, pr, pl, l_max,
     top, at_top = _best(fwd, count)
     half = 0.5 * road_length
     for k in range(1, n):
-        pos = p0 + k
-        if pos >= n:
-            pos -= n
+        pos = ring_index(p0 + k, n)
         d = ring_offset(xs[pos] - x_e, road_length)
         if d > reach or d > half:
             break
@@ -334,9 +332,7 @@ def _own_speed(p0, ring, vd_e, road_length, road_width, px, pr, pl, l_max, reach
                                    horizon))
     half = 0.5 * road_length
     for k in range(1, n):
-        pos = p0 + k
-        if pos >= n:
-            pos -= n
+        pos = ring_index(p0 + k, n)
         d = ring_offset(xs[pos] - x_e, road_length)
         if d > reach or d > half:
             break
@@ -367,9 +363,7 @@ def _way_is_free(p0, ring, vx_e, road_length, l_max, v_top, y_to, brake, p):
     back = 0.5 * (l_e + l_max) + max(0.0, v_top * v_top - v_e * v_e) / two_b
     half = 0.5 * road_length
     for k in range(1, n):
-        pos = p0 - k
-        if pos < 0:
-            pos += n
+        pos = ring_index(p0 - k, n)
         d = ring_offset(x_e - xs[pos], road_length)
         if d > back or d > half:
             break
@@ -380,9 +374,7 @@ def _way_is_free(p0, ring, vx_e, road_length, l_max, v_top, y_to, brake, p):
         if gap < 0.0 or vxs[pos] * vxs[pos] > two_b * gap + v_e * v_e:
             return False
     for k in range(1, n):
-        pos = p0 + k
-        if pos >= n:
-            pos -= n
+        pos = ring_index(p0 + k, n)
         d = ring_offset(xs[pos] - x_e, road_length)
         if d > 0.5 * (l_e + l_max) or d > half:
             break
