@@ -216,14 +216,17 @@ def _scratch(n, vid, f, o, road_width):
         kernel_work(n, 1, f, o, road_width)
 
 
-@numba.njit(inline='always', **JIT)
+@numba.njit(**JIT)
 def _view_command(r, i, idx, m, first, msent, frames, length, width, vd, vid, ox, oy, ovx,
                   ovy, k, obstacle, l_long, filt, f, o, road_length, road_width, t, nominal_x,
                   nominal_y, scratch):
     """(fx, fy, changed, fallbacks) of receiver r (frame position i) from the view of the
     vehicles ``idx[:m]`` (i among them); ``first``: (m,) a permutation of the view, a
     start for its ring order (the result is the same for any); ``scratch``: from
-    :func:`_scratch`. Arguments as :func:`receivers_kernel`'s."""
+    :func:`_scratch`. Arguments as :func:`receivers_kernel`'s.
+
+    Compiled on its own, not inlined: both kernels call this one compiled function (each
+    inlining it compiled its own copy of the strategy, about 30 s each on a cold cache)."""
     floats, hs, vvid, one, ring_ints, ring_x, work = scratch
     x_dr, y_dr, bx, by = floats[0, :m], floats[1, :m], floats[2, :m], floats[3, :m]
     bvx, bvy, vl, vw, vvd = floats[4, :m], floats[5, :m], floats[6, :m], floats[7, :m], \
