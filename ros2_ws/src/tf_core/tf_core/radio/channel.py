@@ -7,9 +7,10 @@ if the two were within ``range_m`` (ring distance) at step k and the link did no
 (:class:`tf_core.params.Radio`). All draws come from one ``numpy.random.Generator`` seeded
 by the run's seed, one uniform per ordered pair of vehicles per step, in the frame's order,
 so that both engines draw the same receptions (none on a radio that loses nothing: no draw
-could change a reception there). The beacons of step 0 reach every receiver
-within range without loss: a vehicle joins the ring with a reliable view of its
-surroundings (docs/safety.md, "The radio").
+could change a reception there). The compiled loop computes each draw from its index in
+the stream (:mod:`tf_core.radio.pcg64`), with no array of n^2 draws. The beacons of step 0
+reach every receiver within range without loss: a vehicle joins the ring with a reliable
+view of its surroundings (docs/safety.md, "The radio").
 
 A receiver's memory (:class:`Memory`) keeps, per sender, the last beacon it received and
 the step it was sent (its age is the difference to now), and its own positions since the
@@ -33,6 +34,7 @@ import numpy as np
 from ..params import Radio, Road, Strategy
 from ..road.neighbours import ring_offset, signed_ring_offset
 from ..state import VehicleState
+from . import pcg64
 
 # The radio's own random stream: seeded by (run seed, RADIO_STREAM), apart from the
 # initial placement's draws.
@@ -102,7 +104,9 @@ class Channel:
             self.p_bg = 1.0 / radio.burst
             self.p_gb = min(1.0, radio.loss * self.p_bg / (1.0 - radio.loss))
             self.bad = self.rng.random((n, n)) < radio.loss      # the stationary start
-        self._draws = np.empty((n, n) if self.lossy else (0, 0))
+        # the draws of one step by their index in it (pcg64: the same as rng.random's)
+        self._jumps = pcg64.jumps(self.rng, n) if self.lossy else np.zeros((0, 4), np.uint64)
+        self._thresholds = tuple(map(pcg64.threshold, (radio.loss, self.p_bg, self.p_gb)))
         self._sent: dict[int, Delivery] = {}
 
     def transmit(self, k: int, state: VehicleState) -> Delivery | None:
@@ -112,11 +116,14 @@ class Channel:
         beacons to every receiver within range; later, the beacons sent ``latency`` steps
         ago arrive where their links did not lose them (None before the first arrives).
         """
-        if self.lossy:
-            self.rng.random(out=self._draws)    # one draw per link, as (n, n) in C order
+        # one draw per link, as (n, n) in C order: those of rng.random((n, n)), computed in
+        # the loop from the stream's state, then the stream moved past them
+        hi, lo = pcg64.state_of(self.rng) if self.lossy else (np.uint64(0), np.uint64(0))
         beacons = {name: getattr(state, name).copy() for name in BEACON_FIELDS}
-        mask = _deliverable(state.x, self._draws, self.radio.loss, self.bad, self.p_bg,
-                            self.p_gb, self.road_length, self.range_m)
+        mask = _deliverable(state.x, hi, lo, self._jumps, *self._thresholds, self.bad,
+                            self.road_length, self.range_m)
+        if self.lossy:
+            self.rng.bit_generator.advance(self.n * self.n)
         self._sent[k] = Delivery(sent=k, mask=mask, **beacons)
         due = self._sent.pop(k - self.radio.latency, None)
         if k == 0:
@@ -126,34 +133,45 @@ class Channel:
 
 
 @numba.njit(cache=True, nogil=True)
-def _deliverable(x, u, loss, bad, p_bg, p_gb, road_length, range_m):
+def _deliverable(x, hi, lo, jumps, loss, p_bg, p_gb, bad, road_length, range_m):
     """Channel.transmit: (n, n) bool, the links within range (:func:`in_range`) that do not
-    lose this step's beacons, from one uniform u per link: lost when u < loss; with bursts
-    (``bad`` (n, n), else size 0) lost while bad, a bad link staying bad unless u < p_bg
-    and a good one turning bad when u < p_gb (``bad`` is updated); ``u`` of size 0: none
-    is lost (loss 0).
+    lose this step's beacons, from one uniform u per link, that of link (i, j) the draw
+    i n + j + 1 of the stream whose state is (hi, lo) (``jumps``: :func:`pcg64.jumps` of
+    n; size 0: none is lost, loss 0): lost when u < loss; with bursts (``bad`` (n, n),
+    else size 0) lost while bad, a bad link staying bad unless u < p_bg and a good one
+    turning bad when u < p_gb (``bad`` is updated). u is compared as its 53 bits,
+    ``loss``, ``p_bg`` and ``p_gb`` as :func:`pcg64.threshold` s. Every link's draw is
+    computed, out of range too: a select, not a branch (faster than skipping them).
 
     The range test is :func:`tf_core.road.neighbours.signed_ring_offset`'s arithmetic,
-    written with selects instead of branches so that the inner loop over senders compiles
-    to vector instructions (the same operations, the same result)."""
+    written with selects instead of branches so that the loop over senders compiles to
+    vector instructions (the same operations, the same result)."""
     n = x.size
     out = np.empty((n, n), np.bool_)
     half = 0.5 * road_length
     bursty = bad.size > 0
-    lossy = u.size > 0
-    if bursty:
-        for i in range(n):
-            for j in range(n):
-                bad[i, j] = u[i, j] >= p_bg if bad[i, j] else u[i, j] < p_gb
+    lossy = jumps.size > 0
     for i in range(n):
         x_i, row = x[i], out[i]
         for j in range(n):
             a = x[j] - x_i
             d = a + road_length if a < 0.0 else a          # ring_offset
             d = d - road_length if d >= half else d         # signed_ring_offset
-            kept = (not bad[i, j] if bursty else u[i, j] >= loss) if lossy else True
-            row[j] = kept & (abs(d) <= range_m)
+            row[j] = abs(d) <= range_m
         row[i] = False
+        if not lossy:
+            continue
+        if bursty:
+            for j in range(n):
+                s_hi, s_lo = pcg64.jump(jumps, j + 1, hi, lo)
+                u = pcg64.bits(s_hi, s_lo)
+                bad[i, j] = u >= p_bg if bad[i, j] else u < p_gb
+                row[j] = row[j] and not bad[i, j]
+        else:
+            for j in range(n):
+                s_hi, s_lo = pcg64.jump(jumps, j + 1, hi, lo)
+                row[j] = row[j] & (pcg64.bits(s_hi, s_lo) >= loss)
+        hi, lo = pcg64.jump(jumps, n, hi, lo)              # the next row's draws
     return out
 
 
