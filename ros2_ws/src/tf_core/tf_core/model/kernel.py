@@ -613,7 +613,8 @@ def road_kernel_into(x, y, vx, vy, length, width, vd, vid, kind, limits, order, 
     if sensing:
         covered, unseen_ahead, unseen_behind = coverage(x, kind, order, road_length, sense)
     else:
-        covered, unseen_ahead, unseen_behind = np.zeros(0, np.bool_), np.empty(0), np.empty(0)
+        # none needed: empty views of the work arrays (no allocation per call)
+        covered, unseen_ahead, unseen_behind = changed[:0], fwd[:0], fwd[:0]
     slow = pas.slowest_ahead(x, vx, order, road_length, rng) if passing else fwd
     ring = pas.ring_arrays(x, y, vx, length, width, order, passing_ring) if passing \
         else passing_ring.reshape((5, 0))
