@@ -1,5 +1,6 @@
 """The V2V radio: the reception model, the receivers' memory, and the aged filter's safety."""
 
+import copy
 import math
 
 import numpy as np
@@ -269,7 +270,8 @@ LOCAL_CASES = [  # (family, scenario, radio, n, seed, road length or None, safet
 def test_the_local_views_give_the_reference_commands_bit_for_bit(family, scenario, radio, n,
                                                                  seed, length, safety):
     """local_receivers_kernel (the batch engine's) against receivers_kernel (every receiver
-    on its whole view): fx, fy, changed and fallbacks equal at every step, from the start
+    on its whole view, from a memory of its own: the local kernel drops the entries it finds
+    unusable for good): fx, fy, changed and fallbacks equal at every step, from the start
     past the memory's horizon, for the strategy's commands and for adversarial ones."""
     strategy = {'safety': safety}
     road = {}
@@ -280,18 +282,22 @@ def test_the_local_views_give_the_reference_commands_bit_for_bit(family, scenari
     s = sc.strategy
     state = engine.init(sc, n, seed)
     ag = engine.AgedStrategy(sc, n, seed)
+    whole = copy.deepcopy(ag.memory)
     rng = np.random.default_rng(seed)
     ring = RingOrder.of(state.x)
+    dropped = 0
     for k in range(160):
         delivery = ag.channel.transmit(k, state)
-        if delivery is not None:
-            ag.memory.receive(delivery, delivery.mask)
-        ag.memory.record_own(k, state.x)
+        for memory in (ag.memory, whole):
+            if delivery is not None:
+                memory.receive(delivery, delivery.mask)
+            memory.record_own(k, state.x)
+        dropped = max(dropped, int(((whole.sent >= 0) & (ag.memory.sent < 0)).sum()))
         own = {name: getattr(state, name) for name in ('x', 'y', 'vx', 'vy')}
         fixed = (state.length, state.width, state.desired_speed, state.vehicle_id)
         adversarial = (rng.uniform(s.ux_min, s.ux_max, n), rng.uniform(-s.uy_max, s.uy_max, n))
         for nominal in (None, adversarial):
-            want = ag.receivers.commands(ag.memory, k, own, *fixed, ring.order, nominal)
+            want = ag.receivers.commands(whole, k, own, *fixed, ring.order, nominal)
             got = ag.receivers.commands(ag.memory, k, own, *fixed, nominal=nominal,
                                         index=(state.x, ring))
             for name, a, b in zip(('fx', 'fy', 'changed', 'fallbacks'), want, got):
@@ -430,3 +436,23 @@ def test_an_old_beacon_stays_usable_while_its_sender_cannot_have_left_the_range(
     assert not valid(0, 501.0, 0.0, 500.0, 500.0, own_vx=30.0, k=5000, anchor=4990)
     # a range of half the ring covers every vehicle
     assert entry_valid(0, 0.0, 0.0, 0.0, 0.0, 0.0, 9, 0, 5, 500.0, L, a, b, t)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.0, 999.0), st.floats(0.0, 35.0), st.floats(0.0, 999.0),
+       st.lists(st.floats(0.0, 35.0), min_size=2, max_size=60), st.integers(0, 2),
+       st.integers(1, 8))
+def test_an_entry_gone_is_unusable_at_every_later_step(beacon_x, beacon_vx, own_then,
+                                                       own_speeds, latency, hold):
+    """entry_status's GONE (the local views drop such an entry): along any later path of
+    the receiver (positions advancing at v_x >= 0, as eq. (13) keeps them), the entry is
+    never usable again."""
+    from tf_core.radio.channel import GONE, USABLE, entry_status
+    L, R, a, b, t = 1000.0, 100.0, 2.0, 4.5, 0.25
+    sent, own, gone = 0, own_then, False
+    for k, v in enumerate(own_speeds, start=1):
+        own = (own + v * t) % L
+        status = entry_status(sent, beacon_x, beacon_vx, own_then, own, v, k, latency,
+                              max(0, k - latency - hold + 1), R, L, a, b, t)
+        assert not (gone and status == USABLE), f'step {k}: usable after gone'
+        gone = gone or status == GONE

@@ -36,7 +36,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..model.kernel import FILTER, JIT, UX_MAX, UX_MIN, UY_MAX, LONG_FREE, NO_EDGES, \
+from ..model.kernel import C_X, FILTER, JIT, MX, OMEGA, RANGE, TGX, UX_MAX, UX_MIN, UY_MAX, \
+    LONG_FREE, NO_EDGES, \
     _add_wall, _filter_reach, _stopping_distance, _wall_limit, coefficients, filter_clip, \
     EVERY_ONE, STRATEGY_LIMITS, kernel_work, road_kernel_into
 from ..model.potential import aura_reach
@@ -44,7 +45,10 @@ from ..params import Radio, Road, Strategy
 from ..road.neighbours import REACH_MARGIN, RingOrder, resort_ring_into, ring_index, \
     ring_offset, ring_position, signed_ring_offset
 from ..safety.filter import CHECK_TOL, EDGE_MARGIN
-from .channel import held_valid
+from .channel import GONE, UNUSABLE, USABLE, held_status, held_valid
+
+# eq. (9)'s reach (:func:`tf_core.model.potential.aura_reach`), compiled for the kernels
+_aura_reach = numba.njit(**JIT)(aura_reach)
 
 # m: a margin far beyond the rounding of the aged filter's tests (~1e-13 m), within which
 # their shortcuts leave the decision to the tests themselves.
@@ -337,13 +341,14 @@ def receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, ovx, ov
 
 @numba.njit(**JIT)
 def recent_speeds(frames, steps, recent, k, x, cells, t, road_length):
-    """(drift, cell_v) of :func:`local_receivers_kernel` from a memory's frames (S, n, 4)
-    and the step each slot holds ((S,), -1: none): over the beacons sent at step
+    """(drift, cell_v, vehicle_v) of :func:`local_receivers_kernel` from a memory's frames
+    (S, n, 4) and the step each slot holds ((S,), -1: none): over the beacons sent at step
     ``recent`` or later, the largest distance between one dead-reckoned to k as the views
-    do it and its sender's position x ((n,), m), and the largest v_x (m/s) of the
-    vehicles in each of ``cells`` equal cells of the ring from x = 0."""
+    do it and its sender's position x ((n,), m), the largest v_x (m/s) of the vehicles in
+    each of ``cells`` equal cells of the ring from x = 0, and that of each vehicle's."""
     drift = 0.0
     cell_v = np.zeros(cells)
+    vehicle_v = np.zeros(x.size)
     width = road_length / cells
     for slot in range(steps.size):
         if steps[slot] < recent:
@@ -355,7 +360,8 @@ def recent_speeds(frames, steps, recent, k, x, cells, t, road_length):
             drift = max(drift, abs(signed_ring_offset(x_dr - x[j], road_length)))
             c = min(int(x[j] / width), cells - 1)
             cell_v[c] = max(cell_v[c], frames[slot, j, 2])
-    return drift, cell_v
+            vehicle_v[j] = max(vehicle_v[j], frames[slot, j, 2])
+    return drift, cell_v, vehicle_v
 
 
 @numba.njit(**JIT)
@@ -363,7 +369,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                            latency, anchor, range_m, obstacle, l_long, filt, f, o,
                            road_length, road_width, t, nominal_x, nominal_y, index_x,
                            index_order, index_rank, recent, drift, cell_v, aura_own,
-                           aura_cell):
+                           aura_cell, vehicle_v, aura_vehicle):
     """:func:`receivers_kernel`'s commands, bit for bit, each receiver from the part of its
     view that can change its command: the vehicles near it, found in one ring order of
     the frame shared by all receivers, and those it holds old beacons of.
@@ -373,10 +379,17 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
     their age and speed); every other vehicle of its view changes nothing. How far that
     is depends on the speeds: the ring is cut into cells, each with the largest speed of
     a recent beacon of a vehicle in it, and a receiver looks as far as a cell could hold
-    a vehicle that matters. The reaches only bound the scans, so a smaller view gives the
-    same command as long as no scan could reach a vehicle the short way round and again
-    the long way (ahead + behind < L); where that is not shown, the receiver takes its
-    whole view.
+    a vehicle that matters, and takes there the vehicles that can matter at the largest
+    speed of their own recent beacons (behind, with the ego's own stopping distance: a
+    follower matters by what its exceeds), and the old beacons that can matter where the
+    view dead-reckons them, at their own age and speed. The reaches only bound the scans,
+    so a smaller view gives the same command as long as no scan could reach a vehicle the
+    short way round and again the long way (ahead + behind < L); where that is not shown,
+    the receiver takes its whole view.
+
+    The entries it finds unusable for good (:data:`tf_core.radio.channel.GONE`) it drops
+    from ``msent`` (-1), as the memory drops those beyond its horizon: no later step could
+    use them, so every command stays the same, and they are not checked again.
 
     Args (besides :func:`receivers_kernel`'s):
         index_x: (n,) the frame's true positions at k, m; index_order, index_rank: their
@@ -390,6 +403,8 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
         aura_own, aura_cell: (E,), (C,) m: the strategy's reach (eq. (9), capped at
             Delta) at each receiver's speed and at each cell's: no pair farther apart
             than the larger of the two interacts.
+        vehicle_v, aura_vehicle: (n,) m/s and m, the largest v_x of each vehicle's recent
+            beacons and the strategy's reach at it (:func:`recent_speeds`).
     """
     e_n = ego.size
     n = length.size
@@ -410,6 +425,16 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
         back[c] = max(scan_reach(0.0, l_max, h_recent, cell_v[c], l_max,
                                  (h_recent - 1) * t * cell_v[c], b, a, t)[1], aura_cell[c])
     back_far = back.max()
+    # per vehicle, at the largest speed of its own recent beacons: scan_reach's reach
+    # behind in two parts, its advance (with its length, the margins) and its stopping
+    # distance, of which a follower matters only by what exceeds the ego's own
+    # (aged_filter's last test of L behind: its stopping point before the ego's)
+    back_v, stop_v = np.empty(n), np.empty(n)
+    for j in range(n):
+        v_j = vehicle_v[j]
+        back_v[j] = (t * v_j + 0.5 * a * t * t * h_recent * h_recent + l_max + EDGE_MARGIN
+                     + 1.0)
+        stop_v[j] = _stopping_distance(v_j + h_recent * a * t, b, t)
     for r in range(e_n):
         i = ego[r]
         # the older beacons it may use, one by one: the view's largest age and speed
@@ -419,16 +444,38 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
             old[m_old] = j
             m_old += 1 if np.uint64(msent[r, j]) < np.uint64(recent) else 0  # -1: none
         h_max, v_max = h_recent, max(v_cells, ovx[r])
+        own_a = scan_reach(ovx[r], length[i], h_recent, 0.0, l_max, 0.0, b, a, t)[0]
+        d_own = _stopping_distance(ovx[r], b, t)
         found, m_old = m_old, 0
         for c in range(found):
             j = old[c]
-            if j != i and held_valid(r, j, i, msent, frames, ox[r], ovx[r], k, latency,
-                                     anchor, range_m, road_length, a, b, t):
+            status = held_status(r, j, i, msent, frames, ox[r], ovx[r], k, latency,
+                                 anchor, range_m, road_length, a, b, t) if j != i else UNUSABLE
+            if status == GONE:
+                msent[r, j] = -1          # unusable for good: dropped, as beyond the horizon
+            elif status == USABLE:
                 sent = msent[r, j]
-                old[m_old] = j
-                m_old += 1
-                h_max = max(h_max, k - sent + 1)
-                v_max = max(v_max, frames[sent & (frames.shape[0] - 1), j, 2])
+                slot, age = sent & (frames.shape[0] - 1), k - sent
+                v_j = frames[slot, j, 2]
+                h_max = max(h_max, age + 1)
+                v_max = max(v_max, v_j)
+                # taken where it can matter, as the view dead-reckons it (the reaches of
+                # the recent beacons below, with its own age and speed)
+                d = signed_ring_offset(ring_position(frames[slot, j, 0] + v_j * age * t,
+                                                     road_length) - ox[r], road_length)
+                if d >= 0.0:
+                    keep = d <= max(own_a + age * t * v_j, aura_own[r]) + 1.0
+                else:
+                    h_j = age + 1.0
+                    keep = -d <= max(
+                        t * v_j + 0.5 * a * t * t * h_j * h_j + l_max + EDGE_MARGIN + 1.0
+                        + max(_stopping_distance(v_j + h_j * a * t, b, t) - d_own, 0.0),
+                        min(_aura_reach(v_j, 0.0, l_max, l_max, f[TGX], f[OMEGA], f[C_X],
+                                        f[MX]), f[RANGE]) + REACH_MARGIN,
+                        aura_own[r]) + 1.0
+                if keep:
+                    old[m_old] = j
+                    m_old += 1
         whole_a, whole_b = scan_reach(ovx[r], length[i], h_max, v_max, l_max,
                                       (h_max - 1) * t * v_max, b, a, t)
         # how far a recent beacon can matter: the farthest cell that could hold one. Ahead,
@@ -436,7 +483,6 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
         # with the ego's speed alone (repulsion: a faster leader only shortens D_x)
         x_e, c_e = index_x[i], min(int(index_x[i] / cell_w), cells - 1)
         ahead = behind = 0.0
-        own_a = scan_reach(ovx[r], length[i], h_recent, 0.0, l_max, 0.0, b, a, t)[0]
         farthest_a = max(own_a + (h_recent - 1) * t * v_cells, aura_own[r]) + drift + 1.0
         farthest_b = max(back_far, aura_own[r]) + drift + 1.0
         for direction in (1, -1):
@@ -463,27 +509,34 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
             m = _full_view(r, i, msent, frames, ox, ovx, k, latency, anchor, range_m,
                            road_length, a, b, t, index_order, idx, in_view, first)
         else:
-            # the recent beacons near it, in ring order from `behind` to `ahead`
+            # the recent beacons near it that can matter, in ring order from `behind` to
+            # `ahead` (each vehicle within the cells' reach as its own speed gives it)
             p = index_rank[i]
+            slack, a_own = drift + 1.0, aura_own[r]
             w = 0
             for q in range(p - 1, p - n, -1):
                 j = index_order[ring_index(q, n)]
-                if ring_offset(index_x[i] - index_x[j], road_length) > behind:
+                d = ring_offset(index_x[i] - index_x[j], road_length)
+                if d > behind:
                     break
-                walk[w] = j
-                w += 1
+                if msent[r, j] >= recent and d <= max(
+                        back_v[j] + max(stop_v[j] - d_own, 0.0), aura_vehicle[j],
+                        a_own) + slack:
+                    walk[w] = j
+                    w += 1
             m = 0
             for c in range(w - 1, -1, -1):
-                if msent[r, walk[c]] >= recent:
-                    idx[m] = walk[c]
-                    m += 1
+                idx[m] = walk[c]
+                m += 1
             idx[m] = i
             m += 1
             for q in range(p + 1, p + n):
                 j = index_order[ring_index(q, n)]
-                if ring_offset(index_x[j] - index_x[i], road_length) > ahead:
+                d = ring_offset(index_x[j] - index_x[i], road_length)
+                if d > ahead:
                     break
-                if msent[r, j] >= recent:
+                if msent[r, j] >= recent and d <= max(
+                        own_a + (h_recent - 1) * t * vehicle_v[j], a_own) + slack:
                     idx[m] = j
                     m += 1
             # start the ring order at the smallest x (where the window wraps past L)
@@ -494,9 +547,9 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                     break
             for c in range(m):
                 first[c] = ring_index(c + wrap, m)
-            idx[m:m + m_old] = old[:m_old]
-            first[m:m + m_old] = np.arange(m, m + m_old)
-            m += m_old
+            for c in range(m_old):
+                idx[m], first[m] = old[c], m
+                m += 1
         fx_out[r], fy_out[r], changed[r], fallbacks[r] = _view_command(
             r, i, idx, m, first[:m], msent, frames, length, width, vd, vid, ox, oy, ovx, ovy,
             k, obstacle, l_long, filt, f, o, road_length, road_width, t, nominal_x,
@@ -604,12 +657,14 @@ class Receivers:
         x, ring = index
         recent = max(memory.anchor(k), k - memory.latency - RECENT_AGES)
         x = np.ascontiguousarray(x, dtype=f64)
-        drift, cell_v = recent_speeds(memory.frames, memory.steps, recent, k, x,
-                                      max(1, int(road.length // CELL)), self.time_step,
-                                      road.length)
-        s, e_n, l_max = self.strategy, len(own['vx']), float(length.max())
-        aura = np.minimum(aura_reach(np.concatenate([own['vx'], cell_v]), 0.0, l_max, l_max,
-                                     s.time_gap_x, s.omega, s.c_x_ca, s.aura_margin_x),
+        drift, cell_v, vehicle_v = recent_speeds(memory.frames, memory.steps, recent, k, x,
+                                                 max(1, int(road.length // CELL)),
+                                                 self.time_step, road.length)
+        s, e_n, c_n, l_max = self.strategy, len(own['vx']), cell_v.size, float(length.max())
+        aura = np.minimum(aura_reach(np.concatenate([own['vx'], cell_v, vehicle_v]), 0.0,
+                                     l_max, l_max, s.time_gap_x, s.omega, s.c_x_ca,
+                                     s.aura_margin_x),
                           s.interaction_range) + REACH_MARGIN
         return local_receivers_kernel(*common, *nominal, x, ring.order, ring.rank, recent,
-                                      drift, cell_v, aura[:e_n], aura[e_n:])
+                                      drift, cell_v, aura[:e_n], aura[e_n:e_n + c_n],
+                                      vehicle_v, aura[e_n + c_n:])

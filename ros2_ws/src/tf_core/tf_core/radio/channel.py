@@ -219,44 +219,78 @@ def _holds(sent, step):
     return False
 
 
+# entry_status: a receiver's entry of a sender is usable at step k, not usable at k, or not
+# usable at k nor at any later step while the receiver holds it
+USABLE, UNUSABLE, GONE = 1, 0, -1
+# m: how far the range test must fail for GONE, far beyond the rounding of the positions
+# (~1e-13 m): the later steps, whose advances are only larger, then fail it too
+GONE_MARGIN = 1e-6
+
+
 @numba.njit(cache=True, nogil=True)
-def entry_valid(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency, anchor,
-                range_m, road_length, a, b, t):
-    """Whether a receiver may use its last beacon of a sender at step k.
+def entry_status(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency, anchor,
+                 range_m, road_length, a, b, t):
+    """Whether a receiver may use its last beacon of a sender at step k: :data:`USABLE`,
+    :data:`UNUSABLE`, or :data:`GONE` (unusable at every later step too).
 
     It may when the beacon was sent within the hold window (``sent >= anchor``), or when
     the sender cannot have left the range at any sending step since: then a beacon not
     received was lost, not out of range, and the sender's worst case from its beacon is
-    still the bound to keep (assumption H is not needed for it).
+    still the bound to keep (assumption H is not needed for it). That test fails for good
+    once it fails beyond rounding while the receiver cannot have gone round: the window's
+    anchor, the sender's largest advance (its v_x >= 0) and the receiver's own advance
+    (eq. (13) keeps v_x >= 0; not round the ring, the offset is the whole advance) only
+    grow with k.
 
     Args: the beacon's sending step, x (m) and v_x (m/s); the receiver's x then and now
     (m) and its v_x now (m/s); the step k, the latency K, the window's anchor step; the
     range, m; L, m; u_x^b+ and -u_x^b-, m/s^2; T, s.
     """
     if sent < 0:
-        return False
+        return UNUSABLE
     if sent >= anchor:
-        return True
+        return USABLE
     if 2.0 * range_m >= road_length:
-        return True                # every vehicle is within range of every other
+        return USABLE              # every vehicle is within range of every other
     d = signed_ring_offset(beacon_x - own_then, road_length)   # at its sending step
     tau = (k - latency - sent) * t                # to the newest sending step
     if (k - sent) * t * (own_vx + 0.5 * b * (k - sent) * t) >= 0.5 * road_length:
-        return False               # the receiver may have gone round: its advance unknown
+        return UNUSABLE            # the receiver may have gone round: its advance unknown
     ahead = tau * beacon_vx + 0.5 * a * tau * tau  # the sender's largest advance
     back = ring_offset(own_now - own_then, road_length)   # the receiver's advance (>= 0)
-    return d + ahead <= range_m and d - back >= -range_m
+    if d + ahead <= range_m and d - back >= -range_m:
+        return USABLE
+    if ((beacon_vx >= 0.0 and d + ahead > range_m + GONE_MARGIN)
+            or d - back < -range_m - GONE_MARGIN):
+        return GONE
+    return UNUSABLE
+
+
+@numba.njit(cache=True, nogil=True)
+def entry_valid(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency, anchor,
+                range_m, road_length, a, b, t):
+    """Whether :func:`entry_status` is :data:`USABLE` (the same arguments)."""
+    return entry_status(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency,
+                        anchor, range_m, road_length, a, b, t) == USABLE
+
+
+@numba.njit(cache=True, nogil=True)
+def held_status(r, j, i, sent, frames, own_now, own_vx, k, latency, anchor, range_m,
+                road_length, a, b, t):
+    """:func:`entry_status` of receiver r's (frame position i, at ``own_now``, ``own_vx``)
+    entry of sender j in a :class:`Memory`'s ``sent`` and ``frames``."""
+    s = sent[r, j]
+    slot = s & (frames.shape[0] - 1)
+    return entry_status(s, frames[slot, j, 0], frames[slot, j, 2], frames[slot, i, 0],
+                        own_now, own_vx, k, latency, anchor, range_m, road_length, a, b, t)
 
 
 @numba.njit(cache=True, nogil=True)
 def held_valid(r, j, i, sent, frames, own_now, own_vx, k, latency, anchor, range_m,
                road_length, a, b, t):
-    """:func:`entry_valid` of receiver r's (frame position i, at ``own_now``, ``own_vx``)
-    entry of sender j in a :class:`Memory`'s ``sent`` and ``frames``."""
-    s = sent[r, j]
-    slot = s & (frames.shape[0] - 1)
-    return entry_valid(s, frames[slot, j, 0], frames[slot, j, 2], frames[slot, i, 0],
-                       own_now, own_vx, k, latency, anchor, range_m, road_length, a, b, t)
+    """Whether :func:`held_status` is :data:`USABLE` (the same arguments)."""
+    return held_status(r, j, i, sent, frames, own_now, own_vx, k, latency, anchor, range_m,
+                       road_length, a, b, t) == USABLE
 
 
 def horizon(radio: Radio, strategy: Strategy, road: Road, time_step: float) -> int | None:
