@@ -70,6 +70,15 @@ def scan_reach(vxe, le, h_max, v_max, l_max, dev, b, a, t):
 
 
 @numba.njit(inline='always', **JIT)
+def _behind_parts(v, h, l_max, a, b, t):
+    """:func:`scan_reach`'s reach behind for a beacon of speed ``v`` (m/s) and ``h`` (steps
+    to k + 1) as (its follower's advance with the lengths and margins, its stopping
+    distance), m, whose sum it is (``l_max`` for both vehicles' lengths)."""
+    return (t * v + 0.5 * a * t * t * h * h + l_max + EDGE_MARGIN + 1.0,
+            _stopping_distance(v + h * a * t, b, t))
+
+
+@numba.njit(inline='always', **JIT)
 def aged_filter(xe, ye, vxe, vye, le, we, fx, fy, bx, by, bvx, bvy, bl, bw, h, order, rank,
                 sx, p, obstacle, l_long, road_length, road_width, b, a, u, t, free):
     """The safe command of one ego from aged beacons (see the module docstring).
@@ -420,21 +429,18 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
     cell_w = road_length / cells
     v_cells = cell_v.max()
     # behind a receiver, what a cell can hold that matters does not depend on its speed
-    back = np.empty(cells)
+    # behind a receiver, per cell and per vehicle (at the largest speed of its own recent
+    # beacons), scan_reach's reach in two parts: a follower's advance (with the lengths
+    # and margins) and its stopping distance, of which it matters only by what exceeds the
+    # ego's own (aged_filter's last test of L behind: its stopping point before the ego's)
+    back_c, stop_c = np.empty(cells), np.empty(cells)
+    back_far = 0.0
     for c in range(cells):
-        back[c] = max(scan_reach(0.0, l_max, h_recent, cell_v[c], l_max,
-                                 (h_recent - 1) * t * cell_v[c], b, a, t)[1], aura_cell[c])
-    back_far = back.max()
-    # per vehicle, at the largest speed of its own recent beacons: scan_reach's reach
-    # behind in two parts, its advance (with its length, the margins) and its stopping
-    # distance, of which a follower matters only by what exceeds the ego's own
-    # (aged_filter's last test of L behind: its stopping point before the ego's)
+        back_c[c], stop_c[c] = _behind_parts(cell_v[c], h_recent, l_max, a, b, t)
+        back_far = max(back_far, back_c[c] + stop_c[c], aura_cell[c])
     back_v, stop_v = np.empty(n), np.empty(n)
     for j in range(n):
-        v_j = vehicle_v[j]
-        back_v[j] = (t * v_j + 0.5 * a * t * t * h_recent * h_recent + l_max + EDGE_MARGIN
-                     + 1.0)
-        stop_v[j] = _stopping_distance(v_j + h_recent * a * t, b, t)
+        back_v[j], stop_v[j] = _behind_parts(vehicle_v[j], h_recent, l_max, a, b, t)
     for r in range(e_n):
         i = ego[r]
         # the older beacons it may use, one by one: the view's largest age and speed
@@ -466,10 +472,9 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                 if d >= 0.0:
                     keep = d <= max(own_a + age * t * v_j, aura_own[r]) + 1.0
                 else:
-                    h_j = age + 1.0
+                    back_j, stop_j = _behind_parts(v_j, age + 1, l_max, a, b, t)
                     keep = -d <= max(
-                        t * v_j + 0.5 * a * t * t * h_j * h_j + l_max + EDGE_MARGIN + 1.0
-                        + max(_stopping_distance(v_j + h_j * a * t, b, t) - d_own, 0.0),
+                        back_j + max(stop_j - d_own, 0.0),
                         min(_aura_reach(v_j, 0.0, l_max, l_max, f[TGX], f[OMEGA], f[C_X],
                                         f[MX]), f[RANGE]) + REACH_MARGIN,
                         aura_own[r]) + 1.0
@@ -495,7 +500,8 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                     need = max(own_a + (h_recent - 1) * t * cell_v[c], aura_own[r])
                 else:
                     near = ring_offset(x_e - (c + 1) * cell_w, road_length) if step else 0.0
-                    need = max(back[c], aura_own[r])
+                    need = max(back_c[c] + max(stop_c[c] - d_own, 0.0), aura_cell[c],
+                               aura_own[r])
                 need += drift + 1.0
                 if near > farthest:
                     break
