@@ -2,7 +2,7 @@
 vehicles: a vehicle host SIGKILLed while vehicles enter (the world drops its vehicles from
 the barrier, rule 4 of tf_world/lockstep.py, marks its pool lost and gives the entering
 vehicles to the live pool; the dead host's vehicles brake to a stop and stay, obstacles
-that the others pass, and the run finishes); CAVs started by hand that ask to enter (one
+that the others pass or, where passing stalls, queue behind, and the run finishes); CAVs started by hand that ask to enter (one
 gets in, drives and leaves; one is refused, told why)."""
 
 from __future__ import annotations
@@ -55,11 +55,23 @@ def test_a_host_killed_while_vehicles_enter(launch, tmp_path):
     # the dead host's vehicles still on the road have stopped and stayed
     stuck = sorted(set(ends.tolist()) & dead)
     assert stuck and np.all(road['vx'][-1, stuck] == 0.0), road['vx'][-1, stuck]
-    # the vehicles that entered after the loss were all driven (none dropped), and most
-    # of them passed the stopped ones and left the road
+    # the vehicles that entered after the loss were all driven (none dropped: each drove
+    # on far beyond the ~70 m a dropped one brakes to a stop in), and most of them passed
+    # the stopped ones and left the road, or else all those still on it wait, stopped,
+    # in a queue just behind stopped ones of the dead host (passing can stall behind two
+    # of them stopped side by side, depending on where the kill leaves them)
     after = np.flatnonzero(entry > loss + 1)
     assert after.size >= 5 and not dead & set(after.tolist())
-    assert np.count_nonzero(~on[-1, after]) >= 0.5 * after.size, (after, ends)
+    x = road['x'][:, after]
+    driven = np.nanmax(x, axis=0) - x[entry[after], np.arange(after.size)]
+    assert np.all(driven >= 500.0), driven
+    left = np.count_nonzero(~on[-1, after])
+    if left < 0.5 * after.size:
+        queued = after[on[-1, after]]
+        front = road['x'][-1, stuck]
+        ahead = front[None, :] - road['x'][-1, queued][:, None]
+        assert np.all(road['vx'][-1, queued] == 0.0), road['vx'][-1, queued]
+        assert np.all(((ahead > 0.0) & (ahead < 100.0)).any(axis=1)), (queued, ahead)
 
 
 def _hand_cav(launch, tmp_path, name, *params):
