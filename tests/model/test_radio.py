@@ -417,12 +417,12 @@ def test_random_commands_through_the_aged_filter_never_overlap(seed, n, loss, la
 
 
 def test_an_old_beacon_stays_usable_while_its_sender_cannot_have_left_the_range():
-    from tf_core.radio.channel import entry_valid
+    from tf_core.radio.channel import USABLE, entry_status
     L, R, a, b, t = 1000.0, 100.0, 2.0, 4.5, 0.2
 
     def valid(sent, x, vx, own_then, own_now, own_vx=20.0, k=50, latency=0, anchor=40):
-        return entry_valid(sent, x, vx, own_then, own_now, own_vx, k, latency, anchor, R, L,
-                           a, b, t)
+        return entry_status(sent, x, vx, own_then, own_now, own_vx, k, latency, anchor, R, L,
+                            a, b, t) == USABLE
 
     assert not valid(-1, 0.0, 0.0, 0.0, 0.0)                     # never heard
     assert valid(45, 900.0, 30.0, 0.0, 0.0)                      # inside the window
@@ -435,7 +435,7 @@ def test_an_old_beacon_stays_usable_while_its_sender_cannot_have_left_the_range(
     # so old that the receiver may have gone round the ring: its advance is unknown
     assert not valid(0, 501.0, 0.0, 500.0, 500.0, own_vx=30.0, k=5000, anchor=4990)
     # a range of half the ring covers every vehicle
-    assert entry_valid(0, 0.0, 0.0, 0.0, 0.0, 0.0, 9, 0, 5, 500.0, L, a, b, t)
+    assert entry_status(0, 0.0, 0.0, 0.0, 0.0, 0.0, 9, 0, 5, 500.0, L, a, b, t) == USABLE
 
 
 @settings(max_examples=300, deadline=None)

@@ -70,6 +70,30 @@ def scan_reach(vxe, le, h_max, v_max, l_max, dev, b, a, t):
 
 
 @numba.njit(inline='always', **JIT)
+def _strategy_reach(v, l_max, f):
+    """m: how far the strategy of a vehicle at ``v`` (m/s) reaches (eq. (9)'s support
+    against the slowest and longest other, capped at Delta, plus the windows' margin)."""
+    return min(_aura_reach(v, 0.0, l_max, l_max, f[TGX], f[OMEGA], f[C_X], f[MX]),
+               f[RANGE]) + REACH_MARGIN
+
+
+@numba.njit(inline='always', **JIT)
+def _need_ahead(own_a, dev, reach_own):
+    """m: how far ahead of the ego a beacon dead-reckoned by ``dev`` m can matter: the
+    filter's reach (``own_a``, :func:`scan_reach` without dead reckoning) or the ego's
+    strategy's (``reach_own``)."""
+    return max(own_a + dev, reach_own)
+
+
+@numba.njit(inline='always', **JIT)
+def _need_behind(back, stop, d_own, reach_j, reach_own):
+    """m: how far behind the ego a follower can matter, from :func:`_behind_parts`'s
+    (``back``, ``stop``), the ego's stopping distance ``d_own`` and both strategies'
+    reaches."""
+    return max(back + max(stop - d_own, 0.0), reach_j, reach_own)
+
+
+@numba.njit(inline='always', **JIT)
 def _behind_parts(v, h, l_max, a, b, t):
     """:func:`scan_reach`'s reach behind for a beacon of speed ``v`` (m/s) and ``h`` (steps
     to k + 1) as (its follower's advance with the lengths and margins, its stopping
@@ -315,7 +339,7 @@ def receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, ovx, ov
         msent: (E, n) int, the step of each receiver's last beacon of each vehicle;
             frames: (S, n, 4) the beacons (x, y, vx, vy, m and m/s) sent at step s in slot
             s & (S - 1) (:class:`tf_core.radio.channel.Memory`; which entries are used:
-            :func:`tf_core.radio.channel.entry_valid`).
+            :func:`tf_core.radio.channel.entry_status`).
         length, width, vd, vid: (n,) the vehicles' sizes, desired speeds and ids.
         ego: (E,) the receivers' positions in the frame.
         ox, oy, ovx, ovy: (E,) the receivers' own states at step k.
@@ -377,8 +401,7 @@ def recent_speeds(frames, steps, recent, k, x, cells, t, road_length):
 def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, ovx, ovy, k,
                            latency, anchor, range_m, obstacle, l_long, filt, f, o,
                            road_length, road_width, t, nominal_x, nominal_y, index_x,
-                           index_order, index_rank, recent, drift, cell_v, aura_own,
-                           aura_cell, vehicle_v, aura_vehicle):
+                           index_order, index_rank, recent, drift, cell_v, vehicle_v):
     """:func:`receivers_kernel`'s commands, bit for bit, each receiver from the part of its
     view that can change its command: the vehicles near it, found in one ring order of
     the frame shared by all receivers, and those it holds old beacons of.
@@ -409,11 +432,8 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
             sender's true position.
         cell_v: (C,) m/s, the largest v_x of a recent beacon of a vehicle in each of C
             equal cells of the ring (:func:`recent_speeds`).
-        aura_own, aura_cell: (E,), (C,) m: the strategy's reach (eq. (9), capped at
-            Delta) at each receiver's speed and at each cell's: no pair farther apart
-            than the larger of the two interacts.
-        vehicle_v, aura_vehicle: (n,) m/s and m, the largest v_x of each vehicle's recent
-            beacons and the strategy's reach at it (:func:`recent_speeds`).
+        vehicle_v: (n,) m/s, the largest v_x of each vehicle's recent beacons
+            (:func:`recent_speeds`).
     """
     e_n = ego.size
     n = length.size
@@ -428,19 +448,22 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
     cells = cell_v.size
     cell_w = road_length / cells
     v_cells = cell_v.max()
-    # behind a receiver, what a cell can hold that matters does not depend on its speed
     # behind a receiver, per cell and per vehicle (at the largest speed of its own recent
     # beacons), scan_reach's reach in two parts: a follower's advance (with the lengths
     # and margins) and its stopping distance, of which it matters only by what exceeds the
     # ego's own (aged_filter's last test of L behind: its stopping point before the ego's)
-    back_c, stop_c = np.empty(cells), np.empty(cells)
+    # (and the strategy's reach at that speed: no pair farther apart than the larger of
+    # its two vehicles' reaches interacts)
+    back_c, stop_c, reach_c = np.empty(cells), np.empty(cells), np.empty(cells)
     back_far = 0.0
     for c in range(cells):
         back_c[c], stop_c[c] = _behind_parts(cell_v[c], h_recent, l_max, a, b, t)
-        back_far = max(back_far, back_c[c] + stop_c[c], aura_cell[c])
-    back_v, stop_v = np.empty(n), np.empty(n)
+        reach_c[c] = _strategy_reach(cell_v[c], l_max, f)
+        back_far = max(back_far, back_c[c] + stop_c[c], reach_c[c])
+    back_v, stop_v, reach_v = np.empty(n), np.empty(n), np.empty(n)
     for j in range(n):
         back_v[j], stop_v[j] = _behind_parts(vehicle_v[j], h_recent, l_max, a, b, t)
+        reach_v[j] = _strategy_reach(vehicle_v[j], l_max, f)
     for r in range(e_n):
         i = ego[r]
         # the older beacons it may use, one by one: the view's largest age and speed
@@ -452,6 +475,7 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
         h_max, v_max = h_recent, max(v_cells, ovx[r])
         own_a = scan_reach(ovx[r], length[i], h_recent, 0.0, l_max, 0.0, b, a, t)[0]
         d_own = _stopping_distance(ovx[r], b, t)
+        reach_own = _strategy_reach(ovx[r], l_max, f)
         found, m_old = m_old, 0
         for c in range(found):
             j = old[c]
@@ -470,14 +494,12 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                 d = signed_ring_offset(ring_position(frames[slot, j, 0] + v_j * age * t,
                                                      road_length) - ox[r], road_length)
                 if d >= 0.0:
-                    keep = d <= max(own_a + age * t * v_j, aura_own[r]) + 1.0
+                    keep = d <= _need_ahead(own_a, age * t * v_j, reach_own) + 1.0
                 else:
                     back_j, stop_j = _behind_parts(v_j, age + 1, l_max, a, b, t)
-                    keep = -d <= max(
-                        back_j + max(stop_j - d_own, 0.0),
-                        min(_aura_reach(v_j, 0.0, l_max, l_max, f[TGX], f[OMEGA], f[C_X],
-                                        f[MX]), f[RANGE]) + REACH_MARGIN,
-                        aura_own[r]) + 1.0
+                    keep = -d <= _need_behind(back_j, stop_j, d_own,
+                                              _strategy_reach(v_j, l_max, f),
+                                              reach_own) + 1.0
                 if keep:
                     old[m_old] = j
                     m_old += 1
@@ -488,8 +510,8 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
         # with the ego's speed alone (repulsion: a faster leader only shortens D_x)
         x_e, c_e = index_x[i], min(int(index_x[i] / cell_w), cells - 1)
         ahead = behind = 0.0
-        farthest_a = max(own_a + (h_recent - 1) * t * v_cells, aura_own[r]) + drift + 1.0
-        farthest_b = max(back_far, aura_own[r]) + drift + 1.0
+        farthest_a = _need_ahead(own_a, (h_recent - 1) * t * v_cells, reach_own) + drift + 1.0
+        farthest_b = max(back_far, reach_own) + drift + 1.0
         for direction in (1, -1):
             reach = 0.0
             farthest = farthest_a if direction > 0 else farthest_b
@@ -497,11 +519,10 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                 c = ring_index(c_e + direction * step, cells)
                 if direction > 0:
                     near = ring_offset(c * cell_w - x_e, road_length) if step else 0.0
-                    need = max(own_a + (h_recent - 1) * t * cell_v[c], aura_own[r])
+                    need = _need_ahead(own_a, (h_recent - 1) * t * cell_v[c], reach_own)
                 else:
                     near = ring_offset(x_e - (c + 1) * cell_w, road_length) if step else 0.0
-                    need = max(back_c[c] + max(stop_c[c] - d_own, 0.0), aura_cell[c],
-                               aura_own[r])
+                    need = _need_behind(back_c[c], stop_c[c], d_own, reach_c[c], reach_own)
                 need += drift + 1.0
                 if near > farthest:
                     break
@@ -518,16 +539,15 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
             # the recent beacons near it that can matter, in ring order from `behind` to
             # `ahead` (each vehicle within the cells' reach as its own speed gives it)
             p = index_rank[i]
-            slack, a_own = drift + 1.0, aura_own[r]
+            slack = drift + 1.0
             w = 0
             for q in range(p - 1, p - n, -1):
                 j = index_order[ring_index(q, n)]
                 d = ring_offset(index_x[i] - index_x[j], road_length)
                 if d > behind:
                     break
-                if msent[r, j] >= recent and d <= max(
-                        back_v[j] + max(stop_v[j] - d_own, 0.0), aura_vehicle[j],
-                        a_own) + slack:
+                if msent[r, j] >= recent and d <= _need_behind(
+                        back_v[j], stop_v[j], d_own, reach_v[j], reach_own) + slack:
                     walk[w] = j
                     w += 1
             m = 0
@@ -541,8 +561,8 @@ def local_receivers_kernel(msent, frames, length, width, vd, vid, ego, ox, oy, o
                 d = ring_offset(index_x[j] - index_x[i], road_length)
                 if d > ahead:
                     break
-                if msent[r, j] >= recent and d <= max(
-                        own_a + (h_recent - 1) * t * vehicle_v[j], a_own) + slack:
+                if msent[r, j] >= recent and d <= _need_ahead(
+                        own_a, (h_recent - 1) * t * vehicle_v[j], reach_own) + slack:
                     idx[m] = j
                     m += 1
             # start the ring order at the smallest x (where the window wraps past L)
@@ -666,11 +686,5 @@ class Receivers:
         drift, cell_v, vehicle_v = recent_speeds(memory.frames, memory.steps, recent, k, x,
                                                  max(1, int(road.length // CELL)),
                                                  self.time_step, road.length)
-        s, e_n, c_n, l_max = self.strategy, len(own['vx']), cell_v.size, float(length.max())
-        aura = np.minimum(aura_reach(np.concatenate([own['vx'], cell_v, vehicle_v]), 0.0,
-                                     l_max, l_max, s.time_gap_x, s.omega, s.c_x_ca,
-                                     s.aura_margin_x),
-                          s.interaction_range) + REACH_MARGIN
         return local_receivers_kernel(*common, *nominal, x, ring.order, ring.rank, recent,
-                                      drift, cell_v, aura[:e_n], aura[e_n:e_n + c_n],
-                                      vehicle_v, aura[e_n + c_n:])
+                                      drift, cell_v, vehicle_v)

@@ -16,7 +16,7 @@ A receiver's memory (:class:`Memory`) keeps, per sender, the last beacon it rece
 the step it was sent (its age is the difference to now), and its own positions since the
 hold window began (for the range rule of :mod:`tf_core.radio.aged_filter`). An entry older than
 the hold window (``Radio.hold_steps`` sending steps) is used only while its sender cannot
-have left the range since (:func:`entry_valid`); otherwise, under assumption H, the sender
+have left the range since (:func:`entry_status`); otherwise, under assumption H, the sender
 was out of range at some step of the window, and the range rule covers it.
 
 The cost per step is one frame for all receivers plus one bit per (receiver, sender): the
@@ -267,14 +267,6 @@ def entry_status(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latenc
 
 
 @numba.njit(cache=True, nogil=True)
-def entry_valid(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency, anchor,
-                range_m, road_length, a, b, t):
-    """Whether :func:`entry_status` is :data:`USABLE` (the same arguments)."""
-    return entry_status(sent, beacon_x, beacon_vx, own_then, own_now, own_vx, k, latency,
-                        anchor, range_m, road_length, a, b, t) == USABLE
-
-
-@numba.njit(cache=True, nogil=True)
 def held_status(r, j, i, sent, frames, own_now, own_vx, k, latency, anchor, range_m,
                 road_length, a, b, t):
     """:func:`entry_status` of receiver r's (frame position i, at ``own_now``, ``own_vx``)
@@ -294,13 +286,13 @@ def held_valid(r, j, i, sent, frames, own_now, own_vx, k, latency, anchor, range
 
 
 def horizon(radio: Radio, strategy: Strategy, road: Road, time_step: float) -> int | None:
-    """Steps after which a beacon can never be used again (:func:`entry_valid`): it is
+    """Steps after which a beacon can never be used again (:func:`entry_status`): it is
     older than the hold window, and so old that the receiver may have gone round the ring
     whatever its speed (its braking alone covers half the ring); None when every vehicle
     is within range of every other (then a beacon stays usable at any age)."""
     if 2.0 * radio.reach(strategy) >= road.length:
         return None
-    # one step more than the root: the comparison in entry_valid is then beyond rounding
+    # one step more than the root: the comparison in entry_status is then beyond rounding
     braking = math.ceil(math.sqrt(road.length / -strategy.ux_min) / time_step) + 1
     return max(radio.latency + radio.hold_steps, braking)
 
@@ -316,7 +308,7 @@ class Memory:
     each slot holds, -1: none). ``x``, ``y``, ``vx``, ``vy``
     and ``own_then`` (the receiver's x when each beacon was sent) are (E, n) copies of
     what the entries hold. A receiver's own column is never used (it knows its own state).
-    Which entries are used: :func:`entry_valid`.
+    Which entries are used: :func:`entry_status`.
 
     Args:
         receivers: (E,) the receivers' positions in the frame.

@@ -9,7 +9,7 @@ permutation of the new state; ``Generator.random`` turns one output into the flo
 with a table of (A_d, C_d) a loop computes the d-th draw from the stream's state directly:
 the same 53 bits as the d-th value of ``Generator.random``, and compares them with a
 probability as integers (:func:`threshold`), as the float would compare. The radio's
-channel (:mod:`tf_core.radio.channel`) draws this way only the links that can deliver.
+channel (:mod:`tf_core.radio.channel`) draws every link's uniform this way in its loop.
 """
 
 from __future__ import annotations
